@@ -1,0 +1,224 @@
+"""The two path-following controllers behind one interface.
+
+* :class:`EnergyOptimalController`: the paper's proposed method (Sec. III): yaw by LOS
+  (eq. 4), relative surge, relative heave and pitch by the energy optimisation of eq. 9, then the
+  two tracking MPCs (eqs. 10-11).
+* :class:`LOSController`: the paper's benchmark (Sec. IV-A): yaw by LOS (eq. 4), zero relative
+  heave, pitch by vertical LOS (eq. 12), surge by eq. 13, the same tracking MPCs.
+
+Both are usable outside our simulator::
+
+    ctrl = EnergyOptimalController(vehicle)
+    out = ctrl.step(state, current_estimate, Segment(wp_prev, wp_next))
+    out.thrusts      # [T1, T2, T3, T4] (N)
+    out.setpoints    # what stage 1 chose
+
+``state`` is ``[x, y, z, phi, theta, psi, u_r, v_r, w_r, p, q, r]`` (NED position in m, Euler
+angles in rad, velocities relative to the water in {b}); ``current_estimate`` the earth-frame
+current ``[V_c^x, V_c^y, V_c^z]`` (m/s) at the vehicle.
+
+Sideslip in eq. 4 (``sideslip`` setting): ``"crab"`` (default) uses the steady-state crab angle
+from the current estimate and the relative-speed setpoint (:func:`auvpf.guidance.crab_angle`);
+``"measured"`` uses the paper's ``beta`` from the measured velocity over ground. The measured
+law closes a loop through the heading, which made a vehicle that is slow relative to the
+current spin on the spot; the README compares the two in the zero-current cases.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from .guidance import (
+    attack_angle,
+    crab_angle,
+    horizontal_cross_track_error,
+    horizontal_path_angle,
+    los_pitch_setpoint,
+    los_yaw_setpoint,
+    sideslip_angle,
+    vertical_cross_track_error,
+    vertical_path_angle,
+)
+from .mpc import HorizontalMPC, MPCSettings, VerticalMPC
+from .setpoints import SteadySetpoints, optimal_setpoints, optimal_surge_setpoint
+from .vehicle import Rzyx, Vehicle, saturate
+
+
+@dataclass(frozen=True)
+class Segment:
+    """The active path segment: from the last-visited waypoint to the target (m, NED)."""
+
+    start: np.ndarray
+    end: np.ndarray
+
+
+@dataclass(frozen=True)
+class Setpoints:
+    """Stage-1 setpoints (m/s, rad) and whether the setpoint problem was feasible."""
+
+    u_r: float
+    w_r: float
+    theta: float
+    psi: float
+    feasible: bool = True
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """Commanded thrusts ``[T1, T2, T3, T4]`` (N, within +-T_max) and the setpoints."""
+
+    thrusts: np.ndarray
+    setpoints: Setpoints
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Settings of both controllers.
+
+    Attributes
+    ----------
+    lookahead_m : float
+        LOS lookahead ``Delta_h = Delta_v`` (m); the paper uses 2 m.
+    mpc : MPCSettings
+        Tracking MPC settings (N = 10, dt = 0.1 s, lambda_h = lambda_v = 50).
+    sideslip : {"crab", "measured"}
+        Sideslip term of eq. 4 (see module docstring).
+    """
+
+    lookahead_m: float = 2.0
+    mpc: MPCSettings = field(default_factory=MPCSettings)
+    sideslip: Literal["crab", "measured"] = "crab"
+
+
+def _current_geometry(position: np.ndarray, target: np.ndarray, current_ned: np.ndarray):
+    """``d_xy, d_z, U_c, psi_cd`` of eqs. 8-9 (m, m, m/s, rad)."""
+    d = target - position
+    d_xy = math.hypot(d[0], d[1])
+    psi_d = math.atan2(d[1], d[0])
+    u_c = math.hypot(current_ned[0], current_ned[1])
+    psi_c = math.atan2(current_ned[1], current_ned[0])
+    return d_xy, float(d[2]), u_c, psi_c - psi_d
+
+
+class PathFollowingController:
+    """Two-stage controller (Fig. 1): stage-1 setpoints, stage-2 tracking MPCs.
+
+    Subclasses implement :meth:`steady_setpoints` (surge, heave, pitch); the yaw setpoint and
+    the MPCs are shared. The object keeps only the previous thrusts (the fallback if a QP fails)
+    and counters; :meth:`reset` clears them.
+    """
+
+    name = "controller"
+
+    def __init__(self, vehicle: Vehicle, settings: ControllerSettings | None = None):
+        self.vehicle = vehicle
+        self.settings = settings or ControllerSettings()
+        self.horizontal_mpc = HorizontalMPC(vehicle, self.settings.mpc)
+        self.vertical_mpc = VerticalMPC(vehicle, self.settings.mpc)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous thrusts and counters (call before a new run)."""
+        self.previous_thrusts = np.zeros(4)
+        self.solver_fallbacks = 0
+        self.infeasible_setpoints = 0
+
+    # ------------------------------------------------------------------ stage 1
+    def steady_setpoints(self, state: np.ndarray, current_ned: np.ndarray,
+                         segment: Segment) -> SteadySetpoints:
+        """Relative surge, relative heave and pitch setpoints."""
+        raise NotImplementedError
+
+    def yaw_setpoint(self, state: np.ndarray, current_ned: np.ndarray, segment: Segment,
+                     relative_speed: float) -> float:
+        """Eq. (4) with the configured sideslip term (rad)."""
+        lookahead = self.settings.lookahead_m
+        gamma_h = horizontal_path_angle(segment.start, segment.end)
+        y_e = horizontal_cross_track_error(state, segment.start, gamma_h)
+        if self.settings.sideslip == "measured":
+            beta = sideslip_angle(ground_velocity_body(state, current_ned), state[4])
+        else:
+            course = gamma_h - math.atan(y_e / lookahead)
+            beta = crab_angle(current_ned, course, relative_speed)
+        return los_yaw_setpoint(gamma_h, y_e, lookahead, beta)
+
+    def setpoints(self, state: np.ndarray, current_ned: np.ndarray,
+                  segment: Segment) -> Setpoints:
+        """Stage 1: all four setpoints ``u_r,s, w_r,s, theta_s, psi_s``."""
+        sp = self.steady_setpoints(state, current_ned, segment)
+        psi_s = self.yaw_setpoint(state, current_ned, segment, sp.v_uw)
+        return Setpoints(sp.u_r, sp.w_r, sp.theta, psi_s, sp.feasible)
+
+    # ------------------------------------------------------------------ stage 2
+    def step(self, state: np.ndarray, current_ned: np.ndarray,
+             segment: Segment) -> ControlOutput:
+        """One control step: measured state and current estimate in, four thrusts out."""
+        state = np.asarray(state, dtype=float)
+        current_ned = np.asarray(current_ned, dtype=float)
+        sp = self.setpoints(state, current_ned, segment)
+        if not sp.feasible:
+            self.infeasible_setpoints += 1
+        u_r, v_r, w_r, _p, q, r = state[6:12]
+        theta, psi = state[4], state[5]
+        thrusts = self.previous_thrusts.copy()
+        try:
+            thrusts[0:2] = self.horizontal_mpc.solve(u_r, v_r, r, psi, theta, sp.u_r, sp.psi)
+        except FloatingPointError:
+            self.solver_fallbacks += 1
+        try:
+            thrusts[2:4] = self.vertical_mpc.solve(u_r, w_r, q, theta, sp.w_r, sp.theta)
+        except FloatingPointError:
+            self.solver_fallbacks += 1
+        thrusts = saturate(self.vehicle, thrusts)
+        self.previous_thrusts = thrusts
+        return ControlOutput(thrusts, sp)
+
+
+def ground_velocity_body(state: np.ndarray, current_ned: np.ndarray) -> np.ndarray:
+    """Velocity over ground in {b}: ``nu_r[0:3] + R(Theta)^T V_c`` (m/s)."""
+    R = Rzyx(state[3], state[4], state[5])
+    return state[6:9] + R.T @ current_ned
+
+
+class EnergyOptimalController(PathFollowingController):
+    """The paper's proposed energy-optimal 3D path-following controller (Sec. III)."""
+
+    name = "proposed"
+
+    def steady_setpoints(self, state, current_ned, segment):
+        """Eq. (9) from the vehicle's position, the target waypoint and the current estimate."""
+        d_xy, d_z, u_c, psi_cd = _current_geometry(state[0:3], segment.end, current_ned)
+        return optimal_setpoints(self.vehicle, d_xy, d_z, u_c, psi_cd)
+
+
+class LOSController(PathFollowingController):
+    """The paper's benchmark: conventional 3D LOS-based control (Sec. IV-A, eqs. 12-13)."""
+
+    name = "los"
+
+    def steady_setpoints(self, state, current_ned, segment):
+        """``w_r,s = 0``, ``theta_s`` by eq. (12), ``u_r,s`` by eq. (13)."""
+        gamma_v = vertical_path_angle(segment.start, segment.end)
+        z_e = vertical_cross_track_error(state, segment.start, gamma_v)
+        alpha = attack_angle(ground_velocity_body(state, current_ned))
+        theta_s = los_pitch_setpoint(gamma_v, z_e, self.settings.lookahead_m, alpha)
+        d_xy, _d_z, u_c, psi_cd = _current_geometry(state[0:3], segment.end, current_ned)
+        return optimal_surge_setpoint(self.vehicle, 0.0, theta_s, d_xy, u_c, psi_cd)
+
+
+CONTROLLERS = {"proposed": EnergyOptimalController, "los": LOSController}
+
+
+def make_controller(method: str, vehicle: Vehicle,
+                    settings: ControllerSettings | None = None) -> PathFollowingController:
+    """A controller by method name: ``"proposed"`` or ``"los"``."""
+    try:
+        cls = CONTROLLERS[method]
+    except KeyError:
+        raise ValueError(f"unknown method {method!r}; expected one of "
+                         f"{', '.join(CONTROLLERS)}") from None
+    return cls(vehicle, settings)

@@ -1,0 +1,68 @@
+"""Ocean current fields: the plant and the controller ask for the earth-frame current.
+
+A current field is any object with ``velocity(position, t) -> ndarray(3)`` giving the current
+``[V_c^x, V_c^y, V_c^z]`` (m/s, NED) at ``position`` (m, NED) and time ``t`` (s). The paper uses
+a constant, irrotational current with no vertical component (its assumptions i-ii); this module
+ships that field. The plant's eq. 1 in relative velocities is exact for it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from .errors import InputError, as_finite_float
+
+
+@runtime_checkable
+class CurrentField(Protocol):
+    """Anything that gives the earth-frame current at a position and time."""
+
+    def velocity(self, position: np.ndarray, t: float) -> np.ndarray:
+        """Current ``[V_c^x, V_c^y, V_c^z]`` (m/s, NED) at ``position`` (m) and ``t`` (s)."""
+        ...
+
+
+@dataclass(frozen=True)
+class ConstantCurrent:
+    """Constant, irrotational, horizontal current (the paper's assumptions i-ii).
+
+    Parameters
+    ----------
+    vx, vy : float
+        North and east components ``V_c^x, V_c^y`` (m/s).
+    """
+
+    vx: float = 0.0
+    vy: float = 0.0
+
+    def __post_init__(self):
+        for name in ("vx", "vy"):
+            as_finite_float(getattr(self, name), "ConstantCurrent", name)
+
+    def velocity(self, position: np.ndarray, t: float) -> np.ndarray:
+        """The same ``[vx, vy, 0]`` (m/s) everywhere and always."""
+        return np.array([self.vx, self.vy, 0.0])
+
+    @property
+    def speed(self) -> float:
+        """Horizontal magnitude ``U_c`` (m/s)."""
+        return math.hypot(self.vx, self.vy)
+
+
+def parse_current(text: str, source: str = "--current") -> ConstantCurrent:
+    """Parse ``"VX,VY"`` (m/s) into a :class:`ConstantCurrent`."""
+    parts = [p.strip() for p in str(text).split(",")]
+    if len(parts) != 2:
+        raise InputError(source, "", f"expected VX,VY in m/s, got {text!r}")
+    values = []
+    for name, part in zip(("VX", "VY"), parts, strict=True):
+        try:
+            value = float(part)
+        except ValueError:
+            raise InputError(source, name, f"expected a number, got {part!r}") from None
+        values.append(as_finite_float(value, source, name))
+    return ConstantCurrent(*values)

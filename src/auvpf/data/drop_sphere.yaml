@@ -1,0 +1,37 @@
+# DROP-Sphere (Iscar et al., 2018), University of Michigan DROP Lab.
+# Provenance: "lab code" = the DROP Lab's public controller code for the vehicle (2018 fork of
+# Heriot-Watt's vehicle_core ROS stack), where the energy-optimal horizontal MPC was first written.
+# "assumed" rows are not in the lab code; the reason is given.
+# Conventions (Fossen): NED earth frame; body x forward, y starboard, z down. Added-mass
+# derivatives are negative and enter as m - X_udot; damping coefficients are positive magnitudes
+# and enter as -X_u * u.
+name: DROP-Sphere
+parameters:
+  m:       {value: 20.42,    unit: kg,        source: lab code}
+  W:       {value: 200.116,  unit: N,         source: "lab code (m * 9.8)"}
+  B:       {value: 201.586,  unit: N,         source: "lab code (B - W = 1.47 N, positively buoyant)"}
+  I_x:     {value: 0.12052,  unit: kg m^2,    source: lab code}
+  I_y:     {value: 0.943099, unit: kg m^2,    source: lab code}
+  I_z:     {value: 1.006087, unit: kg m^2,    source: lab code}
+  x_g:     {value: 0.0,      unit: m,         source: lab code}
+  y_g:     {value: 0.0,      unit: m,         source: lab code}
+  z_g:     {value: 0.00178,  unit: m,         source: lab code}
+  x_b:     {value: 0.0,      unit: m,         source: lab code}
+  y_b:     {value: 0.0,      unit: m,         source: lab code}
+  z_b:     {value: -0.009,   unit: m,         source: "lab code (centre of buoyancy 10.8 mm above centre of gravity)"}
+  X_udot:  {value: -10.0,    unit: kg,        source: "lab code (matches 0.5 rho V for a sphere of this displacement)"}
+  Y_vdot:  {value: -20.0,    unit: kg,        source: lab code}
+  Z_wdot:  {value: -20.0,    unit: kg,        source: "assumed = Y_vdot (the lab's older model sets Y_vdot = Z_wdot)"}
+  K_pdot:  {value: -0.1,     unit: kg m^2,    source: "assumed (small)"}
+  M_qdot:  {value: -2.0,     unit: kg m^2,    source: "assumed = N_rdot"}
+  N_rdot:  {value: -2.0,     unit: kg m^2,    source: lab code}
+  X_u:     {value: 15.0,     unit: N s/m,     source: "lab code (linear damping)"}
+  Y_v:     {value: 10.0,     unit: N s/m,     source: lab code}
+  Z_w:     {value: 10.0,     unit: N s/m,     source: "assumed = Y_v"}
+  K_p:     {value: 10.0,     unit: N m s/rad, source: "assumed = N_r"}
+  M_q:     {value: 10.0,     unit: N m s/rad, source: "assumed = N_r"}
+  N_r:     {value: 10.0,     unit: N m s/rad, source: lab code}
+  l_1:     {value: 0.279,    unit: m,         source: "lab code (thruster allocation matrix): vertical thrusters T3, T4 from midship"}
+  l_2:     {value: 0.1694,   unit: m,         source: "lab code: horizontal thrusters T1 port, T2 starboard from centre line"}
+  T_max:   {value: 7.86,     unit: N,         source: "lab code (MPC bounds), each thruster, both directions"}
+  alpha:   {value: 0.4052,   unit: W/N^2,     source: "lab code (power model h_p(T) = alpha T^2 of its energy-optimal MPC)"}

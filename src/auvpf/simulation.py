@@ -1,0 +1,183 @@
+"""Closed loop: plant (eq. 1 with saturated thrusters), controller, waypoint switching.
+
+The loop is ``out = controller.step(x, current_estimate, segment); x = plant_step(x, out)``.
+Thrusts are held over each control period (zero-order hold); the plant integrates eq. 1 with
+classical RK4 in ``substeps`` sub-steps per period, because the roll mode of DROP-Sphere is
+stiff (``K_p / (I_x - K_pdot)`` ~ 45 1/s, above RK4's stability limit at 0.1 s). The
+convergence test in ``tests/test_simulation.py`` shows that halving the sub-step changes a
+mission's energy by far less than 0.5 %.
+
+The log is a NumPy structured array with named columns (:data:`LOG_COLUMNS`), preallocated
+for the maximum mission time and trimmed once at the end.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .controllers import PathFollowingController, Segment
+from .currents import CurrentField
+from .missions import Mission
+from .vehicle import Vehicle, saturate, state_derivative
+
+#: Columns of the simulation log (SI units: s, m, rad, m/s, rad/s, N).
+LOG_COLUMNS = (
+    "t", "x", "y", "z", "phi", "theta", "psi", "u_r", "v_r", "w_r", "p", "q", "r",
+    "T1", "T2", "T3", "T4", "u_r_s", "w_r_s", "theta_s", "psi_s", "target", "feasible")
+
+LOG_DTYPE = np.dtype([(c, np.int32 if c == "target" else (np.bool_ if c == "feasible"
+                       else np.float64)) for c in LOG_COLUMNS])
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """Closed-loop settings.
+
+    Attributes
+    ----------
+    dt : float
+        Control period (s).
+    substeps : int
+        RK4 sub-steps of the plant per control period.
+    max_time_s : float or None
+        Stop (``completed = False``) after this time (s). ``None``: 20 times the path length
+        over 0.1 m/s plus 600 s.
+    """
+
+    dt: float = 0.1
+    substeps: int = 4
+    max_time_s: float | None = None
+
+
+@dataclass
+class SimulationResult:
+    """A closed-loop run: the log, whether all waypoints were reached, and run counters."""
+
+    log: np.ndarray
+    mission: Mission
+    vehicle: Vehicle
+    method: str
+    completed: bool
+    waypoints_reached: int
+    travel_time_s: float
+    termination: str
+    solver_fallbacks: int
+    infeasible_setpoints: int
+    dt: float
+
+    @property
+    def steps(self) -> int:
+        """Number of control steps logged."""
+        return len(self.log)
+
+
+def plant_step(vehicle: Vehicle, x: np.ndarray, thrusts: np.ndarray, current: CurrentField,
+               t: float, dt: float, substeps: int) -> np.ndarray:
+    """Integrate eq. 1 over one control period with the thrusts held (RK4 sub-steps).
+
+    The thrusts are saturated to ``+-T_max`` here, inside the plant: the commanded and the
+    delivered thrust are kept apart.
+    """
+    delivered = saturate(vehicle, thrusts)
+    h = dt / substeps
+    for i in range(substeps):
+        ti = t + i * h
+
+        def f(xs, ts):
+            return state_derivative(vehicle, xs, delivered, current.velocity(xs[0:3], ts))
+
+        k1 = f(x, ti)
+        k2 = f(x + 0.5 * h * k1, ti + 0.5 * h)
+        k3 = f(x + 0.5 * h * k2, ti + 0.5 * h)
+        k4 = f(x + h * k3, ti + h)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
+def initial_state(mission: Mission) -> np.ndarray:
+    """At rest at ``WP_0``, level, heading towards ``WP_1``."""
+    x = np.zeros(12)
+    x[0:3] = mission.waypoints[0]
+    x[5] = mission.initial_heading()
+    return x
+
+
+def default_max_time(mission: Mission) -> float:
+    """Default time limit (s): the path at 0.05 m/s plus 600 s."""
+    return 20.0 * mission.path_length / 1.0 + 600.0
+
+
+def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingController,
+             current: CurrentField, current_estimate: CurrentField | None = None,
+             settings: SimulationSettings | None = None) -> SimulationResult:
+    """Run a mission in closed loop.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The plant's parameters (may differ from the controller's model).
+    mission : Mission
+    controller : PathFollowingController
+        Reset at the start of the run.
+    current : CurrentField
+        The true current the plant is subject to.
+    current_estimate : CurrentField or None
+        What the controller is told; ``None`` means the true current (the paper's setting).
+    settings : SimulationSettings or None
+
+    Returns
+    -------
+    SimulationResult
+    """
+    settings = settings or SimulationSettings()
+    estimate = current if current_estimate is None else current_estimate
+    dt = settings.dt
+    max_time = settings.max_time_s if settings.max_time_s is not None \
+        else default_max_time(mission)
+    max_steps = int(math.ceil(max_time / dt))
+    log = np.zeros(max_steps, dtype=LOG_DTYPE)
+    controller.reset()
+
+    wps = mission.waypoints
+    radius = mission.acceptance_radius_m
+    target = 1
+    x = initial_state(mission)
+    t = 0.0
+    termination = "timeout"
+    n = 0
+    travel_time = math.nan
+    while n < max_steps:
+        while target < len(wps) and np.linalg.norm(x[0:3] - wps[target]) < radius:
+            target += 1
+        if target >= len(wps):
+            termination = "completed"
+            travel_time = t
+            break
+        segment = Segment(wps[target - 1], wps[target])
+        out = controller.step(x, estimate.velocity(x[0:3], t), segment)
+        thrusts = saturate(vehicle, out.thrusts)
+        row = log[n]
+        for i, name in enumerate(LOG_COLUMNS[1:13]):
+            row[name] = x[i]
+        row["t"] = t
+        row["T1"], row["T2"], row["T3"], row["T4"] = thrusts
+        sp = out.setpoints
+        row["u_r_s"], row["w_r_s"], row["theta_s"], row["psi_s"] = sp.u_r, sp.w_r, sp.theta, \
+            sp.psi
+        row["target"] = target
+        row["feasible"] = sp.feasible
+        x = plant_step(vehicle, x, thrusts, current, t, dt, settings.substeps)
+        n += 1
+        t = n * dt
+        if not np.all(np.isfinite(x)) or np.max(np.abs(x[6:9])) > 50.0:
+            termination = "diverged"
+            break
+    return SimulationResult(
+        log=log[:n].copy(), mission=mission, vehicle=vehicle, method=controller.name,
+        completed=termination == "completed", waypoints_reached=target - 1,
+        travel_time_s=travel_time, termination=termination,
+        solver_fallbacks=controller.solver_fallbacks,
+        infeasible_setpoints=controller.infeasible_setpoints, dt=dt)

@@ -1,0 +1,390 @@
+"""6-DOF AUV model under a constant irrotational current (eqs. 1-3).
+
+Conventions follow Fossen, *Handbook of Marine Craft Hydrodynamics and Motion Control* (2021):
+NED earth frame {e}, body frame {b} with x forward, y starboard, z down;
+``eta = [x, y, z, phi, theta, psi]`` (m, rad) and relative velocities
+``nu_r = [u_r, v_r, w_r, p, q, r]`` (m/s, rad/s) in {b}. Added-mass derivatives are negative
+(``m - X_udot``); damping coefficients are positive magnitudes (force ``-X_u * u_r``).
+
+Thrust sign convention (eq. 2): positive horizontal thrust pushes along +x_b, positive vertical
+thrust along +z_b (down). The pitch moment is ``tau_5 = l_1 (T3 - T4)`` as printed in the paper.
+With positive thrust pointing down, ``r x F`` gives that moment when T3 acts at ``x = -l_1`` and
+T4 at ``x = +l_1``; the paper calls T3 "fore". The relabelling changes no energy figure
+(``tests/test_vehicle.py`` checks the allocation against ``r x F`` with this geometry).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from functools import cached_property
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .errors import InputError, as_finite_float, check_keys
+
+#: Parameters that must be strictly positive.
+POSITIVE_PARAMETERS = frozenset(
+    {"m", "W", "B", "I_x", "I_y", "I_z", "X_u", "Y_v", "Z_w", "K_p", "M_q", "N_r",
+     "l_1", "l_2", "T_max", "alpha"})
+#: Added-mass derivatives: must be <= 0 (they enter as m - X_udot).
+ADDED_MASS_PARAMETERS = frozenset({"X_udot", "Y_vdot", "Z_wdot", "K_pdot", "M_qdot", "N_rdot"})
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Parameters of a four-thruster AUV with DROP-Sphere's thruster layout.
+
+    All values in SI units; names as in Fossen. See ``data/drop_sphere.yaml`` for the
+    default values and their provenance.
+    """
+
+    m: float  #: mass (kg)
+    W: float  #: weight (N)
+    B: float  #: buoyancy (N)
+    I_x: float  #: moment of inertia about x_b (kg m^2)
+    I_y: float  #: moment of inertia about y_b (kg m^2)
+    I_z: float  #: moment of inertia about z_b (kg m^2)
+    x_g: float  #: centre of gravity, x_b (m)
+    y_g: float  #: centre of gravity, y_b (m)
+    z_g: float  #: centre of gravity, z_b (m)
+    x_b: float  #: centre of buoyancy, x_b (m)
+    y_b: float  #: centre of buoyancy, y_b (m)
+    z_b: float  #: centre of buoyancy, z_b (m)
+    X_udot: float  #: surge added mass (kg), <= 0
+    Y_vdot: float  #: sway added mass (kg), <= 0
+    Z_wdot: float  #: heave added mass (kg), <= 0
+    K_pdot: float  #: roll added inertia (kg m^2), <= 0
+    M_qdot: float  #: pitch added inertia (kg m^2), <= 0
+    N_rdot: float  #: yaw added inertia (kg m^2), <= 0
+    X_u: float  #: linear surge damping (N s/m), > 0
+    Y_v: float  #: linear sway damping (N s/m), > 0
+    Z_w: float  #: linear heave damping (N s/m), > 0
+    K_p: float  #: linear roll damping (N m s/rad), > 0
+    M_q: float  #: linear pitch damping (N m s/rad), > 0
+    N_r: float  #: linear yaw damping (N m s/rad), > 0
+    l_1: float  #: vertical thrusters' distance from midship (m)
+    l_2: float  #: horizontal thrusters' distance from the centre line (m)
+    T_max: float  #: thrust limit of each thruster, both directions (N)
+    alpha: float  #: power conversion ratio of eq. 3, h_p = alpha T^2 (W/N^2)
+    name: str = field(default="vehicle", compare=False)
+
+    # ------------------------------------------------------------------ derived matrices
+    @cached_property
+    def mass_matrix(self) -> np.ndarray:
+        """Total mass matrix ``M = M_RB + M_A`` (6x6), see :func:`mass_matrix`."""
+        return mass_matrix(self)
+
+    @cached_property
+    def mass_matrix_inv(self) -> np.ndarray:
+        """Inverse of :attr:`mass_matrix`."""
+        return np.linalg.inv(self.mass_matrix)
+
+    @cached_property
+    def damping_matrix(self) -> np.ndarray:
+        """Linear damping matrix ``D`` (6x6), see :func:`damping_matrix`."""
+        return damping_matrix(self)
+
+    @cached_property
+    def allocation_matrix(self) -> np.ndarray:
+        """Thruster allocation ``tau = B T`` of eq. 2 (6x4)."""
+        return thrust_allocation_matrix(self)
+
+    @property
+    def restoring_moment_arm(self) -> float:
+        """``z_g W - z_b B`` (N m): pitch restoring moment per unit ``sin(theta)``."""
+        return self.z_g * self.W - self.z_b * self.B
+
+    def with_values(self, **values: float) -> Vehicle:
+        """A copy with some parameters changed (validated)."""
+        data = self.as_dict()
+        data.update(values)
+        return vehicle_from_mapping(data, source="Vehicle.with_values", defaults=None)
+
+    def as_dict(self) -> dict[str, float]:
+        """Parameters as a plain ``{symbol: value}`` dict (no name)."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "name"}
+
+
+PARAMETER_NAMES: tuple[str, ...] = tuple(f.name for f in fields(Vehicle) if f.name != "name")
+
+
+# ---------------------------------------------------------------------- loading / validation
+def _validate(values: dict[str, float], source: str) -> None:
+    for key in POSITIVE_PARAMETERS:
+        if values[key] <= 0.0:
+            raise InputError(source, key, f"must be > 0, got {values[key]!r}")
+    for key in ADDED_MASS_PARAMETERS:
+        if values[key] > 0.0:
+            raise InputError(source, key, f"added mass must be <= 0 (enters as m - {key}), "
+                                          f"got {values[key]!r}")
+    inertias = (values["I_x"] - values["K_pdot"], values["I_y"] - values["M_qdot"],
+                values["I_z"] - values["N_rdot"])
+    if min(inertias) <= 0.0:
+        raise InputError(source, "I_x", "total inertias must be positive")
+
+
+def vehicle_from_mapping(mapping: Mapping, source: str = "vehicle",
+                         defaults: Vehicle | None = None) -> Vehicle:
+    """Build a validated :class:`Vehicle` from ``{symbol: value}``.
+
+    Parameters
+    ----------
+    mapping : Mapping
+        Parameter values; a value may also be ``{value: x, unit: ..., source: ...}`` as in the
+        package's data file. An optional ``name`` key names the vehicle.
+    source : str
+        Name of the input (file path) for error messages.
+    defaults : Vehicle or None
+        Values for keys left out. ``None`` means every parameter is required.
+
+    Raises
+    ------
+    InputError
+        Unknown key, missing key, non-numeric, non-finite or out-of-range value.
+    """
+    if not isinstance(mapping, Mapping):
+        raise InputError(source, "", "expected a mapping of vehicle parameters")
+    check_keys(mapping, set(PARAMETER_NAMES) | {"name"}, source)
+    values: dict[str, float] = {} if defaults is None else defaults.as_dict()
+    for key in PARAMETER_NAMES:
+        if key not in mapping:
+            if key not in values:
+                raise InputError(source, key, "missing")
+            continue
+        raw = mapping[key]
+        if isinstance(raw, Mapping):
+            check_keys(raw, {"value", "unit", "source"}, source, prefix=f"{key}.")
+            if "value" not in raw:
+                raise InputError(source, f"{key}.value", "missing")
+            raw = raw["value"]
+        values[key] = as_finite_float(raw, source, key)
+    _validate(values, source)
+    name = mapping.get("name", defaults.name if defaults is not None else "vehicle")
+    if not isinstance(name, str):
+        raise InputError(source, "name", f"expected a string, got {name!r}")
+    return Vehicle(**values, name=name)
+
+
+def _read_yaml(path: Path | str, text: str | None = None):
+    source = str(path)
+    try:
+        if text is None:
+            text = Path(path).read_text(encoding="utf-8")
+        return yaml.safe_load(text)
+    except FileNotFoundError:
+        raise InputError(source, "", "file not found") from None
+    except IsADirectoryError:
+        raise InputError(source, "", "is a directory, expected a file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(source, "", f"cannot read: {exc}") from None
+    except yaml.YAMLError as exc:
+        line = getattr(getattr(exc, "problem_mark", None), "line", None)
+        where = f" (line {line + 1})" if line is not None else ""
+        raise InputError(source, "", f"not valid YAML{where}") from None
+
+
+def default_vehicle() -> Vehicle:
+    """The DROP-Sphere parameters shipped with auvpf (``data/drop_sphere.yaml``)."""
+    text = resources.files("auvpf").joinpath("data/drop_sphere.yaml").read_text("utf-8")
+    data = _read_yaml("auvpf/data/drop_sphere.yaml", text)
+    return vehicle_from_mapping({**data["parameters"], "name": data["name"]},
+                                source="auvpf/data/drop_sphere.yaml")
+
+
+def load_vehicle(path: Path | str) -> Vehicle:
+    """Load a vehicle YAML file; keys left out keep the DROP-Sphere defaults.
+
+    The file is a mapping ``{symbol: value}`` (or the package's ``parameters:`` layout).
+    """
+    data = _read_yaml(path)
+    if isinstance(data, Mapping) and "parameters" in data:
+        check_keys(data, {"name", "parameters"}, str(path))
+        params = data["parameters"]
+        if not isinstance(params, Mapping):
+            raise InputError(str(path), "parameters", "expected a mapping")
+        data = {**params, **({"name": data["name"]} if "name" in data else {})}
+    if data is None:
+        data = {}
+    return vehicle_from_mapping(data, source=str(path), defaults=default_vehicle())
+
+
+def vehicle_parameter_table() -> list[dict[str, str]]:
+    """Rows ``{symbol, value, unit, source}`` of the default vehicle's data file."""
+    text = resources.files("auvpf").joinpath("data/drop_sphere.yaml").read_text("utf-8")
+    data = yaml.safe_load(text)
+    return [{"symbol": k, "value": str(v["value"]), "unit": v["unit"], "source": v["source"]}
+            for k, v in data["parameters"].items()]
+
+
+# ---------------------------------------------------------------------- kinematics (Fossen)
+def Smtrx(a: np.ndarray) -> np.ndarray:  # noqa: N802 (Fossen's name)
+    """Skew-symmetric matrix ``S(a)`` with ``S(a) b = a x b`` (Fossen eq. 2.10)."""
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def Rzyx(phi: float, theta: float, psi: float) -> np.ndarray:  # noqa: N802
+    """Rotation matrix from {b} to {n}, zyx convention (Fossen eq. 2.18)."""
+    cphi, sphi = math.cos(phi), math.sin(phi)
+    cth, sth = math.cos(theta), math.sin(theta)
+    cpsi, spsi = math.cos(psi), math.sin(psi)
+    return np.array([
+        [cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth],
+        [spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi],
+        [-sth, cth * sphi, cth * cphi]])
+
+
+def Tzyx(phi: float, theta: float) -> np.ndarray:  # noqa: N802
+    """Euler-angle rate transformation, ``Theta_dot = T(Theta) omega`` (Fossen eq. 2.28)."""
+    cphi, sphi = math.cos(phi), math.sin(phi)
+    cth, tth = math.cos(theta), math.tan(theta)
+    if abs(cth) < 1e-9:
+        raise FloatingPointError("Tzyx is singular at theta = +-90 deg")
+    return np.array([[1.0, sphi * tth, cphi * tth],
+                     [0.0, cphi, -sphi],
+                     [0.0, sphi / cth, cphi / cth]])
+
+
+def eulerang(eta: np.ndarray) -> np.ndarray:
+    """6-DOF transformation ``J(eta) = diag(R, T)`` of eq. 1a (Fossen eq. 2.40)."""
+    J = np.zeros((6, 6))
+    J[0:3, 0:3] = Rzyx(eta[3], eta[4], eta[5])
+    J[3:6, 3:6] = Tzyx(eta[3], eta[4])
+    return J
+
+
+def ssa(angle):
+    """Smallest signed angle: ``angle`` wrapped to [-pi, pi) (rad)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+# ---------------------------------------------------------------------- kinetics (Fossen)
+def rigid_body_mass_matrix(v: Vehicle) -> np.ndarray:
+    """Rigid-body mass matrix ``M_RB`` about the body origin (Fossen eq. 3.44)."""
+    r_g = np.array([v.x_g, v.y_g, v.z_g])
+    M = np.zeros((6, 6))
+    M[0:3, 0:3] = v.m * np.eye(3)
+    M[0:3, 3:6] = -v.m * Smtrx(r_g)
+    M[3:6, 0:3] = v.m * Smtrx(r_g)
+    M[3:6, 3:6] = np.diag([v.I_x, v.I_y, v.I_z])
+    return M
+
+
+def added_mass_matrix(v: Vehicle) -> np.ndarray:
+    """Diagonal added-mass matrix ``M_A = -diag(X_udot, ..., N_rdot)``."""
+    return -np.diag([v.X_udot, v.Y_vdot, v.Z_wdot, v.K_pdot, v.M_qdot, v.N_rdot])
+
+
+def mass_matrix(v: Vehicle) -> np.ndarray:
+    """Total mass matrix ``m_t = M_RB + M_A`` of eq. 1b (6x6, SI units)."""
+    return rigid_body_mass_matrix(v) + added_mass_matrix(v)
+
+
+def m2c(M: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """Coriolis-centripetal matrix ``C(nu)`` from a mass matrix (Fossen eq. 3.46).
+
+    Applied to ``M = M_RB + M_A`` it gives ``C_RB(nu_r) + C_A(nu_r)``, the term
+    ``f_c(nu_r) = C(nu_r) nu_r`` of eq. 1b.
+    """
+    M = 0.5 * (M + M.T)
+    nu1, nu2 = nu[0:3], nu[3:6]
+    dt_dnu1 = M[0:3, 0:3] @ nu1 + M[0:3, 3:6] @ nu2
+    dt_dnu2 = M[3:6, 0:3] @ nu1 + M[3:6, 3:6] @ nu2
+    C = np.zeros((6, 6))
+    C[0:3, 3:6] = -Smtrx(dt_dnu1)
+    C[3:6, 0:3] = -Smtrx(dt_dnu1)
+    C[3:6, 3:6] = -Smtrx(dt_dnu2)
+    return C
+
+
+def damping_matrix(v: Vehicle) -> np.ndarray:
+    """Linear diagonal damping ``f_h = diag(X_u, Y_v, Z_w, K_p, M_q, N_r)`` of eq. 1b."""
+    return np.diag([v.X_u, v.Y_v, v.Z_w, v.K_p, v.M_q, v.N_r])
+
+
+def gvect(v: Vehicle, eta: np.ndarray) -> np.ndarray:
+    """Restoring forces and moments ``g(eta)`` (``f_g`` of eq. 1b; Fossen eq. 4.6).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``[X, Y, Z, K, M, N]`` in N and N m, on the left-hand side of eq. 1b.
+    """
+    phi, theta = eta[3], eta[4]
+    sth, cth = math.sin(theta), math.cos(theta)
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    W, B = v.W, v.B
+    return np.array([
+        (W - B) * sth,
+        -(W - B) * cth * sphi,
+        -(W - B) * cth * cphi,
+        -(v.y_g * W - v.y_b * B) * cth * cphi + (v.z_g * W - v.z_b * B) * cth * sphi,
+        (v.z_g * W - v.z_b * B) * sth + (v.x_g * W - v.x_b * B) * cth * cphi,
+        -(v.x_g * W - v.x_b * B) * cth * sphi - (v.y_g * W - v.y_b * B) * sth])
+
+
+def thrust_allocation_matrix(v: Vehicle) -> np.ndarray:
+    """Thruster allocation of eq. 2: ``tau = B T`` with ``T = [T1, T2, T3, T4]`` (N).
+
+    ``tau = [T1 + T2, 0, T3 + T4, 0, l_1 (T3 - T4), l_2 (T1 - T2)]``.
+    """
+    return np.array([
+        [1.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 1.0],
+        [0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, v.l_1, -v.l_1],
+        [v.l_2, -v.l_2, 0.0, 0.0]])
+
+
+def thruster_power(v: Vehicle, thrusts) -> np.ndarray:
+    """Eq. 3: power of each thruster ``h_p(T) = alpha T^2`` (W)."""
+    thrusts = np.asarray(thrusts, dtype=float)
+    return v.alpha * thrusts * thrusts
+
+
+def saturate(v: Vehicle, thrusts) -> np.ndarray:
+    """Thrusts clipped to ``[-T_max, T_max]`` (N): what the thrusters actually deliver."""
+    return np.clip(np.asarray(thrusts, dtype=float), -v.T_max, v.T_max)
+
+
+def relative_acceleration(v: Vehicle, eta: np.ndarray, nu_r: np.ndarray,
+                          tau: np.ndarray) -> np.ndarray:
+    """Eq. 1b solved for ``nu_r_dot = m_t^-1 (tau - C(nu_r) nu_r - D nu_r - g(eta))``."""
+    rhs = tau - m2c(v.mass_matrix, nu_r) @ nu_r - v.damping_matrix @ nu_r - gvect(v, eta)
+    return v.mass_matrix_inv @ rhs
+
+
+def state_derivative(v: Vehicle, x: np.ndarray, thrusts: np.ndarray,
+                     current_ned: np.ndarray) -> np.ndarray:
+    """Eq. 1 for the state ``x = [eta, nu_r]`` (12,).
+
+    Parameters
+    ----------
+    v : Vehicle
+    x : numpy.ndarray
+        ``[x, y, z, phi, theta, psi, u_r, v_r, w_r, p, q, r]`` (m, rad, m/s, rad/s).
+    thrusts : numpy.ndarray
+        Delivered thrusts ``[T1, T2, T3, T4]`` (N), already saturated.
+    current_ned : numpy.ndarray
+        Earth-frame current ``[V_c^x, V_c^y, V_c^z]`` (m/s) at the vehicle.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``[eta_dot, nu_r_dot]``: eq. 1a ``eta_dot = J(eta) nu_r + V_c`` and eq. 1b.
+    """
+    eta, nu_r = x[0:6], x[6:12]
+    eta_dot = eulerang(eta) @ nu_r
+    eta_dot[0:3] += current_ned
+    nu_dot = relative_acceleration(v, eta, nu_r, v.allocation_matrix @ thrusts)
+    return np.concatenate((eta_dot, nu_dot))
+
+
+def free_ascent_speed(v: Vehicle) -> float:
+    """Steady heave ``w = -(B - W) / Z_w`` (m/s) with all thrusters off in still water."""
+    return -(v.B - v.W) / v.Z_w
