@@ -18,7 +18,10 @@ angles in rad, velocities relative to the water in {b}); ``current_estimate`` th
 current ``[V_c^x, V_c^y, V_c^z]`` (m/s) at the vehicle.
 
 Sideslip in eq. 4 (``sideslip`` setting): ``"crab"`` (default) uses the steady-state crab angle
-from the current estimate and the relative-speed setpoint (:func:`auvpf.guidance.crab_angle`);
+on the path (course ``gamma_p^h``) from the current estimate and the relative-speed setpoint
+(:func:`auvpf.guidance.crab_angle`); the LOS term ``atan(y_e / Delta_h)`` then steers onto the
+path as in still water. (Crabbing for the LOS course instead saturated at 90 deg after each turn,
+when the course points 45 deg off the path into a cross-current.)
 ``"measured"`` uses the paper's ``beta`` from the measured velocity over ground. The measured
 law closes a loop through the heading, which made a vehicle that is slow relative to the
 current spin on the spot; the README compares the two in the zero-current cases.
@@ -32,6 +35,7 @@ from typing import Literal
 
 import numpy as np
 
+from .errors import InputError
 from .guidance import (
     attack_angle,
     crab_angle,
@@ -44,7 +48,7 @@ from .guidance import (
     vertical_path_angle,
 )
 from .mpc import HorizontalMPC, MPCSettings, VerticalMPC
-from .setpoints import SteadySetpoints, optimal_setpoints, optimal_surge_setpoint
+from .setpoints import PITCH_LIMIT, SteadySetpoints, optimal_setpoints, optimal_surge_setpoint
 from .vehicle import Rzyx, Vehicle, saturate
 
 
@@ -87,11 +91,27 @@ class ControllerSettings:
         Tracking MPC settings (N = 10, dt = 0.1 s, lambda_h = lambda_v = 50).
     sideslip : {"crab", "measured"}
         Sideslip term of eq. 4 (see module docstring).
+    pitch_limit : float
+        Pitch range of the proposed method's setpoint search (rad), see
+        :func:`auvpf.setpoints.optimal_setpoints`.
+    crab_time_constant_s : float
+        First-order filter on the crab angle (s), ``0`` for none: the heading step at a course
+        transition is then the path's change of direction, and the crab for the new leg builds
+        up at a yaw rate the vehicle can afford (the steady crab of a slow vehicle in a
+        cross-current reaches 60 deg, which unfiltered made 150-deg full-thrust turns). With no
+        current the crab is zero and the filter changes nothing.
+    attack_angle_limit : float
+        ``|alpha|`` of eq. 12 is clipped to this (rad); and ``alpha = 0`` when the vehicle does
+        not move forward over ground (``u_r + u_c <= 0.01`` m/s), where ``atan2`` flips by
+        ``pi`` (the benchmark's pitch setpoint swung between +-160 deg there).
     """
 
     lookahead_m: float = 2.0
     mpc: MPCSettings = field(default_factory=MPCSettings)
     sideslip: Literal["crab", "measured"] = "crab"
+    pitch_limit: float = PITCH_LIMIT
+    attack_angle_limit: float = math.radians(30.0)
+    crab_time_constant_s: float = 10.0
 
 
 def _current_geometry(position: np.ndarray, target: np.ndarray, current_ned: np.ndarray):
@@ -122,8 +142,10 @@ class PathFollowingController:
         self.reset()
 
     def reset(self) -> None:
-        """Forget the previous thrusts and counters (call before a new run)."""
+        """Forget the previous thrusts, setpoints and counters (call before a new run)."""
         self.previous_thrusts = np.zeros(4)
+        self.previous_steady: tuple[tuple[float, ...], SteadySetpoints] | None = None
+        self.crab_filtered: float | None = None
         self.solver_fallbacks = 0
         self.infeasible_setpoints = 0
 
@@ -142,8 +164,12 @@ class PathFollowingController:
         if self.settings.sideslip == "measured":
             beta = sideslip_angle(ground_velocity_body(state, current_ned), state[4])
         else:
-            course = gamma_h - math.atan(y_e / lookahead)
-            beta = crab_angle(current_ned, course, relative_speed)
+            beta = crab_angle(current_ned, gamma_h, relative_speed)
+            tau = self.settings.crab_time_constant_s
+            if self.crab_filtered is not None and tau > 0.0:
+                gain = min(1.0, self.settings.mpc.dt / tau)
+                beta = self.crab_filtered + gain * (beta - self.crab_filtered)
+            self.crab_filtered = beta
         return los_yaw_setpoint(gamma_h, y_e, lookahead, beta)
 
     def setpoints(self, state: np.ndarray, current_ned: np.ndarray,
@@ -190,9 +216,21 @@ class EnergyOptimalController(PathFollowingController):
     name = "proposed"
 
     def steady_setpoints(self, state, current_ned, segment):
-        """Eq. (9) from the vehicle's position, the target waypoint and the current estimate."""
+        """Eq. (9) from the vehicle's position, the target waypoint and the current estimate.
+
+        Within a segment the search starts from the previous step's optimum (continuity);
+        the first step of each segment searches the whole domain.
+        """
         d_xy, d_z, u_c, psi_cd = _current_geometry(state[0:3], segment.end, current_ned)
-        return optimal_setpoints(self.vehicle, d_xy, d_z, u_c, psi_cd)
+        key = tuple(segment.end)
+        guess = None
+        if self.previous_steady is not None and self.previous_steady[0] == key \
+                and self.previous_steady[1].feasible:
+            guess = (self.previous_steady[1].v_uw, self.previous_steady[1].theta)
+        sp = optimal_setpoints(self.vehicle, d_xy, d_z, u_c, psi_cd,
+                               pitch_limit=self.settings.pitch_limit, initial_guess=guess)
+        self.previous_steady = (key, sp)
+        return sp
 
 
 class LOSController(PathFollowingController):
@@ -204,7 +242,9 @@ class LOSController(PathFollowingController):
         """``w_r,s = 0``, ``theta_s`` by eq. (12), ``u_r,s`` by eq. (13)."""
         gamma_v = vertical_path_angle(segment.start, segment.end)
         z_e = vertical_cross_track_error(state, segment.start, gamma_v)
-        alpha = attack_angle(ground_velocity_body(state, current_ned))
+        ground = ground_velocity_body(state, current_ned)
+        limit = self.settings.attack_angle_limit
+        alpha = 0.0 if ground[0] <= 0.01 else min(max(attack_angle(ground), -limit), limit)
         theta_s = los_pitch_setpoint(gamma_v, z_e, self.settings.lookahead_m, alpha)
         d_xy, _d_z, u_c, psi_cd = _current_geometry(state[0:3], segment.end, current_ned)
         return optimal_surge_setpoint(self.vehicle, 0.0, theta_s, d_xy, u_c, psi_cd)
@@ -219,6 +259,6 @@ def make_controller(method: str, vehicle: Vehicle,
     try:
         cls = CONTROLLERS[method]
     except KeyError:
-        raise ValueError(f"unknown method {method!r}; expected one of "
+        raise InputError("method", "", f"unknown method {method!r}; expected one of "
                          f"{', '.join(CONTROLLERS)}") from None
     return cls(vehicle, settings)

@@ -1,7 +1,8 @@
 """Ocean current fields: the plant and the controller ask for the earth-frame current.
 
 A current field is any object with ``velocity(position, t) -> ndarray(3)`` giving the current
-``[V_c^x, V_c^y, V_c^z]`` (m/s, NED) at ``position`` (m, NED) and time ``t`` (s). The paper uses
+``[V_c^x, V_c^y, V_c^z]`` (m/s, NED) at ``position`` (m, NED) and time ``t`` (s). A field may
+declare ``is_constant = True`` when it is the same everywhere and always. The paper uses
 a constant, irrotational current with no vertical component (its assumptions i-ii); this module
 ships that field. The plant's eq. 1 in relative velocities is exact for it.
 """
@@ -10,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -38,6 +39,8 @@ class ConstantCurrent:
 
     vx: float = 0.0
     vy: float = 0.0
+    #: The same everywhere and always: lets the plant use its compiled integrator.
+    is_constant: ClassVar[bool] = True
 
     def __post_init__(self):
         for name in ("vx", "vy"):

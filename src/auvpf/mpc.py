@@ -32,6 +32,7 @@ from typing import ClassVar
 
 import daqp
 import numpy as np
+from numba import njit
 
 from .vehicle import Vehicle, ssa
 
@@ -71,7 +72,8 @@ class QPStats:
     failures: int = 0
 
 
-def _discretise(A: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+@njit(cache=True)
+def _discretise(A: np.ndarray, dt: float):
     """``Phi = exp(A dt)`` and ``Psi = int_0^dt exp(A s) ds`` by 4th-order Taylor series."""
     n = A.shape[0]
     Ad = A * dt
@@ -84,29 +86,70 @@ def _discretise(A: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def condense(phi: np.ndarray, gamma: np.ndarray, drift: np.ndarray, x0: np.ndarray,
-             outputs: tuple[int, ...], horizon: int) -> tuple[np.ndarray, np.ndarray]:
+             outputs, horizon: int):
     """Prediction matrices of ``x(k+1) = Phi x(k) + Gamma u(k) + drift``.
 
     Returns ``(S, y_free)`` with the stacked outputs ``Y = [y(1); ...; y(N)] = S U + y_free``,
-    ``y(k) = x(k)[outputs]``.
+    ``y(k) = x(k)[outputs]`` (``outputs``: sequence of state indices).
     """
+    return _condense(np.ascontiguousarray(phi, dtype=float),
+                     np.ascontiguousarray(gamma, dtype=float),
+                     np.asarray(drift, dtype=float), np.asarray(x0, dtype=float),
+                     np.asarray(outputs, dtype=np.int64), int(horizon))
+
+
+@njit(cache=True)
+def _condense(phi, gamma, drift, x0, outputs, horizon):
+    """Compiled body of :func:`condense`."""
     nx, nu = gamma.shape
-    ny = len(outputs)
-    idx = list(outputs)
+    ny = outputs.shape[0]
     S = np.zeros((horizon * ny, horizon * nu))
     y_free = np.empty(horizon * ny)
-    blocks = []
-    p = gamma
-    x = x0
+    blocks = np.empty((horizon, ny, nu))
+    p = gamma.copy()
+    x = x0.copy()
     for k in range(horizon):
-        blocks.append(p[idx])  # C Phi^k Gamma
+        for i in range(ny):
+            blocks[k, i, :] = p[outputs[i], :]  # C Phi^k Gamma
+            y_free[k * ny + i] = 0.0
         p = phi @ p
         x = phi @ x + drift
-        y_free[k * ny:(k + 1) * ny] = x[idx]
+        for i in range(ny):
+            y_free[k * ny + i] = x[outputs[i]]
     for k in range(horizon):
         for j in range(k + 1):
             S[k * ny:(k + 1) * ny, j * nu:(j + 1) * nu] = blocks[k - j]
     return S, y_free
+
+
+@njit(cache=True)
+def tracking_qp(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight):
+    """Condensed QP ``min 0.5 U'HU + f'U`` of a tracking cost (eqs. 10-11).
+
+    Cost ``sum_{k=1}^{N} sum_i weights[i] (x(k)[outputs[i]] - refs[i])^2 + rho |U|^2`` for the
+    affine model ``x_dot = f0 + A (x - x0) + B u`` discretised with ``dt``.
+    """
+    phi, psi = _discretise(A, dt)
+    gamma = psi @ B
+    drift = psi @ (f0 - A @ x0)
+    S, y_free = _condense(phi, gamma, drift, x0, outputs, horizon)
+    ny = outputs.shape[0]
+    m = S.shape[1]
+    H = np.zeros((m, m))
+    f = np.zeros(m)
+    for r in range(S.shape[0]):
+        w = weights[r % ny]
+        e = y_free[r] - refs[r % ny]
+        for a in range(m):
+            sa = S[r, a] * w
+            if sa == 0.0:
+                continue
+            f[a] += 2.0 * sa * e
+            for b in range(m):
+                H[a, b] += 2.0 * sa * S[r, b]
+    for a in range(m):
+        H[a, a] += 2.0 * input_weight
+    return H, f
 
 
 def solve_box_qp(H: np.ndarray, f: np.ndarray, lower: np.ndarray,
@@ -130,7 +173,7 @@ def horizontal_model(v: Vehicle, x: np.ndarray, theta: float = 0.0):
     * ``m11 u_dot = T1 + T2 - X_u u_r + m22 v_r r - (W - B) sin(theta)``
     * ``m22 v_dot = -Y_v v_r - m11 u_r r``
     * ``m66 r_dot = l_2 (T1 - T2) - N_r r - (m22 - m11) u_r v_r``
-    * ``psi_dot = r``
+    * ``psi_dot = r / cos(theta)`` (eq. 1a with ``phi = q = 0``)
 
     with ``m11 = m - X_udot``, ``m22 = m - Y_vdot``, ``m66 = I_z - N_rdot``.
 
@@ -141,14 +184,15 @@ def horizontal_model(v: Vehicle, x: np.ndarray, theta: float = 0.0):
     """
     m11, m22, m66 = v.m - v.X_udot, v.m - v.Y_vdot, v.I_z - v.N_rdot
     u, vv, r = x[0], x[1], x[2]
+    sec = 1.0 / math.cos(theta)
     f0 = np.array([(-v.X_u * u + m22 * vv * r - (v.W - v.B) * math.sin(theta)) / m11,
                    (-v.Y_v * vv - m11 * u * r) / m22,
                    (-v.N_r * r - (m22 - m11) * u * vv) / m66,
-                   r])
+                   r * sec])
     A = np.array([[-v.X_u / m11, m22 * r / m11, m22 * vv / m11, 0.0],
                   [-m11 * r / m22, -v.Y_v / m22, -m11 * u / m22, 0.0],
                   [-(m22 - m11) * vv / m66, -(m22 - m11) * u / m66, -v.N_r / m66, 0.0],
-                  [0.0, 0.0, 1.0, 0.0]])
+                  [0.0, 0.0, sec, 0.0]])
     B = np.array([[1.0 / m11, 1.0 / m11], [0.0, 0.0], [v.l_2 / m66, -v.l_2 / m66], [0.0, 0.0]])
     return f0, A, B
 
@@ -205,21 +249,11 @@ class PlaneMPC:
     def solve_linearised(self, f0, A, B, x0, speed_ref, angle_ref):
         """Build and solve the condensed QP; returns the first move ``(2,)`` and the plan."""
         s = self.settings
-        N = s.horizon
-        phi, psi = _discretise(A, s.dt)
-        gamma = psi @ B
-        drift = psi @ (f0 - A @ x0)
-        S, y_free = condense(phi, gamma, drift, x0, (self.speed_index, self.angle_index), N)
-        ref = np.empty(2 * N)
-        ref[0::2] = speed_ref
-        ref[1::2] = angle_ref
-        q = np.empty(2 * N)
-        q[0::2] = self._weight()
-        q[1::2] = 1.0
-        SQ = S.T * q
-        H = 2.0 * (SQ @ S) + 2.0 * s.input_weight * np.eye(2 * N)
-        f = 2.0 * SQ @ (y_free - ref)
-        bound = np.full(2 * N, self.vehicle.T_max)
+        outputs = np.array([self.speed_index, self.angle_index])
+        weights = np.array([self._weight(), 1.0])
+        H, f = tracking_qp(f0, A, B, x0, outputs, weights, np.array([speed_ref, angle_ref]),
+                           s.horizon, s.dt, s.input_weight)
+        bound = np.full(2 * s.horizon, self.vehicle.T_max)
         U, exitflag, iters = solve_box_qp(H, f, -bound, bound)
         self.stats.solves += 1
         self.stats.exitflag, self.stats.iterations = exitflag, iters

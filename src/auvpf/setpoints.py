@@ -27,14 +27,36 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .vehicle import Vehicle
 
-#: Pitch search range of the optimiser (rad); the steady model is not meant for steeper attitudes.
-PITCH_LIMIT = math.radians(60.0)
+#: Default pitch range of the setpoint search (rad), see :func:`optimal_setpoints`.
+PITCH_LIMIT = math.radians(20.0)
 
 
 # ---------------------------------------------------------------------- eqs. 5-8
+# Each equation is one compiled scalar kernel (``_name``); the public function of the same name
+# takes a Vehicle and broadcasts over arrays. The kernels run inside the setpoint search, about
+# a thousand times per control step.
+def steady_params(v: Vehicle) -> np.ndarray:
+    """``[X_u, Z_w, W - B, m11 - m33, z_g W - z_b B, x_g W - x_b B, l_1, alpha, T_max]``."""
+    return np.array([v.X_u, v.Z_w, v.W - v.B, v.Z_wdot - v.X_udot,  # m11 - m33
+
+                     v.restoring_moment_arm, v.x_g * v.W - v.x_b * v.B, v.l_1, v.alpha,
+                     v.T_max])
+
+
+@njit(cache=True)
+def _steady_state_thrusts(sp, u_r, w_r, theta):
+    sth, cth = math.sin(theta), math.cos(theta)
+    surge = sp[0] * u_r + sp[2] * sth
+    heave = sp[1] * w_r - sp[2] * cth
+    pitch = sp[4] * sth + sp[5] * cth + sp[3] * u_r * w_r
+    t12 = 0.5 * surge
+    return t12, t12, 0.5 * heave + pitch / (2.0 * sp[6]), 0.5 * heave - pitch / (2.0 * sp[6])
+
+
 def steady_state_thrusts(v: Vehicle, u_r, w_r, theta):
     """Eqs. (5)-(6), steady-state thrusts ``T_a^1 .. T_a^4`` (N), consistent with the plant.
 
@@ -44,20 +66,28 @@ def steady_state_thrusts(v: Vehicle, u_r, w_r, theta):
 
     Arguments broadcast (scalars or arrays, m/s and rad).
     """
-    sth, cth = np.sin(theta), np.cos(theta)
-    surge = v.X_u * u_r + (v.W - v.B) * sth
-    heave = v.Z_w * w_r - (v.W - v.B) * cth
-    m11, m33 = v.m - v.X_udot, v.m - v.Z_wdot
-    pitch = (v.restoring_moment_arm * sth + (v.x_g * v.W - v.x_b * v.B) * cth
-             + (m11 - m33) * u_r * w_r)
-    t12 = 0.5 * surge
-    return t12, t12, 0.5 * heave + pitch / (2.0 * v.l_1), 0.5 * heave - pitch / (2.0 * v.l_1)
+    return _broadcast(_steady_state_thrusts, steady_params(v), u_r, w_r, theta)
+
+
+@njit(cache=True)
+def _steady_state_power(sp, u_r, w_r, theta):
+    t1, t2, t3, t4 = _steady_state_thrusts(sp, u_r, w_r, theta)
+    return sp[7] * (t1 * t1 + t2 * t2 + t3 * t3 + t4 * t4)
 
 
 def steady_state_power(v: Vehicle, u_r, w_r, theta):
     """Eq. (7), ``P^t = sum_i h_p(T_a^i)`` (W) at the steady-state thrusts of eq. (6)."""
-    t1, t2, t3, t4 = steady_state_thrusts(v, u_r, w_r, theta)
-    return v.alpha * (t1 * t1 + t2 * t2 + t3 * t3 + t4 * t4)
+    return _broadcast(_steady_state_power, steady_params(v), u_r, w_r, theta)
+
+
+@njit(cache=True)
+def _speed_towards_waypoint(v_uw, current_speed, psi_cd):
+    v_a = current_speed * math.cos(psi_cd)
+    v_p = current_speed * math.sin(psi_cd)
+    radicand = v_uw * v_uw - v_p * v_p
+    if radicand < 0.0:
+        return math.nan
+    return math.sqrt(radicand) + v_a
 
 
 def speed_towards_waypoint(v_uw, current_speed: float, psi_cd: float):
@@ -67,12 +97,18 @@ def speed_towards_waypoint(v_uw, current_speed: float, psi_cd: float):
     along and across the line to the waypoint. Returns NaN where eq. 8 is undefined
     (``V_uw < |V_c^p|``).
     """
-    v_a = current_speed * math.cos(psi_cd)
-    v_p = current_speed * math.sin(psi_cd)
-    radicand = np.asarray(v_uw, dtype=float) ** 2 - v_p * v_p
-    with np.errstate(invalid="ignore"):
-        out = np.where(radicand >= 0.0, np.sqrt(np.maximum(radicand, 0.0)) + v_a, np.nan)
-    return out if out.ndim else float(out)
+    return _broadcast(_speed_towards_waypoint, None, v_uw, current_speed, psi_cd)
+
+
+@njit(cache=True)
+def _energy_estimate(sp, u_r, w_r, theta, current_speed, psi_cd, d_xy):
+    v_uw = math.cos(theta) * u_r + math.sin(theta) * w_r
+    u_h = _speed_towards_waypoint(v_uw, current_speed, psi_cd)
+    if math.isnan(u_h):
+        return math.nan
+    if u_h <= 0.0:
+        return math.inf
+    return _steady_state_power(sp, u_r, w_r, theta) * d_xy / u_h
 
 
 def energy_estimate(v: Vehicle, u_r, w_r, theta, current_speed: float, psi_cd: float,
@@ -81,13 +117,21 @@ def energy_estimate(v: Vehicle, u_r, w_r, theta, current_speed: float, psi_cd: f
 
     NaN where eq. 8 is undefined, ``inf`` where ``U_h <= 0`` (the waypoint is never reached).
     """
-    v_uw = np.cos(theta) * u_r + np.sin(theta) * w_r
-    u_h = speed_towards_waypoint(v_uw, current_speed, psi_cd)
-    power = steady_state_power(v, u_r, w_r, theta)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        e = np.where(u_h > 0.0, power * d_xy / np.where(u_h > 0.0, u_h, 1.0), np.inf)
-    e = np.where(np.isnan(u_h), np.nan, e)
-    return e if np.ndim(e) else float(e)
+    return _broadcast(_energy_estimate, steady_params(v), u_r, w_r, theta, current_speed,
+                      psi_cd, d_xy)
+
+
+def _broadcast(kernel, params, *args):
+    """Call a scalar kernel on scalars, or element-wise on broadcast arrays."""
+    head = () if params is None else (params,)
+    if all(np.ndim(a) == 0 for a in args):
+        return kernel(*head, *(float(a) for a in args))
+    arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in args))
+    out = [kernel(*head, *vals) for vals in zip(*(a.ravel() for a in arrays), strict=True)]
+    shape = arrays[0].shape
+    if isinstance(out[0], tuple):
+        return tuple(np.array(col).reshape(shape) for col in zip(*out, strict=True))
+    return np.array(out).reshape(shape)
 
 
 # ---------------------------------------------------------------------- eq. 9
@@ -133,61 +177,85 @@ def _speed_domain(v: Vehicle, current_speed: float, psi_cd: float) -> tuple[floa
     return v_lo, v_hi
 
 
-def _eq9_objective(v: Vehicle, v_uw, theta, slope, current_speed, psi_cd):
-    """``P^t / U_h`` (J/m) and feasibility on arrays of ``(V_uw, theta)`` under 9b."""
-    u_h = speed_towards_waypoint(v_uw, current_speed, psi_cd)
+@njit(cache=True)
+def _eq9_objective(sp, v_uw, theta, slope, current_speed, psi_cd):
+    """``(P^t / U_h, u_r, w_r, U_h)`` at ``(V_uw, theta)`` under 9b; cost ``inf`` if infeasible.
+
+    Feasible: eq. 8 defined, ``U_h > 0`` (9c), every steady thrust within ``+-T_max``.
+    """
+    u_h = _speed_towards_waypoint(v_uw, current_speed, psi_cd)
+    if not (u_h > 1e-6):  # also catches NaN
+        return math.inf, 0.0, 0.0, u_h
     z_dot = slope * u_h
-    sth, cth = np.sin(theta), np.cos(theta)
+    sth, cth = math.sin(theta), math.cos(theta)
     u_r = cth * v_uw - sth * z_dot
     w_r = sth * v_uw + cth * z_dot
-    thrusts = steady_state_thrusts(v, u_r, w_r, theta)
-    within = np.ones(np.shape(u_r), dtype=bool)
-    power = 0.0
-    for t in thrusts:
-        within &= np.abs(t) <= v.T_max
-        power = power + v.alpha * t * t
-    ok = within & (u_h > 1e-6) & np.isfinite(u_h)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cost = np.where(ok, power / np.where(ok, u_h, 1.0), np.inf)
-    return cost, u_r, w_r, u_h
+    t1, t2, t3, t4 = _steady_state_thrusts(sp, u_r, w_r, theta)
+    t_max = sp[8]
+    if abs(t1) > t_max or abs(t3) > t_max or abs(t4) > t_max:
+        return math.inf, u_r, w_r, u_h
+    power = sp[7] * (t1 * t1 + t2 * t2 + t3 * t3 + t4 * t4)
+    return power / u_h, u_r, w_r, u_h
 
 
-def _pattern_search(objective, v_lo, v_hi, grid_v=24, grid_theta=25, iterations=20):
-    """Minimise ``objective(V, theta)`` over ``(v_lo, v_hi] x [-PITCH_LIMIT, PITCH_LIMIT]``.
+@njit(cache=True)
+def _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi, theta_limit,
+                    start_v=math.nan, start_theta=math.nan,
+                    grid_v=24, grid_theta=25, iterations=30):
+    """Minimise :func:`_eq9_objective` over ``(v_lo, v_hi] x [-theta_limit, theta_limit]``.
 
-    Coarse grid (denser at low speed, where the optimum of a slow AUV lies), then a 5x5
-    local grid that shrinks by half each iteration around the best feasible point.
-    Returns ``(V, theta, cost)``; cost is ``inf`` if no feasible point was found.
+    Without a start point: a coarse grid (denser at low speed, where the optimum of a slow
+    AUV lies), then a local search. With a feasible start point (the previous control step's
+    optimum): the local search only, so the setpoint follows one local optimum continuously
+    instead of jumping between two near-equal ones. The local search evaluates a 5x5 stencil
+    around the best point; its spacing halves when the best point is inside the stencil and
+    stays when it is on the rim. Iterates are clipped to the domain. Returns
+    ``(V, theta, cost)``; ``cost = inf`` if no feasible point was found.
     """
-    s = np.linspace(0.0, 1.0, grid_v + 1)[1:]
-    vs = v_lo + (v_hi - v_lo) * s * s
-    ths = np.linspace(-PITCH_LIMIT, PITCH_LIMIT, grid_theta)
-    V, TH = np.meshgrid(vs, ths, indexing="ij")
-    cost = objective(V, TH)
-    k = int(np.argmin(cost))
-    best_v, best_th, best_c = float(V.flat[k]), float(TH.flat[k]), float(cost.flat[k])
+    best_v, best_th, best_c = v_hi, 0.0, math.inf
+    if math.isfinite(start_v) and math.isfinite(start_theta):
+        best_v = min(max(start_v, v_lo + 1e-9), v_hi)
+        best_th = min(max(start_theta, -theta_limit), theta_limit)
+        best_c = _eq9_objective(sp, best_v, best_th, slope, current_speed, psi_cd)[0]
+        dv, dth = 0.01, 0.02
     if not math.isfinite(best_c):
-        return best_v, best_th, best_c
-    # local spacing: the coarse grid's at the best point
-    i = min(int(np.searchsorted(vs, best_v)), grid_v - 1)
-    dv = max(vs[min(i + 1, grid_v - 1)] - vs[i], vs[i] - vs[max(i - 1, 0)], 1e-4)
-    dth = ths[1] - ths[0]
-    offsets = np.linspace(-1.0, 1.0, 5)
+        best_i = 0
+        for i in range(grid_v):
+            s = (i + 1.0) / grid_v
+            vv = v_lo + (v_hi - v_lo) * s * s
+            for j in range(grid_theta):
+                th = -theta_limit + 2.0 * theta_limit * j / (grid_theta - 1.0)
+                c = _eq9_objective(sp, vv, th, slope, current_speed, psi_cd)[0]
+                if c < best_c:
+                    best_v, best_th, best_c, best_i = vv, th, c, i
+        if not math.isfinite(best_c):
+            return best_v, best_th, best_c
+        s_hi = (min(best_i + 1, grid_v - 1) + 1.0) / grid_v
+        s_lo = (max(best_i - 1, 0) + 1.0) / grid_v
+        dv = max(0.5 * (v_hi - v_lo) * (s_hi * s_hi - s_lo * s_lo), 1e-4)
+        dth = 2.0 * theta_limit / (grid_theta - 1.0)
     for _ in range(iterations):
-        cv = np.clip(best_v + dv * offsets, v_lo + 1e-9, v_hi)
-        ct = np.clip(best_th + dth * offsets, -PITCH_LIMIT, PITCH_LIMIT)
-        V, TH = np.meshgrid(cv, ct, indexing="ij")
-        cost = objective(V, TH)
-        k = int(np.argmin(cost))
-        if cost.flat[k] <= best_c:
-            best_v, best_th, best_c = float(V.flat[k]), float(TH.flat[k]), float(cost.flat[k])
-        dv *= 0.5
-        dth *= 0.5
+        cv, ct = best_v, best_th
+        rim = False
+        for a in range(-2, 3):
+            vv = min(max(cv + 0.5 * a * dv, v_lo + 1e-9), v_hi)
+            for b in range(-2, 3):
+                th = min(max(ct + 0.5 * b * dth, -theta_limit), theta_limit)
+                c = _eq9_objective(sp, vv, th, slope, current_speed, psi_cd)[0]
+                if c < best_c:
+                    best_v, best_th, best_c = vv, th, c
+                    rim = abs(a) == 2 or abs(b) == 2
+        if not rim:
+            dv *= 0.5
+            dth *= 0.5
+        if dv < 1e-7 and dth < 1e-7:
+            break
     return best_v, best_th, best_c
 
 
 def optimal_setpoints(v: Vehicle, d_xy: float, d_z: float, current_speed: float,
-                      psi_cd: float) -> SteadySetpoints:
+                      psi_cd: float, pitch_limit: float = PITCH_LIMIT,
+                      initial_guess: tuple[float, float] | None = None) -> SteadySetpoints:
     """Eq. (9): ``u_r,s, w_r,s, theta_s = argmin E(u_r, w_r, theta, U_c, psi_cd)``.
 
     Subject to 9b (equal arrival times in the horizontal and vertical plane), 9c (``U_h > 0``)
@@ -204,6 +272,17 @@ def optimal_setpoints(v: Vehicle, d_xy: float, d_z: float, current_speed: float,
         Horizontal current magnitude ``U_c`` (m/s).
     psi_cd : float
         ``psi_c - psi_d``: current direction relative to the line to the waypoint (rad).
+    pitch_limit : float
+        Search range ``|theta| <= pitch_limit`` (rad), default 20 deg. The paper gives none.
+        With the plant's model the steady-state energy has a second, spurious family of minima
+        at steep pitch for speeds above ~0.35 m/s: the heave damping is lower than the surge
+        damping (``Z_w < X_u``) and the Munk moment ``(m11 - m33) u_r w_r`` cancels the
+        restoring moment, so a fast vehicle "flies" at 60 deg, and the optimum jumps between
+        +theta and -theta. A camera AUV is not flown like that; the bound keeps the setpoints
+        in the regime the steady-state model was derived for.
+    initial_guess : (float, float) or None
+        ``(V_uw, theta)`` of the previous control step: search locally from there (see
+        :func:`_pattern_search`); ``None`` searches the whole domain.
 
     Returns
     -------
@@ -215,22 +294,21 @@ def optimal_setpoints(v: Vehicle, d_xy: float, d_z: float, current_speed: float,
     """
     d_xy_eff = max(d_xy, 1e-3)
     v_lo, v_hi = _speed_domain(v, current_speed, psi_cd)
+    sp = steady_params(v)
     scale = 1.0
     for _ in range(12):
         slope = scale * d_z / d_xy_eff
-
-        def objective(V, TH, slope=slope):
-            return _eq9_objective(v, V, TH, slope, current_speed, psi_cd)[0]
-
         if v_hi > v_lo:
-            bv, bth, bc = _pattern_search(objective, v_lo, v_hi)
+            guess = initial_guess if (initial_guess is not None and scale == 1.0) \
+                else (math.nan, math.nan)
+            bv, bth, bc = _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi,
+                                          pitch_limit, guess[0], guess[1])
         else:
             bc = math.inf
         if math.isfinite(bc):
-            _, u_r, w_r, u_h = _eq9_objective(v, np.array(bv), np.array(bth), slope,
-                                              current_speed, psi_cd)
-            return SteadySetpoints(float(u_r), float(w_r), bth, bv, float(u_h),
-                                   bc * d_xy, feasible=scale == 1.0, slope_scale=scale)
+            _, u_r, w_r, u_h = _eq9_objective(sp, bv, bth, slope, current_speed, psi_cd)
+            return SteadySetpoints(u_r, w_r, bth, bv, u_h, bc * d_xy,
+                                   feasible=scale == 1.0, slope_scale=scale)
         scale *= 0.5
     return best_effort_setpoints(v, current_speed, psi_cd, d_xy)
 
@@ -245,49 +323,64 @@ def best_effort_setpoints(v: Vehicle, current_speed: float, psi_cd: float,
                            slope_scale=0.0)
 
 
-def optimal_surge_setpoint(v: Vehicle, w_r: float, theta: float, d_xy: float,
-                           current_speed: float, psi_cd: float,
-                           grid: int = 48, iterations: int = 30) -> SteadySetpoints:
-    """Eq. (13), benchmark: ``u_r,s = argmin_{u_r} E(u_r, w_r,s, theta_s, U_c, psi_cd)``, U_h > 0.
+@njit(cache=True)
+def _eq13_objective(sp, u_r, w_r, theta, current_speed, psi_cd):
+    """``E / d_xy`` (J/m) of eq. 13 at ``u_r``; ``inf`` if infeasible (thrust limits, 9c)."""
+    t1, t2, t3, t4 = _steady_state_thrusts(sp, u_r, w_r, theta)
+    t_max = sp[8]
+    if abs(t1) > t_max or abs(t3) > t_max or abs(t4) > t_max:
+        return math.inf
+    e = _energy_estimate(sp, u_r, w_r, theta, current_speed, psi_cd, 1.0)
+    return math.inf if math.isnan(e) else e
 
-    ``w_r`` and ``theta`` are the benchmark's given setpoints (0 and the LOS pitch of eq. 12).
-    The search is a grid over the feasible surge range followed by golden-section refinement
-    inside the bracket of the best grid point.
-    """
-    d_xy_eff = max(d_xy, 1e-3)
-    cth, sth = math.cos(theta), math.sin(theta)
-    u_hi = 2.0 * v.T_max / v.X_u
 
-    def cost(u):
-        e = np.asarray(energy_estimate(v, u, w_r, theta, current_speed, psi_cd, d_xy_eff))
-        thr = steady_state_thrusts(v, u, w_r, theta)
-        ok = np.isfinite(e)
-        for t in thr:
-            ok &= np.abs(t) <= v.T_max
-        return np.where(ok, e, np.inf)
-
-    us = np.linspace(0.0, u_hi, grid + 1)[1:]
-    cs = cost(us)
-    k = int(np.argmin(cs))
-    if not math.isfinite(cs[k]):
-        return best_effort_setpoints(v, current_speed, psi_cd, d_xy)
-    lo, hi = us[max(k - 1, 0)], us[min(k + 1, grid - 1)]
+@njit(cache=True)
+def _surge_search(sp, w_r, theta, current_speed, psi_cd, u_hi, grid=48, iterations=40):
+    """Grid over ``(0, u_hi]``, then golden-section search in the best point's bracket."""
+    best_u, best_c, best_k = u_hi, math.inf, 0
+    for k in range(grid):
+        u = u_hi * (k + 1.0) / grid
+        c = _eq13_objective(sp, u, w_r, theta, current_speed, psi_cd)
+        if c < best_c:
+            best_u, best_c, best_k = u, c, k
+    if not math.isfinite(best_c):
+        return best_u, best_c
+    lo = u_hi * max(best_k, 1e-6) / grid
+    hi = u_hi * (min(best_k + 1, grid - 1) + 1.0) / grid
     g = (math.sqrt(5.0) - 1.0) / 2.0
     a, b = hi - g * (hi - lo), lo + g * (hi - lo)
-    ca, cb = float(cost(a)), float(cost(b))
+    ca = _eq13_objective(sp, a, w_r, theta, current_speed, psi_cd)
+    cb = _eq13_objective(sp, b, w_r, theta, current_speed, psi_cd)
     for _ in range(iterations):
         if ca < cb:
             hi, b, cb = b, a, ca
             a = hi - g * (hi - lo)
-            ca = float(cost(a))
+            ca = _eq13_objective(sp, a, w_r, theta, current_speed, psi_cd)
         else:
             lo, a, ca = a, b, cb
             b = lo + g * (hi - lo)
-            cb = float(cost(b))
-    u_best, c_best = (a, ca) if ca < cb else (b, cb)
-    if c_best > cs[k]:
-        u_best, c_best = float(us[k]), float(cs[k])
-    v_uw = cth * u_best + sth * w_r
-    u_h = float(speed_towards_waypoint(v_uw, current_speed, psi_cd))
-    return SteadySetpoints(float(u_best), float(w_r), float(theta), float(v_uw), u_h,
-                           float(c_best) * d_xy / d_xy_eff)
+            cb = _eq13_objective(sp, b, w_r, theta, current_speed, psi_cd)
+    if ca < best_c:
+        best_u, best_c = a, ca
+    if cb < best_c:
+        best_u, best_c = b, cb
+    return best_u, best_c
+
+
+def optimal_surge_setpoint(v: Vehicle, w_r: float, theta: float, d_xy: float,
+                           current_speed: float, psi_cd: float) -> SteadySetpoints:
+    """Eq. (13), benchmark: ``u_r,s = argmin_{u_r} E(u_r, w_r,s, theta_s, U_c, psi_cd)``, U_h > 0.
+
+    ``w_r`` and ``theta`` are the benchmark's given setpoints (0 and the LOS pitch of eq. 12).
+    The search (:func:`_surge_search`) is a grid over the feasible surge range ``(0, 2 T_max /
+    X_u]`` followed by golden-section refinement inside the bracket of the best grid point;
+    steady thrusts must be within ``+-T_max``.
+    """
+    u_hi = 2.0 * v.T_max / v.X_u
+    u_best, c_best = _surge_search(steady_params(v), float(w_r), float(theta),
+                                   float(current_speed), float(psi_cd), u_hi)
+    if not math.isfinite(c_best):
+        return best_effort_setpoints(v, current_speed, psi_cd, d_xy)
+    v_uw = math.cos(theta) * u_best + math.sin(theta) * w_r
+    u_h = _speed_towards_waypoint(v_uw, current_speed, psi_cd)
+    return SteadySetpoints(u_best, float(w_r), float(theta), v_uw, u_h, c_best * d_xy)

@@ -21,7 +21,7 @@ import numpy as np
 from .controllers import PathFollowingController, Segment
 from .currents import CurrentField
 from .missions import Mission
-from .vehicle import Vehicle, saturate, state_derivative
+from .vehicle import Vehicle, rk4_plant_step, saturate, state_derivative
 
 #: Columns of the simulation log (SI units: s, m, rad, m/s, rad/s, N).
 LOG_COLUMNS = (
@@ -43,8 +43,8 @@ class SimulationSettings:
     substeps : int
         RK4 sub-steps of the plant per control period.
     max_time_s : float or None
-        Stop (``completed = False``) after this time (s). ``None``: 20 times the path length
-        over 0.1 m/s plus 600 s.
+        Stop (``completed = False``) after this time (s). ``None``: the path length at
+        0.05 m/s plus 600 s (:func:`default_max_time`).
     """
 
     dt: float = 0.1
@@ -79,9 +79,14 @@ def plant_step(vehicle: Vehicle, x: np.ndarray, thrusts: np.ndarray, current: Cu
     """Integrate eq. 1 over one control period with the thrusts held (RK4 sub-steps).
 
     The thrusts are saturated to ``+-T_max`` here, inside the plant: the commanded and the
-    delivered thrust are kept apart.
+    delivered thrust are kept apart. A field that declares ``is_constant = True`` runs the
+    compiled kernel :func:`auvpf.vehicle.rk4_plant_step`; any other field is asked for the
+    current at every RK4 stage.
     """
     delivered = saturate(vehicle, thrusts)
+    if getattr(current, "is_constant", False):
+        return rk4_plant_step(*vehicle.plant_arrays, x, delivered,
+                              np.asarray(current.velocity(x[0:3], t), dtype=float), dt, substeps)
     h = dt / substeps
     for i in range(substeps):
         ti = t + i * h
@@ -107,7 +112,7 @@ def initial_state(mission: Mission) -> np.ndarray:
 
 def default_max_time(mission: Mission) -> float:
     """Default time limit (s): the path at 0.05 m/s plus 600 s."""
-    return 20.0 * mission.path_length / 1.0 + 600.0
+    return mission.path_length / 0.05 + 600.0
 
 
 def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingController,
@@ -171,7 +176,7 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
         row["feasible"] = sp.feasible
         x = plant_step(vehicle, x, thrusts, current, t, dt, settings.substeps)
         n += 1
-        t = n * dt
+        t = round(n * dt, 9)
         if not np.all(np.isfinite(x)) or np.max(np.abs(x[6:9])) > 50.0:
             termination = "diverged"
             break

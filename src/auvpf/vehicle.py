@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from numba import njit
 
 from .errors import InputError, as_finite_float, check_keys
 
@@ -94,6 +95,22 @@ class Vehicle:
         """Thruster allocation ``tau = B T`` of eq. 2 (6x4)."""
         return thrust_allocation_matrix(self)
 
+    @cached_property
+    def plant_arrays(self) -> tuple:
+        """``(M, M^-1, D, W, B, r_g, r_b, B_alloc)``: what the compiled plant kernels take."""
+        return (self.mass_matrix, self.mass_matrix_inv, self.damping_matrix, float(self.W),
+                float(self.B), self.r_g, self.r_b, self.allocation_matrix)
+
+    @property
+    def r_g(self) -> np.ndarray:
+        """Centre of gravity ``[x_g, y_g, z_g]`` in {b} (m)."""
+        return np.array([self.x_g, self.y_g, self.z_g])
+
+    @property
+    def r_b(self) -> np.ndarray:
+        """Centre of buoyancy ``[x_b, y_b, z_b]`` in {b} (m)."""
+        return np.array([self.x_b, self.y_b, self.z_b])
+
     @property
     def restoring_moment_arm(self) -> float:
         """``z_g W - z_b B`` (N m): pitch restoring moment per unit ``sin(theta)``."""
@@ -101,7 +118,7 @@ class Vehicle:
 
     def with_values(self, **values: float) -> Vehicle:
         """A copy with some parameters changed (validated)."""
-        data = self.as_dict()
+        data = {**self.as_dict(), "name": self.name}
         data.update(values)
         return vehicle_from_mapping(data, source="Vehicle.with_values", defaults=None)
 
@@ -222,31 +239,50 @@ def vehicle_parameter_table() -> list[dict[str, str]]:
 
 
 # ---------------------------------------------------------------------- kinematics (Fossen)
+# The functions below are compiled with numba (they run inside the plant's RK4 loop, ~16 times
+# per control step); they take and return plain arrays, so they are also called from Python.
+@njit(cache=True)
 def Smtrx(a: np.ndarray) -> np.ndarray:  # noqa: N802 (Fossen's name)
     """Skew-symmetric matrix ``S(a)`` with ``S(a) b = a x b`` (Fossen eq. 2.10)."""
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    S = np.zeros((3, 3))
+    S[0, 1], S[0, 2] = -a[2], a[1]
+    S[1, 0], S[1, 2] = a[2], -a[0]
+    S[2, 0], S[2, 1] = -a[1], a[0]
+    return S
 
 
+@njit(cache=True)
 def Rzyx(phi: float, theta: float, psi: float) -> np.ndarray:  # noqa: N802
     """Rotation matrix from {b} to {n}, zyx convention (Fossen eq. 2.18)."""
     cphi, sphi = math.cos(phi), math.sin(phi)
     cth, sth = math.cos(theta), math.sin(theta)
     cpsi, spsi = math.cos(psi), math.sin(psi)
-    return np.array([
-        [cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth],
-        [spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi],
-        [-sth, cth * sphi, cth * cphi]])
+    R = np.empty((3, 3))
+    R[0, 0] = cpsi * cth
+    R[0, 1] = -spsi * cphi + cpsi * sth * sphi
+    R[0, 2] = spsi * sphi + cpsi * cphi * sth
+    R[1, 0] = spsi * cth
+    R[1, 1] = cpsi * cphi + sphi * sth * spsi
+    R[1, 2] = -cpsi * sphi + sth * spsi * cphi
+    R[2, 0] = -sth
+    R[2, 1] = cth * sphi
+    R[2, 2] = cth * cphi
+    return R
 
 
+@njit(cache=True)
 def Tzyx(phi: float, theta: float) -> np.ndarray:  # noqa: N802
-    """Euler-angle rate transformation, ``Theta_dot = T(Theta) omega`` (Fossen eq. 2.28)."""
+    """Euler-angle rate transformation, ``Theta_dot = T(Theta) omega`` (Fossen eq. 2.28).
+
+    Singular at ``theta = +-90 deg`` (returns non-finite entries there).
+    """
     cphi, sphi = math.cos(phi), math.sin(phi)
     cth, tth = math.cos(theta), math.tan(theta)
-    if abs(cth) < 1e-9:
-        raise FloatingPointError("Tzyx is singular at theta = +-90 deg")
-    return np.array([[1.0, sphi * tth, cphi * tth],
-                     [0.0, cphi, -sphi],
-                     [0.0, sphi / cth, cphi / cth]])
+    T = np.zeros((3, 3))
+    T[0, 0], T[0, 1], T[0, 2] = 1.0, sphi * tth, cphi * tth
+    T[1, 1], T[1, 2] = cphi, -sphi
+    T[2, 1], T[2, 2] = sphi / cth, cphi / cth
+    return T
 
 
 def eulerang(eta: np.ndarray) -> np.ndarray:
@@ -284,19 +320,24 @@ def mass_matrix(v: Vehicle) -> np.ndarray:
     return rigid_body_mass_matrix(v) + added_mass_matrix(v)
 
 
+@njit(cache=True)
 def m2c(M: np.ndarray, nu: np.ndarray) -> np.ndarray:
     """Coriolis-centripetal matrix ``C(nu)`` from a mass matrix (Fossen eq. 3.46).
 
     Applied to ``M = M_RB + M_A`` it gives ``C_RB(nu_r) + C_A(nu_r)``, the term
     ``f_c(nu_r) = C(nu_r) nu_r`` of eq. 1b.
     """
-    M = 0.5 * (M + M.T)
-    nu1, nu2 = nu[0:3], nu[3:6]
-    dt_dnu1 = M[0:3, 0:3] @ nu1 + M[0:3, 3:6] @ nu2
-    dt_dnu2 = M[3:6, 0:3] @ nu1 + M[3:6, 3:6] @ nu2
+    Ms = 0.5 * (M + M.T)
+    dt_dnu1 = np.zeros(3)
+    dt_dnu2 = np.zeros(3)
+    for i in range(3):
+        for j in range(6):
+            dt_dnu1[i] += Ms[i, j] * nu[j]
+            dt_dnu2[i] += Ms[i + 3, j] * nu[j]
+    S1 = Smtrx(dt_dnu1)
     C = np.zeros((6, 6))
-    C[0:3, 3:6] = -Smtrx(dt_dnu1)
-    C[3:6, 0:3] = -Smtrx(dt_dnu1)
+    C[0:3, 3:6] = -S1
+    C[3:6, 0:3] = -S1
     C[3:6, 3:6] = -Smtrx(dt_dnu2)
     return C
 
@@ -304,6 +345,24 @@ def m2c(M: np.ndarray, nu: np.ndarray) -> np.ndarray:
 def damping_matrix(v: Vehicle) -> np.ndarray:
     """Linear diagonal damping ``f_h = diag(X_u, Y_v, Z_w, K_p, M_q, N_r)`` of eq. 1b."""
     return np.diag([v.X_u, v.Y_v, v.Z_w, v.K_p, v.M_q, v.N_r])
+
+
+@njit(cache=True)
+def _gvect(W: float, B: float, r_g: np.ndarray, r_b: np.ndarray, phi: float,
+           theta: float) -> np.ndarray:
+    """Compiled body of :func:`gvect`."""
+    sth, cth = math.sin(theta), math.cos(theta)
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    xg, yg, zg = r_g[0], r_g[1], r_g[2]
+    xb, yb, zb = r_b[0], r_b[1], r_b[2]
+    g = np.empty(6)
+    g[0] = (W - B) * sth
+    g[1] = -(W - B) * cth * sphi
+    g[2] = -(W - B) * cth * cphi
+    g[3] = -(yg * W - yb * B) * cth * cphi + (zg * W - zb * B) * cth * sphi
+    g[4] = (zg * W - zb * B) * sth + (xg * W - xb * B) * cth * cphi
+    g[5] = -(xg * W - xb * B) * cth * sphi - (yg * W - yb * B) * sth
+    return g
 
 
 def gvect(v: Vehicle, eta: np.ndarray) -> np.ndarray:
@@ -314,17 +373,7 @@ def gvect(v: Vehicle, eta: np.ndarray) -> np.ndarray:
     numpy.ndarray
         ``[X, Y, Z, K, M, N]`` in N and N m, on the left-hand side of eq. 1b.
     """
-    phi, theta = eta[3], eta[4]
-    sth, cth = math.sin(theta), math.cos(theta)
-    sphi, cphi = math.sin(phi), math.cos(phi)
-    W, B = v.W, v.B
-    return np.array([
-        (W - B) * sth,
-        -(W - B) * cth * sphi,
-        -(W - B) * cth * cphi,
-        -(v.y_g * W - v.y_b * B) * cth * cphi + (v.z_g * W - v.z_b * B) * cth * sphi,
-        (v.z_g * W - v.z_b * B) * sth + (v.x_g * W - v.x_b * B) * cth * cphi,
-        -(v.x_g * W - v.x_b * B) * cth * sphi - (v.y_g * W - v.y_b * B) * sth])
+    return _gvect(v.W, v.B, v.r_g, v.r_b, float(eta[3]), float(eta[4]))
 
 
 def thrust_allocation_matrix(v: Vehicle) -> np.ndarray:
@@ -352,11 +401,70 @@ def saturate(v: Vehicle, thrusts) -> np.ndarray:
     return np.clip(np.asarray(thrusts, dtype=float), -v.T_max, v.T_max)
 
 
+@njit(cache=True)
+def _relative_acceleration(M, M_inv, D, W, B, r_g, r_b, eta, nu_r, tau):
+    """Compiled body of :func:`relative_acceleration`.
+
+    Written with scalar loops (no temporaries, no BLAS calls for 6x6 products), which makes
+    it about 10x faster than the matrix form; ``tests/test_vehicle.py`` checks it against
+    ``m2c``, ``gvect`` and a dense solve. ``C(nu) nu = [nu2 x d1, nu1 x d1 + nu2 x d2]`` with
+    ``[d1; d2] = sym(M) nu`` (Fossen eq. 3.46).
+    """
+    d = np.zeros(6)
+    for i in range(6):
+        acc = 0.0
+        for j in range(6):
+            acc += 0.5 * (M[i, j] + M[j, i]) * nu_r[j]
+        d[i] = acc
+    u, v, w, p, q, r = nu_r[0], nu_r[1], nu_r[2], nu_r[3], nu_r[4], nu_r[5]
+    cn = np.empty(6)
+    cn[0] = q * d[2] - r * d[1]
+    cn[1] = r * d[0] - p * d[2]
+    cn[2] = p * d[1] - q * d[0]
+    cn[3] = v * d[2] - w * d[1] + q * d[5] - r * d[4]
+    cn[4] = w * d[0] - u * d[2] + r * d[3] - p * d[5]
+    cn[5] = u * d[1] - v * d[0] + p * d[4] - q * d[3]
+    g = _gvect(W, B, r_g, r_b, eta[3], eta[4])
+    rhs = np.empty(6)
+    for i in range(6):
+        acc = tau[i] - cn[i] - g[i]
+        for j in range(6):
+            acc -= D[i, j] * nu_r[j]
+        rhs[i] = acc
+    out = np.zeros(6)
+    for i in range(6):
+        acc = 0.0
+        for j in range(6):
+            acc += M_inv[i, j] * rhs[j]
+        out[i] = acc
+    return out
+
+
 def relative_acceleration(v: Vehicle, eta: np.ndarray, nu_r: np.ndarray,
                           tau: np.ndarray) -> np.ndarray:
     """Eq. 1b solved for ``nu_r_dot = m_t^-1 (tau - C(nu_r) nu_r - D nu_r - g(eta))``."""
-    rhs = tau - m2c(v.mass_matrix, nu_r) @ nu_r - v.damping_matrix @ nu_r - gvect(v, eta)
-    return v.mass_matrix_inv @ rhs
+    return _relative_acceleration(*v.plant_arrays[:7], np.asarray(eta, dtype=float),
+                                  np.asarray(nu_r, dtype=float), np.asarray(tau, dtype=float))
+
+
+@njit(cache=True)
+def _state_derivative(M, M_inv, D, W, B, r_g, r_b, alloc, x, thrusts, current_ned):
+    """Compiled body of :func:`state_derivative` (eq. 1)."""
+    eta = x[0:6]
+    nu_r = x[6:12]
+    R = Rzyx(eta[3], eta[4], eta[5])
+    T = Tzyx(eta[3], eta[4])
+    tau = np.zeros(6)
+    for i in range(6):
+        for j in range(4):
+            tau[i] += alloc[i, j] * thrusts[j]
+    out = np.empty(12)
+    for i in range(3):
+        out[i] = (R[i, 0] * nu_r[0] + R[i, 1] * nu_r[1] + R[i, 2] * nu_r[2]
+                  + current_ned[i])
+        out[i + 3] = T[i, 0] * nu_r[3] + T[i, 1] * nu_r[4] + T[i, 2] * nu_r[5]
+    out[6:12] = _relative_acceleration(M, M_inv, D, W, B, r_g, r_b, eta, nu_r, tau)
+    return out
 
 
 def state_derivative(v: Vehicle, x: np.ndarray, thrusts: np.ndarray,
@@ -378,11 +486,29 @@ def state_derivative(v: Vehicle, x: np.ndarray, thrusts: np.ndarray,
     numpy.ndarray
         ``[eta_dot, nu_r_dot]``: eq. 1a ``eta_dot = J(eta) nu_r + V_c`` and eq. 1b.
     """
-    eta, nu_r = x[0:6], x[6:12]
-    eta_dot = eulerang(eta) @ nu_r
-    eta_dot[0:3] += current_ned
-    nu_dot = relative_acceleration(v, eta, nu_r, v.allocation_matrix @ thrusts)
-    return np.concatenate((eta_dot, nu_dot))
+    return _state_derivative(*v.plant_arrays, np.asarray(x, dtype=float),
+                             np.asarray(thrusts, dtype=float),
+                             np.asarray(current_ned, dtype=float))
+
+
+@njit(cache=True)
+def rk4_plant_step(M, M_inv, D, W, B, r_g, r_b, alloc, x, thrusts, current_ned, dt, substeps):
+    """Integrate eq. 1 over ``dt`` (s) with thrusts and current held, RK4 in ``substeps``.
+
+    Arguments after ``alloc`` as in :func:`state_derivative`; the first eight are
+    :attr:`Vehicle.plant_arrays`.
+    """
+    h = dt / substeps
+    for _ in range(substeps):
+        k1 = _state_derivative(M, M_inv, D, W, B, r_g, r_b, alloc, x, thrusts, current_ned)
+        k2 = _state_derivative(M, M_inv, D, W, B, r_g, r_b, alloc, x + 0.5 * h * k1, thrusts,
+                               current_ned)
+        k3 = _state_derivative(M, M_inv, D, W, B, r_g, r_b, alloc, x + 0.5 * h * k2, thrusts,
+                               current_ned)
+        k4 = _state_derivative(M, M_inv, D, W, B, r_g, r_b, alloc, x + h * k3, thrusts,
+                               current_ned)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
 
 
 def free_ascent_speed(v: Vehicle) -> float:

@@ -1,7 +1,8 @@
 # DROP-Sphere (Iscar et al., 2018), University of Michigan DROP Lab.
 # Provenance: "lab code" = the DROP Lab's public controller code for the vehicle (2018 fork of
 # Heriot-Watt's vehicle_core ROS stack), where the energy-optimal horizontal MPC was first written.
-# "assumed" rows are not in the lab code; the reason is given.
+# "assumed" rows are not in the lab code; the reason is given. "fitted" rows were assumed too and
+# were then fitted on the four zero-current cells of Table I only (see README, "Parameter fit").
 # Conventions (Fossen): NED earth frame; body x forward, y starboard, z down. Added-mass
 # derivatives are negative and enter as m - X_udot; damping coefficients are positive magnitudes
 # and enter as -X_u * u.
@@ -27,9 +28,9 @@ parameters:
   N_rdot:  {value: -2.0,     unit: kg m^2,    source: lab code}
   X_u:     {value: 15.0,     unit: N s/m,     source: "lab code (linear damping)"}
   Y_v:     {value: 10.0,     unit: N s/m,     source: lab code}
-  Z_w:     {value: 10.0,     unit: N s/m,     source: "assumed = Y_v"}
+  Z_w:     {value: 15.0,     unit: N s/m,     source: "fitted on the zero-current rows of Table I within [Y_v, X_u] = [10, 15] (drop-sphere.md assumes = Y_v = 10); see README"}
   K_p:     {value: 10.0,     unit: N m s/rad, source: "assumed = N_r"}
-  M_q:     {value: 10.0,     unit: N m s/rad, source: "assumed = N_r"}
+  M_q:     {value: 5.0,      unit: N m s/rad, source: "fitted on the zero-current rows of Table I within [2, 10] (drop-sphere.md assumes = N_r = 10); see README"}
   N_r:     {value: 10.0,     unit: N m s/rad, source: lab code}
   l_1:     {value: 0.279,    unit: m,         source: "lab code (thruster allocation matrix): vertical thrusters T3, T4 from midship"}
   l_2:     {value: 0.1694,   unit: m,         source: "lab code: horizontal thrusters T1 port, T2 starboard from centre line"}

@@ -1,0 +1,365 @@
+"""Command line: ``auvpf table1`` (the paper's Table I and figures) and ``auvpf run`` (one run).
+
+Every input is validated before anything is simulated or written. A bad input ends with one
+line on stderr, ``error: <file or argument>: <field>: <what is wrong>``, and exit code 2; no
+output file is written. Outputs are staged and published together (:class:`auvpf.io.OutputSet`),
+so a run that fails later writes nothing either (exit code 1).
+
+Exit codes: 0 success, 1 the run failed (simulation or output error), 2 bad input or usage,
+130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import re
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TextIO
+
+from . import __version__
+from .errors import InputError
+
+#: Method names accepted by ``--method`` (the keys of :data:`auvpf.controllers.CONTROLLERS`).
+METHODS = ("proposed", "los")
+
+
+class _ArgumentParser(argparse.ArgumentParser):
+    """argparse with one-line ``error: ...`` usage errors (exit code 2)."""
+
+    def error(self, message: str):
+        """Print ``error: <message>`` on one line and exit with code 2."""
+        self.exit(2, f"error: {message} (see '{self.prog} --help')\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``auvpf`` argument parser with its ``table1`` and ``run`` subcommands."""
+    parser = _ArgumentParser(
+        prog="auvpf",
+        description="Energy-optimal 3D path following of an AUV under ocean currents: "
+                    "reproduce the paper's Table I or run one mission.")
+    parser.add_argument("--version", action="version", version=f"auvpf {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_ArgumentParser)
+    sub.required = True
+
+    t1 = sub.add_parser(
+        "table1", help="run the 20 cases of the paper's Table I and compare with the paper",
+        description="Run the 20 cases of Table I (5 currents x 2 missions x 2 methods) and "
+                    "write table1.csv, table1.md and the figures of the [0.0417, 0.0963] case.")
+    t1.add_argument("--out", default="results", metavar="DIR",
+                    help="output folder (default: results/)")
+    t1.add_argument("--jobs", default=None, metavar="N",
+                    help="worker processes (default: min(2, CPU count))")
+
+    run = sub.add_parser(
+        "run", help="run one mission with one method",
+        description="Run one mission with one method under a constant current and write "
+                    "summary.json, trajectory.csv and trajectory.png.")
+    run.add_argument("--mission", required=True, metavar="lawnmower|inspection|FILE",
+                     help="built-in mission name, or a YAML/CSV waypoint file")
+    run.add_argument("--method", required=True, choices=METHODS,
+                     help="proposed (energy-optimal) or los (3D LOS benchmark)")
+    run.add_argument("--current", default="0,0", metavar="VX,VY",
+                     help="constant current, north and east components in m/s (default 0,0)")
+    run.add_argument("--vehicle", default=None, metavar="FILE",
+                     help="vehicle parameter YAML (default: DROP-Sphere)")
+    run.add_argument("--out", default=os.path.join("results", "run"), metavar="DIR",
+                     help="output folder (default: results/run)")
+    run.add_argument("--max-time", default=None, metavar="S", dest="max_time",
+                     help="stop the run after S seconds of simulated time "
+                          "(default: from the path length)")
+    return parser
+
+
+# ---------------------------------------------------------------------- validation
+def parse_jobs(text: str | None, source: str = "--jobs") -> int:
+    """``--jobs``: an integer >= 1; None gives :func:`auvpf.experiments.default_jobs`."""
+    from .experiments import default_jobs
+
+    if text is None:
+        return default_jobs()
+    try:
+        jobs = int(str(text).strip())
+    except ValueError:
+        raise InputError(source, "", f"expected a whole number >= 1, got {text!r}") from None
+    if jobs < 1:
+        raise InputError(source, "", f"must be >= 1, got {jobs}")
+    return jobs
+
+
+def parse_max_time(text: str | None, source: str = "--max-time") -> float | None:
+    """``--max-time``: a finite number of seconds > 0, or None."""
+    if text is None:
+        return None
+    try:
+        value = float(str(text).strip())
+    except ValueError:
+        raise InputError(source, "", f"expected a number of seconds, got {text!r}") from None
+    if not math.isfinite(value) or value <= 0.0:
+        raise InputError(source, "", f"must be a finite number of seconds > 0, got {text!r}")
+    return value
+
+
+def check_output_dir(path: str, source: str = "--out") -> Path:
+    """``--out``: a folder that exists or can be created; nothing is created here.
+
+    Raises
+    ------
+    InputError
+        ``path`` is empty, exists as a file, or its nearest existing ancestor is not a
+        writable folder.
+    """
+    from .io import nearest_existing_ancestor
+
+    if not str(path).strip():
+        raise InputError(source, "", "empty folder name")
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise InputError(source, "", f"{path} exists and is not a folder")
+    base = nearest_existing_ancestor(out)
+    if not base.is_dir():
+        raise InputError(source, "", f"cannot create {path}: {base} is not a folder")
+    if not os.access(base, os.W_OK | os.X_OK):
+        raise InputError(source, "", f"cannot write to {base}")
+    return out
+
+
+def check_current_speed(current, vehicle, source: str = "--current",
+                        vehicle_source: str | None = None) -> None:
+    """Reject a current at least as fast as the vehicle's top steady relative speed.
+
+    The top speed is ``2 T_max / X_u`` (m/s, both horizontal thrusters at ``T_max``); the
+    vehicle cannot make headway against a current at least that fast.
+    """
+    top_speed = 2.0 * vehicle.T_max / vehicle.X_u
+    if current.speed >= top_speed:
+        of = f" of {vehicle_source}" if vehicle_source else ""
+        raise InputError(source, "speed",
+                         f"current speed {current.speed:.4g} m/s is not below the vehicle's "
+                         f"maximum steady relative speed 2 T_max / X_u = {top_speed:.4g} m/s"
+                         f"{of}")
+
+
+def _load_mission(text: str):
+    from .missions import BUILTIN_MISSIONS, get_mission
+
+    if text not in BUILTIN_MISSIONS and not Path(text).exists():
+        raise InputError("--mission", "", f"{text!r} is neither a built-in mission "
+                                          f"({', '.join(BUILTIN_MISSIONS)}) nor an existing file")
+    return get_mission(text)
+
+
+def _import_plots():
+    """The plotting functions of :mod:`auvpf.plots`, imported lazily (before any run).
+
+    They draw on :class:`matplotlib.figure.Figure` objects, so no display is needed.
+    """
+    from .io import OutputError
+
+    try:
+        from .plots import plot_energy_by_dof, plot_trajectory
+    except ImportError as exc:
+        raise OutputError(f"cannot make figures: {exc}; nothing written") from None
+    return plot_trajectory, plot_energy_by_dof
+
+
+# ---------------------------------------------------------------------- progress
+class Progress:
+    """Progress of the Table I cases on a stream: a bar on a TTY, plain lines otherwise.
+
+    Parameters
+    ----------
+    stream : text stream
+        Usually ``sys.stderr``.
+    tty : bool or None
+        Force the bar (True) or the plain lines (False); None asks ``stream.isatty()``.
+    """
+
+    def __init__(self, stream: TextIO, tty: bool | None = None, width: int = 30):
+        self.stream = stream
+        self.tty = bool(stream.isatty()) if tty is None else tty
+        self.width = width
+        self.start = time.perf_counter()
+
+    def __call__(self, done: int, total: int, case, wall_time_s: float) -> None:
+        """Report that ``case`` finished (``done`` of ``total``) after ``wall_time_s`` s."""
+        if not self.tty:
+            self.stream.write(f"[{done}/{total}] {case.label}: done in {wall_time_s:.1f} s\n")
+        else:
+            filled = int(round(self.width * done / max(total, 1)))
+            bar = "#" * filled + "." * (self.width - filled)
+            elapsed = time.perf_counter() - self.start
+            self.stream.write(f"\r[{bar}] {done}/{total}  {elapsed:6.0f} s  last: "
+                              f"{case.label} ({wall_time_s:.1f} s)\x1b[K")
+            if done == total:
+                self.stream.write("\n")
+        self.stream.flush()
+
+
+# ---------------------------------------------------------------------- commands
+def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
+    """``auvpf run``: one mission, one method; summary.json, trajectory.csv, trajectory.png."""
+    from .controllers import make_controller
+    from .currents import parse_current
+    from .io import OutputSet
+    from .metrics import summarize
+    from .simulation import LOG_COLUMNS, SimulationSettings, simulate
+    from .vehicle import default_vehicle, load_vehicle
+
+    # validate everything first; nothing is created before this block is through
+    vehicle = default_vehicle() if args.vehicle is None else load_vehicle(args.vehicle)
+    mission = _load_mission(args.mission)
+    current = parse_current(args.current, source="--current")
+    check_current_speed(current, vehicle, vehicle_source=args.vehicle)
+    max_time = parse_max_time(args.max_time)
+    out_dir = check_output_dir(args.out)
+    plot_trajectory, _ = _import_plots()
+
+    controller = make_controller(args.method, vehicle)
+    result = simulate(vehicle, mission, controller, current,
+                      settings=SimulationSettings(max_time_s=max_time))
+    summary = summarize(result)
+    summary["current_x_mps"] = current.vx
+    summary["current_y_mps"] = current.vy
+
+    with OutputSet(out_dir) as out:
+        out.write_json("summary.json", summary)
+        out.write_csv("trajectory.csv", result.log, LOG_COLUMNS)
+        plot_trajectory({args.method: result}, mission, out.path("trajectory.png"))
+    stdout.write(format_run_summary(summary, out_dir))
+    return 0
+
+
+def format_run_summary(summary: dict, out_dir: Path | str) -> str:
+    """A few lines describing a run's summary (units in the labels)."""
+    def num(value, fmt):
+        return "n/a" if value is None or (isinstance(value, float) and math.isnan(value)) \
+            else format(value, fmt)
+
+    dof = summary.get("energy_by_dof_J", {})
+    dof_text = ", ".join(f"{k} {v:.1f}" for k, v in dof.items())
+    status = "completed" if summary["completed"] else f"not completed ({summary['termination']})"
+    return (f"{summary['mission']} / {summary['method']} under current "
+            f"[{summary['current_x_mps']:g}, {summary['current_y_mps']:g}] m/s: {status}, "
+            f"{summary['waypoints_reached']}/{summary['waypoints_total']} waypoints\n"
+            f"  energy        {num(summary['energy_J'], '.1f')} J  ({dof_text})\n"
+            f"  travel time   {num(summary['travel_time_s'], '.1f')} s\n"
+            f"  cross-track   {num(summary['cross_track_m'], '.4f')} m (3D, mean)\n"
+            f"  steps         {summary['steps']}, solver fallbacks "
+            f"{summary['solver_fallbacks']}, infeasible setpoints "
+            f"{summary['infeasible_setpoints']}\n"
+            f"  written to    {out_dir}\n")
+
+
+def cmd_table1(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
+    """``auvpf table1``: the 20 cases, the comparison with the paper, tables and figures."""
+    from . import experiments as ex
+    from .io import OutputSet
+
+    jobs = parse_jobs(args.jobs)
+    out_dir = check_output_dir(args.out)
+    paper = ex.load_paper_table()
+    plot_trajectory, plot_energy_by_dof = _import_plots()
+
+    cases = ex.table1_cases()
+    run = ex.run_table1(jobs=jobs, progress=Progress(stderr), cases=cases)
+    compared = ex.compare_with_paper(run.rows, paper)
+    summary = ex.savings_summary(compared)
+    stdout.write(ex.format_comparison_text(compared, summary))
+
+    mission_names = list(dict.fromkeys(str(row["mission"]) for row in compared))
+    with OutputSet(out_dir) as out:
+        out.write_csv("table1.csv", ex.table1_csv_rows(compared), ex.TABLE1_CSV_COLUMNS)
+        out.write_text("table1.md", ex.format_comparison_markdown(compared, summary))
+        for mission_name in mission_names:
+            results = run.results_for(mission_name, ex.FIGURE_CURRENT)
+            if not results:
+                continue
+            mission = next(iter(results.values())).mission
+            stem = re.sub(r"[^\w.-]", "_", mission_name)
+            plot_trajectory(results, mission, out.path(f"trajectory_{stem}.png"))
+            summaries = {method: _without_result(row) for method, row in
+                         _rows_for(compared, mission_name, ex.FIGURE_CURRENT).items()}
+            plot_energy_by_dof(summaries, out.path(f"energy_by_dof_{stem}.png"))
+    stdout.write(f"\nwritten to {out_dir}: table1.csv, table1.md, trajectory_*.png, "
+                 f"energy_by_dof_*.png\n")
+    return 0
+
+
+def _rows_for(rows, mission: str, current_xy) -> dict[str, dict]:
+    """``{method: row}`` of one mission at one current, in row order."""
+    from .experiments import current_key
+
+    key = current_key(current_xy)
+    return {str(r["method"]): r for r in rows if r["mission"] == mission
+            and current_key((r["current_x_mps"], r["current_y_mps"])) == key}
+
+
+def _without_result(row: dict) -> dict:
+    return {k: v for k, v in row.items() if k != "result"}
+
+
+# ---------------------------------------------------------------------- entry point
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _join_negative_values(argv: list[str], options: Sequence[str] = ("--current",)
+                          ) -> list[str]:
+    """Turn ``--current -0.05,0.1`` into ``--current=-0.05,0.1``.
+
+    argparse takes a value that starts with ``-`` and is not a plain number for an option and
+    stops with "expected one argument"; a current pair often starts with a minus sign.
+    """
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg in options and i + 1 < len(argv) and re.match(r"-[\d.]", argv[i + 1]):
+            out.append(f"{arg}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(arg)
+        i += 1
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``auvpf`` command line.
+
+    Parameters
+    ----------
+    argv : sequence of str or None
+        Arguments without the program name; None reads ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        Exit code: 0 success, 1 run or output failure, 2 bad input or usage, 130 interrupted.
+    """
+    from .io import OutputError
+
+    parser = build_parser()
+    try:
+        args = parser.parse_args(_join_negative_values(
+            list(sys.argv[1:] if argv is None else argv)))
+    except SystemExit as exc:  # --help, --version, usage errors
+        return int(exc.code) if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    stdout, stderr = sys.stdout, sys.stderr
+    try:
+        if args.command == "run":
+            return cmd_run(args, stdout)
+        return cmd_table1(args, stdout, stderr)
+    except InputError as exc:
+        stderr.write(f"error: {_one_line(exc)}\n")
+        return 2
+    except OutputError as exc:
+        stderr.write(f"error: {_one_line(exc)}\n")
+        return 1
+    except KeyboardInterrupt:
+        stderr.write("\nerror: interrupted; nothing written\n")
+        return 130

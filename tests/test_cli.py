@@ -1,0 +1,392 @@
+"""Command line (auvpf.cli): ``run`` end to end, bad inputs, ``table1`` on a tiny case list.
+
+Closed-loop runs are kept tiny (a 3-waypoint mission a few metres long, ``--max-time``).
+If :mod:`auvpf.plots` is not there yet, a stand-in with the same signatures is installed
+(in-process via ``sys.modules``, in a subprocess via ``sitecustomize``), so the tests exercise
+the CLI's side of the contract either way.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import io
+import json
+import os
+import re
+import subprocess
+import sys
+import textwrap
+import types
+
+import pytest
+
+from auvpf import cli
+from auvpf import experiments as ex
+from auvpf.missions import Mission
+from auvpf.simulation import LOG_COLUMNS, SimulationResult, SimulationSettings
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+STUB_SOURCE = textwrap.dedent('''
+    """Stand-in for auvpf.plots (same signatures) while the real module is missing."""
+    from matplotlib.figure import Figure
+
+    CALLS = []
+
+
+    def plot_trajectory(results, mission, path):
+        CALLS.append(("plot_trajectory", results, mission, path))
+        fig = Figure(figsize=(2, 2))
+        ax = fig.add_subplot(projection="3d")
+        wp = mission.waypoints
+        ax.plot(wp[:, 0], wp[:, 1], wp[:, 2], "k--")
+        for result in results.values():
+            ax.plot(result.log["x"], result.log["y"], result.log["z"])
+        fig.savefig(path, dpi=30)
+
+
+    def plot_energy_by_dof(summaries, path):
+        CALLS.append(("plot_energy_by_dof", summaries, None, path))
+        fig = Figure(figsize=(2, 2))
+        ax = fig.add_subplot()
+        for name, summary in summaries.items():
+            dof = summary["energy_by_dof_J"]
+            ax.bar([f"{name} {k}" for k in dof], list(dof.values()))
+        fig.savefig(path, dpi=30)
+''')
+
+
+def _real_plots_available() -> bool:
+    try:
+        return importlib.util.find_spec("auvpf.plots") is not None
+    except (ImportError, ValueError):
+        return False
+
+
+@pytest.fixture
+def plots(monkeypatch):
+    """The plots module: the real one if present, else the stand-in (with a call log)."""
+    if _real_plots_available():
+        import auvpf.plots
+
+        return auvpf.plots
+    stub = types.ModuleType("auvpf.plots")
+    exec(compile(STUB_SOURCE, "auvpf_plots_stub", "exec"), stub.__dict__)
+    monkeypatch.setitem(sys.modules, "auvpf.plots", stub)
+    return stub
+
+
+@pytest.fixture
+def subprocess_env(tmp_path):
+    """Environment for ``python -m auvpf`` (stand-in plots via sitecustomize if needed)."""
+    env = dict(os.environ)
+    env["MPLBACKEND"] = "Agg"
+    if not _real_plots_available():
+        site = tmp_path / "_site"
+        site.mkdir()
+        (site / "auvpf_plots_stub.py").write_text(STUB_SOURCE)
+        (site / "sitecustomize.py").write_text(
+            "import sys\nimport auvpf_plots_stub\nsys.modules['auvpf.plots'] = auvpf_plots_stub\n")
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (str(site), env.get("PYTHONPATH")) if p)
+    return env
+
+
+@pytest.fixture
+def mission_file(tmp_path):
+    path = tmp_path / "tiny.yaml"
+    path.write_text("name: tiny\nwaypoints:\n  - [0, 0, 0]\n  - [3, 0, 0.5]\n  - [3, 3, 1]\n")
+    return path
+
+
+def _listing(folder):
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*"))
+
+
+# ---------------------------------------------------------------------- run
+SUMMARY_TYPES = {
+    "mission": str, "method": str, "completed": bool, "termination": str,
+    "waypoints_reached": int, "waypoints_total": int, "energy_J": float, "steps": int,
+    "solver_fallbacks": int, "infeasible_setpoints": int, "energy_by_dof_J": dict,
+    "current_x_mps": float, "current_y_mps": float,
+}
+
+
+def _check_run_outputs(out, method, max_steps=None):
+    assert sorted(os.listdir(out)) == ["summary.json", "trajectory.csv", "trajectory.png"]
+    summary = json.loads((out / "summary.json").read_text())
+    for key, typ in SUMMARY_TYPES.items():
+        assert isinstance(summary[key], typ), (key, summary[key])
+    for key in ("travel_time_s", "cross_track_m"):
+        assert summary[key] is None or isinstance(summary[key], float), key
+    assert summary["method"] == method and summary["mission"] == "tiny"
+    assert sorted(summary["energy_by_dof_J"]) == ["heave", "pitch", "surge", "yaw"]
+    assert all(isinstance(v, float) and v >= 0.0 for v in summary["energy_by_dof_J"].values())
+    assert sum(summary["energy_by_dof_J"].values()) == pytest.approx(summary["energy_J"])
+    with open(out / "trajectory.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert tuple(rows[0]) == LOG_COLUMNS
+    assert len(rows) - 1 == summary["steps"]
+    assert all(len(r) == len(LOG_COLUMNS) for r in rows)
+    assert float(rows[1][0]) == 0.0 and float(rows[2][0]) == pytest.approx(0.1)
+    if max_steps is not None:
+        assert summary["steps"] <= max_steps
+    assert (out / "trajectory.png").read_bytes()[:8] == PNG
+    return summary
+
+
+def test_run_end_to_end(tmp_path, mission_file, plots, capsys):
+    out = tmp_path / "out" / "run"
+    rc = cli.main(["run", "--mission", str(mission_file), "--method", "los",
+                   "--current", "-0.02,0.01", "--out", str(out), "--max-time", "2"])
+    captured = capsys.readouterr()
+    assert rc == 0, captured.err
+    summary = _check_run_outputs(out, "los", max_steps=20)
+    assert summary["completed"] is False and summary["travel_time_s"] is None
+    assert summary["termination"] == "timeout" and summary["steps"] == 20
+    # a value starting with "-" is taken as the option's value, not as an option
+    assert (summary["current_x_mps"], summary["current_y_mps"]) == (-0.02, 0.01)
+    assert "tiny / los" in captured.out and "energy" in captured.out
+    assert captured.err == ""
+    # only the output folder, no staging leftovers
+    assert _listing(tmp_path) == ["out", "out/run", "out/run/summary.json",
+                                  "out/run/trajectory.csv", "out/run/trajectory.png",
+                                  "tiny.yaml"]
+    if hasattr(plots, "CALLS"):
+        (name, results, mission, path), = plots.CALLS
+        assert name == "plot_trajectory" and list(results) == ["los"]
+        assert isinstance(results["los"], SimulationResult) and isinstance(mission, Mission)
+        assert str(path).endswith("trajectory.png")
+
+
+def test_run_completes_tiny_mission(tmp_path, mission_file, plots, capsys):
+    out = tmp_path / "done"
+    rc = cli.main(["run", "--mission", str(mission_file), "--method", "proposed",
+                   "--out", str(out), "--max-time", "200"])
+    assert rc == 0, capsys.readouterr().err
+    summary = _check_run_outputs(out, "proposed")
+    assert summary["completed"] is True and summary["waypoints_reached"] == 2
+    assert summary["travel_time_s"] == pytest.approx(0.1 * summary["steps"])
+
+
+def test_python_m_auvpf_run(tmp_path, mission_file, subprocess_env):
+    out = tmp_path / "sub"
+    proc = subprocess.run(
+        [sys.executable, "-m", "auvpf", "run", "--mission", str(mission_file), "--method",
+         "proposed", "--current", "0.03,0.02", "--out", str(out), "--max-time", "1.5"],
+        capture_output=True, text=True, env=subprocess_env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    summary = _check_run_outputs(out, "proposed", max_steps=15)
+    assert summary["steps"] == 15
+    assert "Traceback" not in proc.stderr
+
+
+def test_run_replaces_previous_outputs(tmp_path, mission_file, plots):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "summary.json").write_text("stale")
+    (out / "keep.txt").write_text("mine")
+    assert cli.main(["run", "--mission", str(mission_file), "--method", "los",
+                     "--out", str(out), "--max-time", "0.5"]) == 0
+    assert json.loads((out / "summary.json").read_text())["steps"] == 5
+    assert (out / "keep.txt").read_text() == "mine"
+
+
+def test_run_failing_after_validation_writes_nothing(tmp_path, mission_file, plots,
+                                                     monkeypatch):
+    def broken_plot(results, mission, path):
+        raise RuntimeError("plot failed")
+
+    monkeypatch.setattr(plots, "plot_trajectory", broken_plot)
+    out = tmp_path / "out"
+    with pytest.raises(RuntimeError, match="plot failed"):
+        cli.main(["run", "--mission", str(mission_file), "--method", "los", "--out", str(out),
+                  "--max-time", "0.3"])
+    assert _listing(tmp_path) == ["tiny.yaml"]
+
+
+# ---------------------------------------------------------------------- bad input
+def _write(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_text(text)
+    return str(path)
+
+
+BAD_INPUTS = {
+    # id: (files to write {name: text}, extra argv, substrings the error line must contain)
+    "missing mission file": ({}, ["--mission", "{tmp}/nope.yaml"], ["--mission", "nope.yaml"]),
+    "malformed yaml": ({"m.yaml": "waypoints: [[0, 0, 0]\n"}, ["--mission", "{tmp}/m.yaml"],
+                       ["m.yaml", "YAML"]),
+    "too few waypoints": ({"m.yaml": "waypoints:\n  - [0, 0, 0]\n"},
+                          ["--mission", "{tmp}/m.yaml"], ["m.yaml", "waypoints", "2"]),
+    "non-numeric waypoint": ({"m.yaml": "waypoints:\n  - [0, 0, 0]\n  - [1, x, 0]\n"},
+                             ["--mission", "{tmp}/m.yaml"], ["m.yaml", "waypoints[1][1]"]),
+    "non-finite waypoint": ({"m.yaml": "waypoints:\n  - [0, 0, 0]\n  - [1, .inf, 0]\n"},
+                            ["--mission", "{tmp}/m.yaml"], ["m.yaml", "waypoints[1][1]",
+                                                             "finite"]),
+    "unknown mission key": ({"m.yaml": "waypoints:\n  - [0, 0, 0]\n  - [1, 1, 0]\nspeed: 1\n"},
+                            ["--mission", "{tmp}/m.yaml"], ["m.yaml", "speed", "unknown"]),
+    "bad csv mission": ({"m.csv": "x,y,z\n0,0,0\n1,oops,0\n"}, ["--mission", "{tmp}/m.csv"],
+                        ["m.csv", "line 3", "y"]),
+    "unknown mission name": ({}, ["--mission", "lawnmowr"], ["--mission", "lawnmowr"]),
+    "current not a pair": ({}, ["--current", "0.1"], ["--current", "VX,VY"]),
+    "current non-numeric": ({}, ["--current", "0.1,east"], ["--current", "VY", "east"]),
+    "current non-finite": ({}, ["--current", "nan,0"], ["--current", "VX", "finite"]),
+    "current too fast": ({}, ["--current", "1.0,0.5"], ["--current", "speed", "1.048"]),
+    "current too fast for vehicle": ({"v.yaml": "T_max: 0.5\n"},
+                                     ["--vehicle", "{tmp}/v.yaml", "--current", "0.05,0.05"],
+                                     ["--current", "speed", "v.yaml"]),
+    "vehicle unknown key": ({"v.yaml": "X_uu: 3\n"}, ["--vehicle", "{tmp}/v.yaml"],
+                            ["v.yaml", "X_uu", "unknown"]),
+    "vehicle non-numeric": ({"v.yaml": "T_max: strong\n"}, ["--vehicle", "{tmp}/v.yaml"],
+                            ["v.yaml", "T_max", "number"]),
+    "vehicle out of range": ({"v.yaml": "X_u: -1\n"}, ["--vehicle", "{tmp}/v.yaml"],
+                             ["v.yaml", "X_u", "> 0"]),
+    "vehicle missing": ({}, ["--vehicle", "{tmp}/nov.yaml"], ["nov.yaml", "not found"]),
+    "max-time negative": ({}, ["--max-time", "-3"], ["--max-time", "> 0"]),
+    "max-time text": ({}, ["--max-time", "soon"], ["--max-time", "soon"]),
+    "out is a file": ({"f.txt": "x"}, ["--out", "{tmp}/f.txt/sub"], ["--out", "f.txt"]),
+    "unknown method": ({}, ["--method", "pid"], ["--method", "pid"]),
+}
+
+
+def _bad_argv(tmp_path, mission_file, files, extra):
+    for name, text in files.items():
+        _write(tmp_path, name, text)
+    argv = {"--mission": str(mission_file), "--method": "los", "--out": str(tmp_path / "out"),
+            "--max-time": "0.5"}
+    extra = [a.replace("{tmp}", str(tmp_path)) for a in extra]
+    for flag, value in zip(extra[::2], extra[1::2], strict=True):
+        argv[flag] = value
+    return ["run"] + [x for kv in argv.items() for x in kv]
+
+
+def _assert_one_error_line(err, needles):
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("error: "), err
+    for needle in needles:
+        assert needle in lines[0], (needle, lines[0])
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("case", list(BAD_INPUTS), ids=list(BAD_INPUTS))
+def test_bad_input_is_one_error_line_exit_2_no_output(case, tmp_path, mission_file, plots,
+                                                      capsys):
+    files, extra, needles = BAD_INPUTS[case]
+    argv = _bad_argv(tmp_path, mission_file, files, extra)
+    before = _listing(tmp_path)
+    rc = cli.main(argv)
+    captured = capsys.readouterr()
+    assert rc == 2
+    _assert_one_error_line(captured.err, needles)
+    assert captured.out == ""
+    assert _listing(tmp_path) == before  # no --out folder, no staging leftovers
+    if hasattr(plots, "CALLS"):
+        assert plots.CALLS == []
+
+
+def test_bad_input_in_subprocess(tmp_path, subprocess_env):
+    bad = _write(tmp_path, "m.yaml", "waypoints:\n  - [0, 0, 0]\n  - [1, 1, .nan]\n")
+    proc = subprocess.run(
+        [sys.executable, "-m", "auvpf", "run", "--mission", bad, "--method", "los",
+         "--out", str(tmp_path / "out")], capture_output=True, text=True, env=subprocess_env,
+        timeout=120)
+    assert proc.returncode == 2
+    _assert_one_error_line(proc.stderr, ["m.yaml", "waypoints[1][2]", "finite"])
+    assert proc.stdout == ""
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("argv, needle", [
+    ([], "COMMAND"),
+    (["frobnicate"], "frobnicate"),
+    (["run", "--method", "los"], "--mission"),
+    (["run", "--mission", "lawnmower", "--method", "los", "--bogus"], "--bogus"),
+    (["table1", "--jobs", "0"], "--jobs"),
+    (["table1", "--jobs", "two"], "--jobs"),
+])
+def test_usage_errors_exit_2(argv, needle, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(argv) == 2
+    _assert_one_error_line(capsys.readouterr().err, [needle])
+    assert _listing(tmp_path) == []
+
+
+def test_help_exits_0(capsys):
+    assert cli.main(["run", "--help"]) == 0
+    assert "--mission" in capsys.readouterr().out
+
+
+# ---------------------------------------------------------------------- progress
+def test_progress_plain_lines_and_bar():
+    case = ex.Case("lawnmower", "proposed", (0.0417, 0.0963))
+    plain = io.StringIO()
+    cli.Progress(plain, tty=False)(3, 20, case, 12.34)
+    assert plain.getvalue() == "[3/20] lawnmower proposed [0.0417, 0.0963]: done in 12.3 s\n"
+    bar = io.StringIO()
+    progress = cli.Progress(bar, tty=True, width=10)
+    progress(1, 2, case, 1.0)
+    progress(2, 2, case, 1.0)
+    text = bar.getvalue()
+    assert text.startswith("\r[#####.....] 1/2") and "\r[##########] 2/2" in text
+    assert text.endswith("\n") and text.count("\n") == 1
+
+
+# ---------------------------------------------------------------------- table1
+@pytest.fixture
+def tiny_table1(monkeypatch, mission_file):
+    """table1 on 4 tiny cases (2 currents, 1 mission) with a 1 s time limit."""
+    real_cases, real_run = ex.table1_cases, ex.run_table1
+
+    def cases():
+        return real_cases(currents=[ex.FIGURE_CURRENT, (0.0, 0.0)], missions=[str(mission_file)])
+
+    def run_table1(**kwargs):
+        return real_run(settings=SimulationSettings(max_time_s=1.0), **kwargs)
+
+    monkeypatch.setattr(ex, "table1_cases", cases)
+    monkeypatch.setattr(ex, "run_table1", run_table1)
+
+
+def test_table1_tiny(tmp_path, plots, tiny_table1, capsys):
+    out = tmp_path / "res"
+    rc = cli.main(["table1", "--out", str(out), "--jobs", "2"])
+    captured = capsys.readouterr()
+    assert rc == 0, captured.err
+    assert sorted(os.listdir(out)) == ["energy_by_dof_tiny.png", "table1.csv", "table1.md",
+                                       "trajectory_tiny.png"]
+    with open(out / "table1.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert tuple(rows[0]) == ex.TABLE1_CSV_COLUMNS
+    assert [(r["current_x_mps"], r["method"]) for r in rows] == [
+        ("0.0417", "proposed"), ("0.0417", "los"), ("0.0", "proposed"), ("0.0", "los")]
+    assert all(r["completed"] == "false" and r["paper_energy_J"] == "" for r in rows)
+    assert all(float(r["energy_J"]) > 0.0 for r in rows)
+    assert "Table I: ours vs the paper" in (out / "table1.md").read_text()
+    for name in ("trajectory_tiny.png", "energy_by_dof_tiny.png"):
+        assert (out / name).read_bytes()[:8] == PNG
+    progress = captured.err.splitlines()
+    assert len(progress) == 4
+    assert all(re.fullmatch(r"\[[1-4]/4\] .*tiny\.yaml (proposed|los) \[[-0-9., ]+\]: "
+                            r"done in \d+\.\d s", line) for line in progress), progress
+    assert "Mean of the per-case savings" in captured.out
+    if hasattr(plots, "CALLS"):
+        names = [c[0] for c in plots.CALLS]
+        assert names == ["plot_trajectory", "plot_energy_by_dof"]
+        _, results, mission, _ = plots.CALLS[0]
+        assert list(results) == ["proposed", "los"] and mission.name == "tiny"
+        _, summaries, _, _ = plots.CALLS[1]
+        assert list(summaries) == ["proposed", "los"]
+        assert all("energy_by_dof_J" in s for s in summaries.values())
+
+
+def test_table1_failure_writes_nothing(tmp_path, plots, tiny_table1, monkeypatch):
+    def broken(summaries, path):
+        raise RuntimeError("bars failed")
+
+    monkeypatch.setattr(plots, "plot_energy_by_dof", broken)
+    out = tmp_path / "res"
+    with pytest.raises(RuntimeError, match="bars failed"):
+        cli.main(["table1", "--out", str(out), "--jobs", "1"])
+    assert _listing(tmp_path) == ["tiny.yaml"]

@@ -1,0 +1,200 @@
+"""Atomic output writing (auvpf.io): no temporary files left, failing sets write nothing."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import numpy as np
+import pytest
+
+from auvpf import io as aio
+
+
+def _listing(folder):
+    """All entries below ``folder`` (relative paths), hidden ones included."""
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*"))
+
+
+def _umask() -> int:
+    old = os.umask(0)
+    os.umask(old)
+    return old
+
+
+# ---------------------------------------------------------------------- single files
+def test_write_text_atomic_writes_and_leaves_no_temp_file(tmp_path):
+    target = tmp_path / "a.txt"
+    assert aio.write_text_atomic(target, "héllo\nworld\n") == target
+    assert target.read_bytes() == "héllo\nworld\n".encode()
+    assert _listing(tmp_path) == ["a.txt"]
+    # usual permissions (not mkstemp's 0600)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~_umask()
+
+
+def test_write_text_atomic_replaces_existing_file(tmp_path):
+    target = tmp_path / "a.txt"
+    target.write_text("old")
+    aio.write_text_atomic(target, "new")
+    assert target.read_text() == "new"
+    assert _listing(tmp_path) == ["a.txt"]
+
+
+def test_write_into_missing_folder_fails_without_creating_it(tmp_path):
+    with pytest.raises(aio.OutputError):
+        aio.write_text_atomic(tmp_path / "missing" / "a.txt", "x")
+    assert _listing(tmp_path) == []
+
+
+def test_failed_json_write_keeps_old_file_and_no_temp(tmp_path):
+    target = tmp_path / "s.json"
+    target.write_text('{"old": 1}\n')
+    with pytest.raises(TypeError):
+        aio.write_json_atomic(target, {"bad": object()})
+    assert target.read_text() == '{"old": 1}\n'
+    assert _listing(tmp_path) == ["s.json"]
+
+
+def test_json_format_sorted_indented_nan_as_null(tmp_path):
+    target = tmp_path / "s.json"
+    obj = {"b": 0.1 + 0.2, "a": math.nan, "c": {"z": np.float64(1.5), "y": np.int32(3)},
+           "d": [np.inf, -np.inf, True, None], "e": np.array([1.0, 2.0]), "f": np.bool_(False)}
+    aio.write_json_atomic(target, obj)
+    text = target.read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    data = json.loads(text)
+    assert data == {"a": None, "b": 0.30000000000000004, "c": {"y": 3, "z": 1.5},
+                    "d": [None, None, True, None], "e": [1.0, 2.0], "f": False}
+    assert list(data) == sorted(data)
+    assert text.startswith('{\n  "a": null,\n  "b": 0.30000000000000004,')
+    assert text.endswith("}\n")
+
+
+def test_figure_save_failure_leaves_nothing(tmp_path):
+    class BrokenFigure:
+        def savefig(self, fname, **kwargs):
+            with open(fname, "wb") as fh:
+                fh.write(b"\x89PNG half")
+            raise RuntimeError("renderer crashed")
+
+    with pytest.raises(RuntimeError, match="renderer crashed"):
+        aio.save_figure_atomic(BrokenFigure(), tmp_path / "f.png")
+    assert _listing(tmp_path) == []
+
+
+def test_save_figure_atomic_writes_png(tmp_path):
+    from matplotlib.figure import Figure
+
+    fig = Figure()
+    fig.add_subplot().plot([0, 1], [1, 0])
+    aio.save_figure_atomic(fig, tmp_path / "f.png", dpi=30)
+    assert (tmp_path / "f.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert _listing(tmp_path) == ["f.png"]
+
+
+# ---------------------------------------------------------------------- CSV
+def test_csv_from_structured_array_in_column_order(tmp_path):
+    arr = np.zeros(2, dtype=[("t", float), ("x", float), ("ok", bool), ("k", np.int32)])
+    arr["t"] = [0.0, 0.1]
+    arr["x"] = [1.0 / 3.0, math.nan]
+    arr["ok"] = [True, False]
+    arr["k"] = [1, 2]
+    aio.write_csv_atomic(tmp_path / "a.csv", arr, ["t", "k", "x", "ok"])
+    lines = (tmp_path / "a.csv").read_text().splitlines()
+    assert lines == ["t,k,x,ok", "0.0,1,0.3333333333333333,true", "0.1,2,,false"]
+    assert _listing(tmp_path) == ["a.csv"]
+
+
+def test_csv_from_rows_of_mappings_and_sequences():
+    text = aio.csv_text([{"a": 1, "b": None, "extra": 9}, {"a": "x,y", "b": 2.5}], ["a", "b"])
+    assert text == 'a,b\n1,\n"x,y",2.5\n'
+    assert aio.csv_text([(1, 2)], ["a", "b"]) == "a,b\n1,2\n"
+
+
+def test_csv_bad_rows_raise_and_write_nothing(tmp_path):
+    with pytest.raises(ValueError, match="no column"):
+        aio.write_csv_atomic(tmp_path / "a.csv", [{"a": 1}], ["a", "b"])
+    arr = np.zeros(1, dtype=[("t", float)])
+    with pytest.raises(ValueError, match="no column"):
+        aio.write_csv_atomic(tmp_path / "a.csv", arr, ["t", "x"])
+    assert _listing(tmp_path) == []
+
+
+# ---------------------------------------------------------------------- OutputSet
+def test_output_set_commits_all_files_and_creates_folder(tmp_path):
+    out = tmp_path / "deep" / "out"
+    with aio.OutputSet(out) as outputs:
+        outputs.write_text("a.md", "# a\n")
+        outputs.write_json("s.json", {"x": 1})
+        outputs.write_csv("t.csv", [{"c": 1}], ["c"])
+        outputs.path("raw.bin").write_bytes(b"\x00\x01")
+        assert not out.exists()  # nothing visible before the commit
+    assert _listing(tmp_path) == ["deep", "deep/out", "deep/out/a.md", "deep/out/raw.bin",
+                                  "deep/out/s.json", "deep/out/t.csv"]
+    assert json.loads((out / "s.json").read_text()) == {"x": 1}
+    assert outputs.committed == [out / n for n in ("a.md", "s.json", "t.csv", "raw.bin")]
+
+
+def test_failing_output_set_writes_nothing(tmp_path):
+    out = tmp_path / "out"
+    with pytest.raises(RuntimeError, match="simulation blew up"):
+        with aio.OutputSet(out) as outputs:
+            outputs.write_text("a.md", "# a\n")
+            outputs.write_json("s.json", {"x": 1})
+            raise RuntimeError("simulation blew up")
+    assert _listing(tmp_path) == []
+
+
+def test_output_set_with_missing_declared_file_writes_nothing(tmp_path):
+    out = tmp_path / "out"
+    with pytest.raises(aio.OutputError, match="fig.png"):
+        with aio.OutputSet(out) as outputs:
+            outputs.write_text("a.md", "# a\n")
+            outputs.path("fig.png")  # declared, never produced
+    assert _listing(tmp_path) == []
+
+
+def test_failing_output_set_keeps_previous_outputs(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "a.md").write_text("old")
+    with pytest.raises(KeyError):
+        with aio.OutputSet(out) as outputs:
+            outputs.write_text("a.md", "new")
+            raise KeyError("x")
+    assert _listing(tmp_path) == ["out", "out/a.md"]
+    assert (out / "a.md").read_text() == "old"
+
+
+def test_output_set_rolls_back_when_a_rename_fails(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "a.md").write_text("old a")
+    real_replace = os.replace
+
+    def flaky_replace(src, dst):
+        if os.path.basename(dst) == "b.md":
+            raise PermissionError(13, "Permission denied")
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(aio.os, "replace", flaky_replace)
+    with pytest.raises(aio.OutputError, match="nothing written"):
+        with aio.OutputSet(out) as outputs:
+            outputs.write_text("c.md", "new c")
+            outputs.write_text("a.md", "new a")
+            outputs.path("b.md").write_text("new b")
+    monkeypatch.undo()
+    assert _listing(tmp_path) == ["out", "out/a.md"]
+    assert (out / "a.md").read_text() == "old a"
+
+
+def test_output_set_refuses_a_file_as_folder(tmp_path):
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(aio.OutputError, match="not a folder"):
+        with aio.OutputSet(tmp_path / "f"):
+            pass
+    with pytest.raises(ValueError, match="plain file name"):
+        with aio.OutputSet(tmp_path / "o") as outputs:
+            outputs.path("../escape.txt")
+    assert _listing(tmp_path) == ["f"]
