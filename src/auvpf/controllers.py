@@ -144,6 +144,8 @@ class PathFollowingController:
     def reset(self) -> None:
         """Forget the previous thrusts, setpoints and counters (call before a new run)."""
         self.previous_thrusts = np.zeros(4)
+        self.horizontal_mpc.reset()
+        self.vertical_mpc.reset()
         self.previous_steady: tuple[tuple[float, ...], SteadySetpoints] | None = None
         self.crab_filtered: float | None = None
         self.solver_fallbacks = 0

@@ -15,7 +15,7 @@ from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
-from .errors import InputError, as_finite_float
+from .errors import InputError, as_finite_float, describe, parse_finite_float
 
 
 @runtime_checkable
@@ -43,8 +43,10 @@ class ConstantCurrent:
     is_constant: ClassVar[bool] = True
 
     def __post_init__(self):
+        # numbers only (no booleans, no strings), finite; stored as Python floats
         for name in ("vx", "vy"):
-            as_finite_float(getattr(self, name), "ConstantCurrent", name)
+            object.__setattr__(self, name,
+                               as_finite_float(getattr(self, name), "ConstantCurrent", name))
 
     def velocity(self, position: np.ndarray, t: float) -> np.ndarray:
         """The same ``[vx, vy, 0]`` (m/s) everywhere and always."""
@@ -57,15 +59,20 @@ class ConstantCurrent:
 
 
 def parse_current(text: str, source: str = "--current") -> ConstantCurrent:
-    """Parse ``"VX,VY"`` (m/s) into a :class:`ConstantCurrent`."""
-    parts = [p.strip() for p in str(text).split(",")]
+    """Parse ``"VX,VY"`` (m/s, north and east) into a :class:`ConstantCurrent`.
+
+    Raises
+    ------
+    InputError
+        Not two comma-separated parts, or a part that is not a finite number (the error
+        quotes the part as given, e.g. ``'1e400'``).
+    """
+    if not isinstance(text, str):
+        raise InputError(source, "", f"expected VX,VY in m/s, got {describe(text)}")
+    parts = [p.strip() for p in text.split(",")]
     if len(parts) != 2:
-        raise InputError(source, "", f"expected VX,VY in m/s, got {text!r}")
-    values = []
-    for name, part in zip(("VX", "VY"), parts, strict=True):
-        try:
-            value = float(part)
-        except ValueError:
-            raise InputError(source, name, f"expected a number, got {part!r}") from None
-        values.append(as_finite_float(value, source, name))
-    return ConstantCurrent(*values)
+        raise InputError(source, "", f"expected VX,VY in m/s (two numbers separated by a "
+                                     f"comma), got {describe(text)}")
+    vx, vy = (parse_finite_float(part, source, name)
+              for name, part in zip(("VX", "VY"), parts, strict=True))
+    return ConstantCurrent(vx, vy)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -12,9 +13,25 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .errors import InputError, as_finite_float, check_keys
+from .errors import (
+    MAX_MISSION_FILE_BYTES,
+    InputError,
+    as_finite_float,
+    check_keys,
+    describe,
+    load_yaml_text,
+    parse_finite_float,
+    read_input_text,
+)
 
+#: Keys of a YAML mission file.
 MISSION_KEYS = frozenset({"name", "waypoints", "acceptance_radius_m", "lookahead_m"})
+#: Most waypoints a mission may have (1,000 are fine).
+MAX_WAYPOINTS = 100_000
+#: Largest waypoint coordinate (m) accepted: 1,000 km from the origin in any axis.
+MAX_COORDINATE_M = 1e6
+#: Longest mission name (characters).
+MAX_NAME_LENGTH = 255
 
 
 @dataclass(frozen=True)
@@ -66,94 +83,172 @@ class Mission:
 
 
 def mission_from_mapping(data, source: str = "mission") -> Mission:
-    """Build and validate a :class:`Mission` from ``{waypoints: [[x, y, z], ...], ...}``."""
+    """Build and validate a :class:`Mission` from ``{waypoints: [[x, y, z], ...], ...}``.
+
+    Parameters
+    ----------
+    data : Mapping
+        Keys :data:`MISSION_KEYS`: ``waypoints`` (required; a list of ``[x, y, z]`` in m,
+        NED), ``acceptance_radius_m`` and ``lookahead_m`` (m, > 0; default 2 m) and ``name``
+        (default: the stem of ``source``).
+    source : str
+        Name of the input (file path) for error messages.
+
+    Raises
+    ------
+    InputError
+        Not a mapping, an unknown or missing key, or a value :func:`make_mission` rejects.
+    """
     if not isinstance(data, Mapping):
-        raise InputError(source, "", "expected a mapping with a 'waypoints' list")
+        got = "an empty document" if data is None else \
+            f"a {type(data).__name__} ({describe(data)})"
+        raise InputError(source, "", f"expected a mapping with a 'waypoints' list, got {got}")
     check_keys(data, MISSION_KEYS, source)
     if "waypoints" not in data:
-        raise InputError(source, "waypoints", "missing")
+        raise InputError(source, "waypoints", "missing; expected a list of [x, y, z] (m)")
     wps = data["waypoints"]
     if not isinstance(wps, list | tuple):
-        raise InputError(source, "waypoints", "expected a list of [x, y, z] triples")
-    rows = []
-    for i, wp in enumerate(wps):
-        if not isinstance(wp, list | tuple) or len(wp) != 3:
-            raise InputError(source, f"waypoints[{i}]", f"expected [x, y, z], got {wp!r}")
-        rows.append([as_finite_float(c, source, f"waypoints[{i}][{j}]") for j, c in enumerate(wp)])
-    kwargs = {}
-    for key in ("acceptance_radius_m", "lookahead_m"):
-        if key in data:
-            value = as_finite_float(data[key], source, key)
-            if value <= 0.0:
-                raise InputError(source, key, f"must be > 0, got {data[key]!r}")
-            kwargs[key] = value
+        raise InputError(source, "waypoints",
+                         f"expected a list of [x, y, z] waypoints (m), got {describe(wps)}")
+    kwargs = {key: data[key] for key in ("acceptance_radius_m", "lookahead_m") if key in data}
     name = data.get("name", Path(source).stem)
-    if not isinstance(name, str):
-        raise InputError(source, "name", f"expected a string, got {name!r}")
-    return make_mission(rows, source=source, name=name, **kwargs)
+    return make_mission(wps, source=source, name=name, **kwargs)
+
+
+def _coordinate(value, source: str, field: str) -> float:
+    """A waypoint coordinate: a finite number of metres within :data:`MAX_COORDINATE_M`."""
+    out = as_finite_float(value, source, field)
+    if abs(out) > MAX_COORDINATE_M:
+        raise InputError(source, field, f"expected a coordinate within +-{MAX_COORDINATE_M:g} m "
+                                        f"of the origin, got {describe(value)}")
+    return out
+
+
+def _too_many_waypoints(source: str, count: str) -> InputError:
+    return InputError(source, "waypoints", f"{count} waypoints, more than the limit of "
+                                           f"{MAX_WAYPOINTS}; split the mission")
 
 
 def make_mission(waypoints, source: str = "mission", name: str = "mission",
                  **kwargs) -> Mission:
-    """Validate waypoints (at least two, finite) and build a :class:`Mission`."""
-    try:
+    """Validate waypoints and settings and build a :class:`Mission` (the checked Python API).
+
+    Parameters
+    ----------
+    waypoints : (n, 3) array-like
+        ``[x, y, z]`` (m, NED), 2 <= n <= :data:`MAX_WAYPOINTS`; every coordinate a number
+        (not a boolean or a string), finite and within :data:`MAX_COORDINATE_M` of the origin.
+    source : str
+        Name of the input for error messages.
+    name : str
+        Mission name, 1 to :data:`MAX_NAME_LENGTH` characters.
+    **kwargs
+        ``acceptance_radius_m`` and ``lookahead_m`` (m): finite numbers > 0.
+
+    Raises
+    ------
+    InputError
+        Naming the field (``waypoints[i][j]``, ``acceptance_radius_m`` ...) and the value.
+    """
+    check_keys(kwargs, {"acceptance_radius_m", "lookahead_m"}, source)
+    if isinstance(waypoints, np.ndarray) and waypoints.dtype.kind in "fiu":
         wp = np.array(waypoints, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(source, "waypoints", "expected an (n, 3) array of numbers") from None
-    if wp.ndim != 2 or wp.shape[1] != 3:
-        raise InputError(source, "waypoints", f"expected an (n, 3) array, got shape {wp.shape}")
+        if wp.ndim != 2 or wp.shape[1] != 3:
+            raise InputError(source, "waypoints",
+                             f"expected an (n, 3) array of [x, y, z] (m), got shape {wp.shape}")
+        if len(wp) > MAX_WAYPOINTS:
+            raise _too_many_waypoints(source, str(len(wp)))
+        bad = np.argwhere(~(np.abs(wp) <= MAX_COORDINATE_M))  # NaN compares False
+        if len(bad):
+            i, j = (int(k) for k in bad[0])
+            _coordinate(float(wp[i, j]), source, f"waypoints[{i}][{j}]")
+    else:
+        if isinstance(waypoints, str | bytes | Mapping) or not hasattr(waypoints, "__iter__"):
+            raise InputError(source, "waypoints", f"expected a list of [x, y, z] waypoints "
+                                                  f"(m), got {describe(waypoints)}")
+        if not hasattr(waypoints, "__len__"):
+            waypoints = list(itertools.islice(waypoints, MAX_WAYPOINTS + 1))
+        if len(waypoints) > MAX_WAYPOINTS:
+            raise _too_many_waypoints(source, str(len(waypoints)))
+        rows = []
+        for i, point in enumerate(waypoints):
+            if isinstance(point, str | bytes | Mapping) or not hasattr(point, "__len__") \
+                    or len(point) != 3:
+                raise InputError(source, f"waypoints[{i}]",
+                                 f"expected [x, y, z] (m), got {describe(point)}")
+            rows.append([_coordinate(c, source, f"waypoints[{i}][{j}]")
+                         for j, c in enumerate(point)])
+        wp = np.array(rows, dtype=float).reshape(-1, 3)
     if len(wp) < 2:
-        raise InputError(source, "waypoints", f"need at least 2 waypoints, got {len(wp)}")
-    if not np.all(np.isfinite(wp)):
-        raise InputError(source, "waypoints", "all coordinates must be finite")
-    for key in ("acceptance_radius_m", "lookahead_m"):
-        if key in kwargs and not (math.isfinite(kwargs[key]) and kwargs[key] > 0.0):
-            raise InputError(source, key, f"must be a finite number > 0, got {kwargs[key]!r}")
-    return Mission(wp, name=name, **kwargs)
+        raise InputError(source, "waypoints",
+                         f"need at least 2 waypoints (a start and a target), got {len(wp)}")
+    settings = {}
+    for key, value in kwargs.items():
+        distance = as_finite_float(value, source, key)
+        if distance <= 0.0:
+            raise InputError(source, key, f"expected a distance > 0 (m), got {describe(value)}")
+        settings[key] = distance
+    if not isinstance(name, str):
+        raise InputError(source, "name", f"expected a string, got {describe(name)}")
+    if not name.strip() or len(name) > MAX_NAME_LENGTH:
+        raise InputError(source, "name", f"expected 1 to {MAX_NAME_LENGTH} characters, got "
+                                         f"{describe(name)} ({len(name)} characters)")
+    return Mission(wp, name=name, **settings)
 
 
 def _mission_from_csv(text: str, source: str) -> Mission:
+    """A mission from CSV text: an ``x,y,z`` header, then one waypoint (m) per line."""
     reader = csv.reader(io.StringIO(text))
-    rows = [r for r in reader if r and any(c.strip() for c in r)]
-    if not rows:
-        raise InputError(source, "", "empty file; expected an x,y,z header and rows")
-    header = [h.strip().lower() for h in rows[0]]
-    if header != ["x", "y", "z"]:
-        raise InputError(source, "header", f"expected 'x,y,z', got {','.join(rows[0])!r}")
+    header = None
     wps = []
-    for lineno, row in enumerate(rows[1:], start=2):
-        if len(row) != 3:
-            raise InputError(source, f"line {lineno}", f"expected 3 values, got {len(row)}")
-        values = []
-        for name, cell in zip("xyz", row, strict=True):
-            try:
-                value = float(cell)
-            except ValueError:
-                raise InputError(source, f"line {lineno}: {name}",
-                                 f"expected a number, got {cell.strip()!r}") from None
-            values.append(as_finite_float(value, source, f"line {lineno}: {name}"))
-        wps.append(values)
-    return make_mission(wps, source=source, name=Path(source).stem)
+    try:
+        for row in reader:
+            if not row or not any(c.strip() for c in row):
+                continue  # blank lines are allowed anywhere
+            line = f"line {reader.line_num}"
+            if header is None:
+                header = [h.strip().lower() for h in row]
+                if header != ["x", "y", "z"]:
+                    raise InputError(source, "header",
+                                     f"expected 'x,y,z', got {describe(','.join(row))}")
+                continue
+            if len(row) != 3:
+                raise InputError(source, line,
+                                 f"expected 3 values x,y,z (m), got {len(row)}: "
+                                 f"{describe(','.join(row))}")
+            if len(wps) == MAX_WAYPOINTS:
+                raise _too_many_waypoints(source, "more than")
+            wps.append([_coordinate(parse_finite_float(cell.strip(), source, f"{line}: {axis}"),
+                                    source, f"{line}: {axis}")
+                        for axis, cell in zip("xyz", row, strict=True)])
+    except csv.Error as exc:
+        raise InputError(source, f"line {reader.line_num}", f"not valid CSV: {exc}") from None
+    if header is None:
+        raise InputError(source, "", "empty file; expected an x,y,z header and rows")
+    return make_mission(np.array(wps, dtype=float).reshape(-1, 3), source=source,
+                        name=Path(source).stem)
 
 
 def load_mission(path: Path | str) -> Mission:
-    """Load a mission file: YAML (``waypoints: [[x, y, z], ...]``) or CSV (``x,y,z`` header)."""
+    """Load a mission file: YAML (``waypoints: [[x, y, z], ...]``) or CSV (``x,y,z`` header).
+
+    A file ending in ``.csv`` is read as CSV, any other as YAML. The file must be UTF-8 text
+    of at most :data:`auvpf.errors.MAX_MISSION_FILE_BYTES`; YAML duplicate keys are an error.
+
+    Raises
+    ------
+    InputError
+        Unreadable, binary, empty or too large file, invalid YAML or CSV, or invalid content
+        (see :func:`mission_from_mapping`, :func:`make_mission`).
+    """
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(source, "", "file not found") from None
-    except IsADirectoryError:
-        raise InputError(source, "", "is a directory, expected a file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(source, "", f"cannot read: {exc}") from None
-    if Path(path).suffix.lower() == ".csv":
+    text = read_input_text(path, MAX_MISSION_FILE_BYTES, source)
+    if not text.strip():
+        raise InputError(source, "", "empty file; expected YAML with a 'waypoints' list or "
+                                     "CSV with an x,y,z header")
+    if Path(source).suffix.lower() == ".csv":
         return _mission_from_csv(text, source)
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError:
-        raise InputError(source, "", "not valid YAML") from None
-    return mission_from_mapping(data, source)
+    return mission_from_mapping(load_yaml_text(text, source), source)
 
 
 def lawnmower() -> Mission:

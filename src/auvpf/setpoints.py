@@ -33,6 +33,8 @@ from .vehicle import Vehicle
 
 #: Default pitch range of the setpoint search (rad), see :func:`optimal_setpoints`.
 PITCH_LIMIT = math.radians(20.0)
+#: Coarse grid of the eq. 9 search: speeds x pitch angles, then local iterations.
+SEARCH_GRID_SPEED, SEARCH_GRID_PITCH, SEARCH_ITERATIONS = 24, 25, 200
 
 
 # ---------------------------------------------------------------------- eqs. 5-8
@@ -41,10 +43,7 @@ PITCH_LIMIT = math.radians(20.0)
 # a thousand times per control step.
 def steady_params(v: Vehicle) -> np.ndarray:
     """``[X_u, Z_w, W - B, m11 - m33, z_g W - z_b B, x_g W - x_b B, l_1, alpha, T_max]``."""
-    return np.array([v.X_u, v.Z_w, v.W - v.B, v.Z_wdot - v.X_udot,  # m11 - m33
-
-                     v.restoring_moment_arm, v.x_g * v.W - v.x_b * v.B, v.l_1, v.alpha,
-                     v.T_max])
+    return v.steady_params
 
 
 @njit(cache=True)
@@ -200,17 +199,17 @@ def _eq9_objective(sp, v_uw, theta, slope, current_speed, psi_cd):
 
 @njit(cache=True)
 def _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi, theta_limit,
-                    start_v=math.nan, start_theta=math.nan,
-                    grid_v=24, grid_theta=25, iterations=30):
+                    start_v, start_theta, grid_v, grid_theta, iterations):
     """Minimise :func:`_eq9_objective` over ``(v_lo, v_hi] x [-theta_limit, theta_limit]``.
 
     Without a start point: a coarse grid (denser at low speed, where the optimum of a slow
     AUV lies), then a local search. With a feasible start point (the previous control step's
     optimum): the local search only, so the setpoint follows one local optimum continuously
-    instead of jumping between two near-equal ones. The local search evaluates a 5x5 stencil
-    around the best point; its spacing halves when the best point is inside the stencil and
-    stays when it is on the rim. Iterates are clipped to the domain. Returns
-    ``(V, theta, cost)``; ``cost = inf`` if no feasible point was found.
+    instead of jumping between two near-equal ones. The local search (compass search) evaluates
+    the 8 neighbours of the best point; it moves to the best one, or halves its spacing when
+    none is better, down to 1e-6 (m/s, rad). Iterates are clipped to the domain. Returns
+    ``(V, theta, cost)``; ``cost = inf`` if no feasible point was found. (All arguments are
+    positional: numba dispatches calls with omitted defaults through its slow path.)
     """
     best_v, best_th, best_c = v_hi, 0.0, math.inf
     if math.isfinite(start_v) and math.isfinite(start_theta):
@@ -232,24 +231,26 @@ def _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi, theta_limit,
             return best_v, best_th, best_c
         s_hi = (min(best_i + 1, grid_v - 1) + 1.0) / grid_v
         s_lo = (max(best_i - 1, 0) + 1.0) / grid_v
-        dv = max(0.5 * (v_hi - v_lo) * (s_hi * s_hi - s_lo * s_lo), 1e-4)
-        dth = 2.0 * theta_limit / (grid_theta - 1.0)
+        dv = max(0.25 * (v_hi - v_lo) * (s_hi * s_hi - s_lo * s_lo), 1e-4)
+        dth = theta_limit / (grid_theta - 1.0)
     for _ in range(iterations):
         cv, ct = best_v, best_th
-        rim = False
-        for a in range(-2, 3):
-            vv = min(max(cv + 0.5 * a * dv, v_lo + 1e-9), v_hi)
-            for b in range(-2, 3):
-                th = min(max(ct + 0.5 * b * dth, -theta_limit), theta_limit)
+        moved = False
+        for a in range(-1, 2):
+            vv = min(max(cv + a * dv, v_lo + 1e-9), v_hi)
+            for b in range(-1, 2):
+                if a == 0 and b == 0:
+                    continue
+                th = min(max(ct + b * dth, -theta_limit), theta_limit)
                 c = _eq9_objective(sp, vv, th, slope, current_speed, psi_cd)[0]
                 if c < best_c:
                     best_v, best_th, best_c = vv, th, c
-                    rim = abs(a) == 2 or abs(b) == 2
-        if not rim:
+                    moved = True
+        if not moved:
             dv *= 0.5
             dth *= 0.5
-        if dv < 1e-7 and dth < 1e-7:
-            break
+            if dv < 1e-6 and dth < 1e-6:
+                break
     return best_v, best_th, best_c
 
 
@@ -302,7 +303,9 @@ def optimal_setpoints(v: Vehicle, d_xy: float, d_z: float, current_speed: float,
             guess = initial_guess if (initial_guess is not None and scale == 1.0) \
                 else (math.nan, math.nan)
             bv, bth, bc = _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi,
-                                          pitch_limit, guess[0], guess[1])
+                                          pitch_limit, float(guess[0]), float(guess[1]),
+                                          SEARCH_GRID_SPEED, SEARCH_GRID_PITCH,
+                                          SEARCH_ITERATIONS)
         else:
             bc = math.inf
         if math.isfinite(bc):
@@ -335,7 +338,7 @@ def _eq13_objective(sp, u_r, w_r, theta, current_speed, psi_cd):
 
 
 @njit(cache=True)
-def _surge_search(sp, w_r, theta, current_speed, psi_cd, u_hi, grid=48, iterations=40):
+def _surge_search(sp, w_r, theta, current_speed, psi_cd, u_hi, grid, iterations):
     """Grid over ``(0, u_hi]``, then golden-section search in the best point's bracket."""
     best_u, best_c, best_k = u_hi, math.inf, 0
     for k in range(grid):
@@ -378,7 +381,7 @@ def optimal_surge_setpoint(v: Vehicle, w_r: float, theta: float, d_xy: float,
     """
     u_hi = 2.0 * v.T_max / v.X_u
     u_best, c_best = _surge_search(steady_params(v), float(w_r), float(theta),
-                                   float(current_speed), float(psi_cd), u_hi)
+                                   float(current_speed), float(psi_cd), u_hi, 48, 40)
     if not math.isfinite(c_best):
         return best_effort_setpoints(v, current_speed, psi_cd, d_xy)
     v_uw = math.cos(theta) * u_best + math.sin(theta) * w_r

@@ -26,7 +26,15 @@ import numpy as np
 import yaml
 from numba import njit
 
-from .errors import InputError, as_finite_float, check_keys
+from .errors import (
+    MAX_VEHICLE_FILE_BYTES,
+    InputError,
+    as_finite_float,
+    check_keys,
+    describe,
+    load_yaml_text,
+    read_input_text,
+)
 
 #: Parameters that must be strictly positive.
 POSITIVE_PARAMETERS = frozenset(
@@ -34,6 +42,10 @@ POSITIVE_PARAMETERS = frozenset(
      "l_1", "l_2", "T_max", "alpha"})
 #: Added-mass derivatives: must be <= 0 (they enter as m - X_udot).
 ADDED_MASS_PARAMETERS = frozenset({"X_udot", "Y_vdot", "Z_wdot", "K_pdot", "M_qdot", "N_rdot"})
+#: Positions in {b} (m): centres of gravity and buoyancy, thruster arms.
+BODY_POSITION_PARAMETERS = frozenset({"x_g", "y_g", "z_g", "x_b", "y_b", "z_b", "l_1", "l_2"})
+#: Largest distance (m) of a body position from the body origin.
+MAX_BODY_OFFSET_M = 10.0
 
 
 @dataclass(frozen=True)
@@ -101,6 +113,16 @@ class Vehicle:
         return (self.mass_matrix, self.mass_matrix_inv, self.damping_matrix, float(self.W),
                 float(self.B), self.r_g, self.r_b, self.allocation_matrix)
 
+    @cached_property
+    def steady_params(self) -> np.ndarray:
+        """Parameters of the compiled steady-state kernels of :mod:`auvpf.setpoints`.
+
+        ``[X_u, Z_w, W - B, m11 - m33, z_g W - z_b B, x_g W - x_b B, l_1, alpha, T_max]``.
+        """
+        return np.array([self.X_u, self.Z_w, self.W - self.B, self.Z_wdot - self.X_udot,
+                         self.restoring_moment_arm, self.x_g * self.W - self.x_b * self.B,
+                         self.l_1, self.alpha, self.T_max])
+
     @property
     def r_g(self) -> np.ndarray:
         """Centre of gravity ``[x_g, y_g, z_g]`` in {b} (m)."""
@@ -132,17 +154,42 @@ PARAMETER_NAMES: tuple[str, ...] = tuple(f.name for f in fields(Vehicle) if f.na
 
 # ---------------------------------------------------------------------- loading / validation
 def _validate(values: dict[str, float], source: str) -> None:
-    for key in POSITIVE_PARAMETERS:
-        if values[key] <= 0.0:
-            raise InputError(source, key, f"must be > 0, got {values[key]!r}")
-    for key in ADDED_MASS_PARAMETERS:
-        if values[key] > 0.0:
-            raise InputError(source, key, f"added mass must be <= 0 (enters as m - {key}), "
-                                          f"got {values[key]!r}")
+    """Physical ranges of the parameters (all already finite numbers).
+
+    Masses, weight, buoyancy, inertias, damping, thruster arms, ``T_max`` and ``alpha``
+    > 0; added-mass derivatives <= 0; centres of gravity and buoyancy and the thruster arms
+    within :data:`MAX_BODY_OFFSET_M` of the body origin; the total mass matrix
+    ``M_RB + M_A`` (eq. 1b) positive definite.
+    """
+    for key in PARAMETER_NAMES:
+        value = values[key]
+        if key in POSITIVE_PARAMETERS and value <= 0.0:
+            raise InputError(source, key, f"expected a value > 0, got {value!r}")
+        if key in ADDED_MASS_PARAMETERS and value > 0.0:
+            raise InputError(source, key, f"expected an added-mass derivative <= 0 (it enters "
+                                          f"as m - {key}), got {value!r}")
+        if key in BODY_POSITION_PARAMETERS and abs(value) > MAX_BODY_OFFSET_M:
+            raise InputError(source, key, f"expected a position within +-{MAX_BODY_OFFSET_M:g} m "
+                                          f"of the body origin, got {value!r}")
     inertias = (values["I_x"] - values["K_pdot"], values["I_y"] - values["M_qdot"],
                 values["I_z"] - values["N_rdot"])
     if min(inertias) <= 0.0:
         raise InputError(source, "I_x", "total inertias must be positive")
+    m, (xg, yg, zg) = values["m"], (values["x_g"], values["y_g"], values["z_g"])
+    s_g = np.array([[0.0, -zg, yg], [zg, 0.0, -xg], [-yg, xg, 0.0]])
+    M = np.zeros((6, 6))
+    M[0:3, 0:3] = m * np.eye(3)
+    M[0:3, 3:6] = -m * s_g
+    M[3:6, 0:3] = m * s_g
+    M[3:6, 3:6] = np.diag([values["I_x"], values["I_y"], values["I_z"]])
+    M -= np.diag([values[k] for k in ("X_udot", "Y_vdot", "Z_wdot", "K_pdot", "M_qdot",
+                                      "N_rdot")])
+    smallest = float(np.linalg.eigvalsh(0.5 * (M + M.T))[0])
+    if not smallest > 1e-12 * float(np.max(np.abs(M))):
+        raise InputError(source, "I_x, I_y, I_z",
+                         f"the mass matrix M_RB + M_A is not positive definite (smallest "
+                         f"eigenvalue {smallest:.4g}): the inertias about the body origin are "
+                         f"too small for a mass of {m:g} kg at r_g = [{xg:g}, {yg:g}, {zg:g}] m")
 
 
 def vehicle_from_mapping(mapping: Mapping, source: str = "vehicle",
@@ -162,10 +209,16 @@ def vehicle_from_mapping(mapping: Mapping, source: str = "vehicle",
     Raises
     ------
     InputError
-        Unknown key, missing key, non-numeric, non-finite or out-of-range value.
+        Unknown key, missing key, a value that is not a number (booleans and strings are
+        not), non-finite or out of range (see :func:`_validate`).
     """
     if not isinstance(mapping, Mapping):
-        raise InputError(source, "", "expected a mapping of vehicle parameters")
+        raise InputError(source, "", f"expected a mapping {{symbol: value}} of vehicle "
+                                     f"parameters, got a {type(mapping).__name__} "
+                                     f"({describe(mapping)})")
+    if defaults is not None and not isinstance(defaults, Vehicle):
+        raise InputError(source, "", f"defaults: expected a Vehicle or None, got "
+                                     f"{describe(defaults)}")
     check_keys(mapping, set(PARAMETER_NAMES) | {"name"}, source)
     values: dict[str, float] = {} if defaults is None else defaults.as_dict()
     for key in PARAMETER_NAMES:
@@ -178,31 +231,27 @@ def vehicle_from_mapping(mapping: Mapping, source: str = "vehicle",
             check_keys(raw, {"value", "unit", "source"}, source, prefix=f"{key}.")
             if "value" not in raw:
                 raise InputError(source, f"{key}.value", "missing")
+            for note in ("unit", "source"):
+                if note in raw and not isinstance(raw[note], str):
+                    raise InputError(source, f"{key}.{note}",
+                                     f"expected a string, got {describe(raw[note])}")
             raw = raw["value"]
         values[key] = as_finite_float(raw, source, key)
     _validate(values, source)
     name = mapping.get("name", defaults.name if defaults is not None else "vehicle")
     if not isinstance(name, str):
-        raise InputError(source, "name", f"expected a string, got {name!r}")
+        raise InputError(source, "name", f"expected a string, got {describe(name)}")
+    if not name.strip() or len(name) > 255:
+        raise InputError(source, "name", f"expected 1 to 255 characters, got {describe(name)}")
     return Vehicle(**values, name=name)
 
 
 def _read_yaml(path: Path | str, text: str | None = None):
+    """Parse a vehicle YAML file (or ``text`` read from it): see :func:`load_yaml_text`."""
     source = str(path)
-    try:
-        if text is None:
-            text = Path(path).read_text(encoding="utf-8")
-        return yaml.safe_load(text)
-    except FileNotFoundError:
-        raise InputError(source, "", "file not found") from None
-    except IsADirectoryError:
-        raise InputError(source, "", "is a directory, expected a file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(source, "", f"cannot read: {exc}") from None
-    except yaml.YAMLError as exc:
-        line = getattr(getattr(exc, "problem_mark", None), "line", None)
-        where = f" (line {line + 1})" if line is not None else ""
-        raise InputError(source, "", f"not valid YAML{where}") from None
+    if text is None:
+        text = read_input_text(path, MAX_VEHICLE_FILE_BYTES, source)
+    return load_yaml_text(text, source)
 
 
 def default_vehicle() -> Vehicle:
@@ -216,18 +265,28 @@ def default_vehicle() -> Vehicle:
 def load_vehicle(path: Path | str) -> Vehicle:
     """Load a vehicle YAML file; keys left out keep the DROP-Sphere defaults.
 
-    The file is a mapping ``{symbol: value}`` (or the package's ``parameters:`` layout).
+    The file is a mapping ``{symbol: value}`` (or the package's ``parameters:`` layout). An
+    empty file (or one with only comments) is the default vehicle. UTF-8 text of at most
+    :data:`auvpf.errors.MAX_VEHICLE_FILE_BYTES`; duplicate keys are an error.
+
+    Raises
+    ------
+    InputError
+        Unreadable, binary or too large file, invalid YAML, or invalid content (see
+        :func:`vehicle_from_mapping`).
     """
+    source = str(path)
     data = _read_yaml(path)
     if isinstance(data, Mapping) and "parameters" in data:
-        check_keys(data, {"name", "parameters"}, str(path))
+        check_keys(data, {"name", "parameters"}, source)
         params = data["parameters"]
         if not isinstance(params, Mapping):
-            raise InputError(str(path), "parameters", "expected a mapping")
+            raise InputError(source, "parameters", f"expected a mapping {{symbol: value}}, "
+                                                   f"got {describe(params)}")
         data = {**params, **({"name": data["name"]} if "name" in data else {})}
     if data is None:
         data = {}
-    return vehicle_from_mapping(data, source=str(path), defaults=default_vehicle())
+    return vehicle_from_mapping(data, source=source, defaults=default_vehicle())
 
 
 def vehicle_parameter_table() -> list[dict[str, str]]:
