@@ -416,6 +416,21 @@ def _speed_weight(plane: str, settings: MPCSettings) -> float:
     return settings.surge_weight if plane == "horizontal" else settings.heave_weight
 
 
+def problem_at(log: np.ndarray, index: int, plane: str) -> PlaneProblem:
+    """The ``plane``'s MPC problem at row ``index`` of a closed-loop log.
+
+    The measured plane state and the setpoints the controller used at that row
+    (``u_r_s, psi_s`` for the horizontal plane, ``w_r_s, theta_s`` for the vertical one).
+    """
+    row = log[int(index)]
+    if plane == "horizontal":
+        return PlaneProblem("horizontal", [row["u_r"], row["v_r"], row["r"], row["psi"]],
+                            float(row["theta"]), float(row["u_r_s"]), float(row["psi_s"]),
+                            int(index))
+    return PlaneProblem("vertical", [row["w_r"], row["q"], row["theta"]], float(row["u_r"]),
+                        float(row["w_r_s"]), float(row["theta_s"]), int(index))
+
+
 def problems_from_log(log: np.ndarray, count: int = 50) -> dict[str, list[PlaneProblem]]:
     """Both planes' MPC problems at ``count`` states evenly spaced in time along a log.
 
@@ -423,28 +438,51 @@ def problems_from_log(log: np.ndarray, count: int = 50) -> dict[str, list[PlaneP
     ----------
     log : numpy structured array
         A :class:`~auvpf.simulation.SimulationResult` log (columns of
-        :data:`~auvpf.simulation.LOG_COLUMNS`); the setpoints are the ones the controller
-        used at each row (``u_r_s, w_r_s, theta_s, psi_s``).
+        :data:`~auvpf.simulation.LOG_COLUMNS`).
     count : int
         Number of states (fewer if the log is shorter).
 
     Returns
     -------
     dict
-        ``{"horizontal": [...], "vertical": [...]}`` of :class:`PlaneProblem`.
+        ``{"horizontal": [...], "vertical": [...]}`` of :class:`PlaneProblem`
+        (:func:`problem_at`).
     """
     n = len(log)
     indices = np.unique(np.linspace(0, n - 1, min(count, n)).round().astype(int)) if n else []
-    out: dict[str, list[PlaneProblem]] = {"horizontal": [], "vertical": []}
-    for i in indices:
-        row = log[int(i)]
-        out["horizontal"].append(PlaneProblem(
-            "horizontal", [row["u_r"], row["v_r"], row["r"], row["psi"]], float(row["theta"]),
-            float(row["u_r_s"]), float(row["psi_s"]), int(i)))
-        out["vertical"].append(PlaneProblem(
-            "vertical", [row["w_r"], row["q"], row["theta"]], float(row["u_r"]),
-            float(row["w_r_s"]), float(row["theta_s"]), int(i)))
-    return out
+    return {plane: [problem_at(log, int(i), plane) for i in indices] for plane in PLANES}
+
+
+def transient_problems_from_log(log: np.ndarray, plane: str, count: int = 50,
+                                min_separation: int = 10,
+                                settings: MPCSettings | None = None) -> list[PlaneProblem]:
+    """The ``count`` problems of ``plane`` farthest from their setpoints along a log.
+
+    The states are ranked by the tracking cost of the measured state, ``lambda (speed -
+    speed_s)^2 + (angle - angle_s)^2`` (yaw error wrapped to +-pi), and picked greedily at
+    least ``min_separation`` steps apart: course transitions, the start, saturated turns,
+    where a linearisation is most likely to be off.
+
+    Returns
+    -------
+    list of PlaneProblem
+        In log order.
+    """
+    settings = settings or MPCSettings()
+    if plane == "horizontal":
+        speed_err = log["u_r"] - log["u_r_s"]
+        angle_err = ssa(log["psi_s"] - log["psi"])
+    else:
+        speed_err = log["w_r"] - log["w_r_s"]
+        angle_err = log["theta_s"] - log["theta"]
+    score = _speed_weight(plane, settings) * speed_err ** 2 + angle_err ** 2
+    chosen: list[int] = []
+    for i in np.argsort(-score, kind="stable"):
+        if all(abs(int(i) - j) >= min_separation for j in chosen):
+            chosen.append(int(i))
+            if len(chosen) >= count:
+                break
+    return [problem_at(log, i, plane) for i in sorted(chosen)]
 
 
 # ---------------------------------------------------------------------- numeric model and cost
@@ -844,6 +882,12 @@ class DoMPCPlaneMPC:
             raise ValueError(f"plane must be one of {PLANES}, got {plane!r}")
         self.vehicle, self.plane = vehicle, plane
         self.settings = s = settings or MPCSettings()
+        with _quiet():
+            self._mpc, self._template = self._setup(ca, do_mpc, vehicle, plane, s,
+                                                    rk4_substeps)
+
+    @staticmethod
+    def _setup(ca, do_mpc, vehicle, plane, s, rk4_substeps):
         n = _state_size(plane)
         step = casadi_rk4(casadi_plane_rhs(vehicle, plane), s.dt, rk4_substeps)
         model = do_mpc.model.Model("discrete", "SX")
@@ -866,9 +910,8 @@ class DoMPCPlaneMPC:
         mpc.bounds["upper", "_u", "u"] = vehicle.T_max * np.ones((2, 1))
         template = mpc.get_tvp_template()
         mpc.set_tvp_fun(lambda _t_now: template)
-        with _quiet():
-            mpc.setup()
-        self._mpc, self._template = mpc, template
+        mpc.setup()
+        return mpc, template
 
     def first_move(self, problem: PlaneProblem) -> tuple[np.ndarray, int]:
         """``(first move [T_a, T_b] (N), wall time of make_step (ns))`` for ``problem``."""
@@ -883,16 +926,19 @@ class DoMPCPlaneMPC:
         mpc.x0 = x0
         mpc.u0 = np.zeros((2, 1))
         mpc.set_initial_guess()
-        start = time.perf_counter_ns()
-        u0 = mpc.make_step(x0)
-        elapsed = time.perf_counter_ns() - start
+        with _quiet():
+            start = time.perf_counter_ns()
+            u0 = mpc.make_step(x0)
+            elapsed = time.perf_counter_ns() - start
         return np.asarray(u0, dtype=float).ravel(), int(elapsed)
 
 
 @contextlib.contextmanager
 def _quiet():
-    """Silence stdout (do-mpc prints during setup)."""
-    with open(os.devnull, "w") as sink, contextlib.redirect_stdout(sink):
+    """Silence stdout and warnings (do-mpc prints and warns about its defaults)."""
+    with open(os.devnull, "w") as sink, contextlib.redirect_stdout(sink), \
+            warnings.catch_warnings():
+        warnings.simplefilter("ignore")
         yield
 
 
@@ -924,9 +970,12 @@ def side_by_side(vehicle: Vehicle, problems: Sequence[PlaneProblem],
         ``speedup_vs_ipopt`` and ``speedup_vs_do_mpc`` (their median / ours),
         ``first_move_diff_max_N`` and ``first_move_diff_median_N`` (max over the two thrusts
         of ``|ours - IPOPT|``, N), ``cost_rel_diff_median`` and ``cost_rel_diff_max``
-        (``(J(ours) - J(IPOPT)) / J(IPOPT)``, both plans' nonlinear RK4 cost),
-        ``do_mpc_vs_ipopt_first_move_diff_max_N``, ``ipopt_failures``, ``samples`` and the
-        per-problem values under ``per_problem``.
+        (``(J(ours) - J(IPOPT)) / J(IPOPT)``, both plans' nonlinear RK4 cost; ``_min`` below
+        zero beyond round-off would mean IPOPT stopped short of the optimum),
+        ``do_mpc_vs_ipopt_first_move_diff_max_N``, ``ours_plan_vs_solve_max_N`` (our plan
+        rebuilt by :func:`our_plan` against ``solve``'s first move: 0 up to round-off),
+        ``ipopt_failures``, ``saturated`` (problems whose reference first move is at a thrust
+        limit), ``samples`` and the per-problem values under ``per_problem``.
 
     Raises
     ------
@@ -967,19 +1016,18 @@ def side_by_side(vehicle: Vehicle, problems: Sequence[PlaneProblem],
         ref = nlp.solve_problem(prob)
         cost_ours = plan_cost(vehicle, prob, plan, settings, rk4_substeps)
         cost_ref = plan_cost(vehicle, prob, ref.plan, settings, rk4_substeps)
+        move = np.asarray(move, dtype=float)
         row = {"log_index": prob.log_index, "ours_us": float(np.median(times)) / 1e3,
                "ipopt_us": ref.solve_time_ns / 1e3, "ipopt_success": ref.success,
                "ipopt_iterations": ref.iterations,
-               "ours_first_move_N": np.asarray(move, dtype=float),
-               "ipopt_first_move_N": ref.plan[0].copy(),
-               "first_move_diff_N": float(np.max(np.abs(np.asarray(move) - ref.plan[0]))),
-               "plan_consistency_N": float(np.max(np.abs(plan[0] - np.asarray(move)))),
+               "first_move_diff_N": float(np.max(np.abs(move - ref.plan[0]))),
+               "plan_consistency_N": float(np.max(np.abs(plan[0] - move))),
+               "saturated": bool(np.max(np.abs(ref.plan[0])) >= vehicle.T_max - 1e-6),
                "cost_ours": cost_ours, "cost_ipopt": cost_ref,
                "cost_rel_diff": relative_difference(cost_ours, cost_ref)}
         if dompc is not None:
             dmove, dtime = dompc.first_move(prob)
             row["do_mpc_us"] = dtime / 1e3
-            row["do_mpc_first_move_N"] = dmove
             row["do_mpc_vs_ipopt_N"] = float(np.max(np.abs(dmove - ref.plan[0])))
         rows.append(row)
 
@@ -1006,9 +1054,11 @@ def side_by_side(vehicle: Vehicle, problems: Sequence[PlaneProblem],
         "first_move_diff_median_N": float(np.median(diffs)) if diffs else None,
         "cost_rel_diff_median": float(np.median(cost_diffs)) if cost_diffs else None,
         "cost_rel_diff_max": float(np.max(cost_diffs)) if cost_diffs else None,
+        "cost_rel_diff_min": float(np.min(cost_diffs)) if cost_diffs else None,
         "do_mpc_vs_ipopt_first_move_diff_max_N": worst("do_mpc_vs_ipopt_N"),
         "ours_plan_vs_solve_max_N": worst("plan_consistency_N"),
         "ipopt_failures": len(rows) - len(ok),
+        "saturated": sum(1 for r in rows if r["saturated"]),
         "ipopt_iterations_median": med("ipopt_iterations"),
         "rk4_substeps": rk4_substeps,
         "notes": notes,
@@ -1155,20 +1205,35 @@ def run_benchmarks(out_path: Path | str = "bench/results.json", quick: bool = Fa
                               for m, r in runs.items()}
     res.checkpoint()
 
-    # 4. side by side
-    problems = problems_from_log(runs["proposed"].log, 6 if quick else samples)
+    # 4. side by side: evenly spaced states, then the states farthest from their setpoints
+    count = 6 if quick else samples
+    log = runs["proposed"].log
+    uniform = problems_from_log(log, count)
+    transients = {plane: transient_problems_from_log(log, plane, count, settings=mpc_settings)
+                  for plane in PLANES}
     if not have_casadi:
         data["side_by_side"] = None
         notes.append("casadi is not installed (pip install 'auvpf[bench]'): no side-by-side "
                      "comparison and no NMPC loop")
     else:
         data["casadi_model_mismatch"] = casadi_model_mismatch(vehicle)
-        data["side_by_side"] = {"method": "proposed", "mission": BENCH_MISSION}
-        for plane in PLANES:
-            say(f"[bench] side by side, {plane}: {len(problems[plane])} problems, ours / "
-                f"IPOPT{' / do-mpc' if have_do_mpc else ''} ...")
-            data["side_by_side"][plane] = side_by_side(vehicle, problems[plane], mpc_settings,
-                                                       with_do_mpc=have_do_mpc)
+        sbs: dict = {"method": "proposed", "mission": BENCH_MISSION,
+                     "sampling": "horizontal, vertical: states evenly spaced in time along "
+                                 "the run; transients: the states with the largest tracking "
+                                 "cost, >= 10 steps apart",
+                     "transients": {}}
+        data["side_by_side"] = sbs
+        if not have_do_mpc:
+            notes.append("do-mpc is not installed (pip install 'auvpf[bench]'): not compared")
+        for label, sets in (("evenly spaced", uniform), ("transients", transients)):
+            for plane in PLANES:
+                say(f"[bench] side by side, {plane}, {label}: {len(sets[plane])} problems, "
+                    f"ours / IPOPT{' / do-mpc' if have_do_mpc else ''} ...")
+                out = side_by_side(vehicle, sets[plane], mpc_settings, with_do_mpc=have_do_mpc)
+                if label == "transients":
+                    sbs["transients"][plane] = out
+                else:
+                    sbs[plane] = out
         res.checkpoint()
 
     # 5. NMPC in the loop
@@ -1184,9 +1249,8 @@ def run_benchmarks(out_path: Path | str = "bench/results.json", quick: bool = Fa
             mission_name, ours = NMPC_FALLBACK_MISSION, None
             notes.append(f"NMPC loop on {NMPC_FALLBACK_MISSION}: the lawnmower was estimated "
                          f"at {estimate:.0f} s > {NMPC_LOOP_BUDGET_S:.0f} s")
-        say(f"[bench] NMPC in the loop: {mission_name} (estimated <= "
-            f"{per_step_s * (runs['proposed'].steps if ours is not None else 1):.0f} s"
-            f"{'' if ours is not None else ' per step'}) ...")
+        say(f"[bench] NMPC in the loop: {mission_name}, proposed (the lawnmower estimated at "
+            f"{estimate:.0f} s from the cold IPOPT solve times) ...")
         loop = nmpc_loop(vehicle, mission_name, current, "proposed", ours)
         loop["estimated_lawnmower_s"] = estimate
         data["nmpc_loop"] = loop
@@ -1236,20 +1300,26 @@ def format_results_table(results: dict) -> str:
     lines.append(f"  {'plant, one 0.1 s period':<36}{_fmt(ps.get('median')):>10}"
                  f"{_fmt(ps.get('p99')):>10}{_fmt(ps.get('max')):>10}{ps.get('n', 0):>8}")
     lines.append("")
-    lines.append(f"Table I, 20 runs, 2 processes: {_fmt(results.get('table1_wall_s'))} s wall, "
-                 f"peak RSS {_fmt(results.get('table1_peak_rss_mb'), '.0f')} MB "
-                 "(largest process)")
+    if results.get("table1_wall_s") is None:
+        lines.append("Table I, 20 runs, 2 processes: n/a")
+    else:
+        lines.append(f"Table I, 20 runs, 2 processes: {_fmt(results['table1_wall_s'])} s wall, "
+                     f"peak RSS {_fmt(results.get('table1_peak_rss_mb'), '.0f')} MB "
+                     "(largest process)")
     lines.append("")
     sbs = results.get("side_by_side")
     if sbs:
         lines.append("side by side, per solve    ours us  IPOPT us  do-mpc us   x IPOPT  "
                      "x do-mpc  |dT| max N  |dT| med N  cost rel med")
-        for plane in PLANES:
-            p = sbs.get(plane)
+        sets = [(plane, sbs.get(plane)) for plane in PLANES]
+        short = {"horizontal": "horiz.", "vertical": "vert."}
+        sets += [(f"{short[plane]} transients", (sbs.get("transients") or {}).get(plane))
+                 for plane in PLANES]
+        for label, p in sets:
             if not p:
                 continue
             lines.append(
-                f"  {plane + ' (' + str(p.get('samples')) + ')':<24}"
+                f"  {label + ' (' + str(p.get('samples')) + ')':<24}"
                 f"{_fmt(p.get('ours_solve_us_median')):>9}"
                 f"{_fmt(p.get('ipopt_solve_us_median'), '.0f'):>10}"
                 f"{_fmt(p.get('do_mpc_solve_us_median'), '.0f'):>11}"

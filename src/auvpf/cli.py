@@ -5,27 +5,40 @@ line on stderr, ``error: <file or argument>: <field>: <what is wrong>``, and exi
 output file is written. Outputs are staged and published together (:class:`auvpf.io.OutputSet`),
 so a run that fails later writes nothing either (exit code 1).
 
+SIGINT (Ctrl-C) and SIGTERM end a run cleanly: the staged outputs are deleted, one ``error:``
+line is printed and the exit code is 130 or 143 (128 + the signal number, as a shell reports
+a process killed by it). Worker processes of ``table1`` are stopped too.
+
 Exit codes: 0 success, 1 the run failed (simulation or output error), 2 bad input or usage,
-130 interrupted.
+130 interrupted (SIGINT), 143 terminated (SIGTERM).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import multiprocessing
 import os
 import re
+import signal
 import sys
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TextIO
 
 from . import __version__
-from .errors import InputError
+from .errors import InputError, check_path_text
 
 #: Method names accepted by ``--method`` (the keys of :data:`auvpf.controllers.CONTROLLERS`).
 METHODS = ("proposed", "los")
+#: Longest simulated time (s) of one run, given by ``--max-time`` or derived from the path
+#: length; the simulation log is allocated for it (about 170 bytes per 0.1 s step).
+MAX_SIMULATED_TIME_S = 1e5
+#: Exit codes of a run ended by SIGINT and by SIGTERM.
+EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 
 
 class _ArgumentParser(argparse.ArgumentParser):
@@ -33,7 +46,7 @@ class _ArgumentParser(argparse.ArgumentParser):
 
     def error(self, message: str):
         """Print ``error: <message>`` on one line and exit with code 2."""
-        self.exit(2, f"error: {message} (see '{self.prog} --help')\n")
+        self.exit(2, f"error: {_one_line(message)} (see '{self.prog} --help')\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -77,7 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 # ---------------------------------------------------------------------- validation
 def parse_jobs(text: str | None, source: str = "--jobs") -> int:
-    """``--jobs``: an integer >= 1; None gives :func:`auvpf.experiments.default_jobs`."""
+    """``--jobs``: a whole number >= 1; None gives :func:`auvpf.experiments.default_jobs`."""
     from .experiments import default_jobs
 
     if text is None:
@@ -87,21 +100,40 @@ def parse_jobs(text: str | None, source: str = "--jobs") -> int:
     except ValueError:
         raise InputError(source, "", f"expected a whole number >= 1, got {text!r}") from None
     if jobs < 1:
-        raise InputError(source, "", f"must be >= 1, got {jobs}")
+        raise InputError(source, "", f"expected a whole number >= 1, got {text!r}")
     return jobs
 
 
 def parse_max_time(text: str | None, source: str = "--max-time") -> float | None:
-    """``--max-time``: a finite number of seconds > 0, or None."""
+    """``--max-time``: seconds of simulated time, 0 < S <= :data:`MAX_SIMULATED_TIME_S`; or None."""
     if text is None:
         return None
     try:
         value = float(str(text).strip())
     except ValueError:
         raise InputError(source, "", f"expected a number of seconds, got {text!r}") from None
-    if not math.isfinite(value) or value <= 0.0:
-        raise InputError(source, "", f"must be a finite number of seconds > 0, got {text!r}")
+    if not (math.isfinite(value) and 0.0 < value <= MAX_SIMULATED_TIME_S):
+        raise InputError(source, "", f"expected a number of seconds > 0 and <= "
+                                     f"{MAX_SIMULATED_TIME_S:g}, got {text!r}")
     return value
+
+
+def check_time_limit(mission, max_time: float | None, source: str = "--mission") -> None:
+    """Reject a run whose time limit (``--max-time`` or the default) is too long to log.
+
+    The default limit is :func:`auvpf.simulation.default_max_time` (the path at 0.05 m/s plus
+    600 s); above :data:`MAX_SIMULATED_TIME_S` the user has to pass ``--max-time``.
+    """
+    if max_time is not None:
+        return
+    from .simulation import default_max_time
+
+    limit = default_max_time(mission)
+    if not limit <= MAX_SIMULATED_TIME_S:
+        raise InputError(source, "", f"the path is {mission.path_length:.6g} m long; its default "
+                                     f"time limit {limit:.6g} s exceeds "
+                                     f"{MAX_SIMULATED_TIME_S:g} s; pass --max-time "
+                                     f"S <= {MAX_SIMULATED_TIME_S:g}")
 
 
 def check_output_dir(path: str, source: str = "--out") -> Path:
@@ -110,21 +142,30 @@ def check_output_dir(path: str, source: str = "--out") -> Path:
     Raises
     ------
     InputError
-        ``path`` is empty, exists as a file, or its nearest existing ancestor is not a
-        writable folder.
+        ``path`` is empty or has a NUL byte, exists as a file, its nearest existing ancestor
+        is not a writable folder, or the operating system rejects the name (too long ...).
     """
     from .io import nearest_existing_ancestor
 
-    if not str(path).strip():
-        raise InputError(source, "", "empty folder name")
+    path = check_path_text(path, source)
     out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise InputError(source, "", f"{path} exists and is not a folder")
-    base = nearest_existing_ancestor(out)
-    if not base.is_dir():
-        raise InputError(source, "", f"cannot create {path}: {base} is not a folder")
-    if not os.access(base, os.W_OK | os.X_OK):
-        raise InputError(source, "", f"cannot write to {base}")
+    try:
+        if out.exists() and not out.is_dir():
+            raise InputError(source, "", f"{path} exists and is not a folder")
+        base = nearest_existing_ancestor(out)
+        if not base.is_dir():
+            raise InputError(source, "", f"cannot create {path}: {base} is not a folder")
+        if not os.access(base, os.W_OK | os.X_OK):
+            raise InputError(source, "", f"cannot write to {base}")
+        for part in out.parts:
+            if len(os.fsencode(part)) > 255:
+                raise InputError(source, "", f"a folder name in {path!r} is longer than 255 "
+                                             f"bytes")
+    except (OSError, ValueError) as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise InputError(source, "", f"cannot use {path!r}: "
+                                     f"{getattr(exc, 'strerror', None) or exc}") from None
     return out
 
 
@@ -147,7 +188,10 @@ def check_current_speed(current, vehicle, source: str = "--current",
 def _load_mission(text: str):
     from .missions import BUILTIN_MISSIONS, get_mission
 
-    if text not in BUILTIN_MISSIONS and not Path(text).exists():
+    if text in BUILTIN_MISSIONS:
+        return get_mission(text)
+    check_path_text(text, "--mission")
+    if not os.path.exists(text):
         raise InputError("--mission", "", f"{text!r} is neither a built-in mission "
                                           f"({', '.join(BUILTIN_MISSIONS)}) nor an existing file")
     return get_mission(text)
@@ -211,11 +255,13 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     from .vehicle import default_vehicle, load_vehicle
 
     # validate everything first; nothing is created before this block is through
-    vehicle = default_vehicle() if args.vehicle is None else load_vehicle(args.vehicle)
+    vehicle = default_vehicle() if args.vehicle is None else \
+        load_vehicle(check_path_text(args.vehicle, "--vehicle"))
     mission = _load_mission(args.mission)
     current = parse_current(args.current, source="--current")
     check_current_speed(current, vehicle, vehicle_source=args.vehicle)
     max_time = parse_max_time(args.max_time)
+    check_time_limit(mission, max_time)
     out_dir = check_output_dir(args.out)
     plot_trajectory, _ = _import_plots()
 
@@ -328,6 +374,53 @@ def _join_negative_values(argv: list[str], options: Sequence[str] = ("--current"
     return out
 
 
+class Terminated(BaseException):
+    """Raised in the main thread on SIGTERM (like :class:`KeyboardInterrupt` on SIGINT)."""
+
+
+def _on_signal(signum: int, frame) -> None:
+    """SIGINT / SIGTERM: raise in the main process, so that staged outputs are discarded.
+
+    In a worker process of ``table1`` (a fork, which inherits this handler) the signal takes
+    its default action instead: the worker ends at once, without a traceback. The main
+    process forwards the signal to its workers, so none keeps running on its own.
+    """
+    if os.getpid() != _on_signal.owner_pid:
+        signal.signal(signum, signal.SIG_DFL)
+        os.kill(os.getpid(), signum)
+        return
+    for child in multiprocessing.active_children():
+        with contextlib.suppress(OSError):
+            os.kill(child.pid, signum)
+    if signum == signal.SIGTERM:
+        raise Terminated(signum)
+    raise KeyboardInterrupt
+
+
+_on_signal.owner_pid = os.getpid()
+
+
+@contextlib.contextmanager
+def _signal_handlers() -> Iterator[None]:
+    """Install :func:`_on_signal` for SIGINT and SIGTERM; restore the previous handlers after.
+
+    Installed explicitly (not inherited): a process started with SIGINT ignored (a
+    background job of a script) still ends cleanly on it. Only in the main thread.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {}
+    _on_signal.owner_pid = os.getpid()
+    try:
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            previous[signum] = signal.signal(signum, _on_signal)
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``auvpf`` command line.
 
@@ -339,7 +432,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        Exit code: 0 success, 1 run or output failure, 2 bad input or usage, 130 interrupted.
+        Exit code: 0 success, 1 run or output failure, 2 bad input or usage, 130 interrupted
+        (SIGINT), 143 terminated (SIGTERM).
     """
     from .io import OutputError
 
@@ -350,16 +444,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help, --version, usage errors
         return int(exc.code) if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     stdout, stderr = sys.stdout, sys.stderr
-    try:
-        if args.command == "run":
-            return cmd_run(args, stdout)
-        return cmd_table1(args, stdout, stderr)
-    except InputError as exc:
-        stderr.write(f"error: {_one_line(exc)}\n")
-        return 2
-    except OutputError as exc:
-        stderr.write(f"error: {_one_line(exc)}\n")
-        return 1
-    except KeyboardInterrupt:
-        stderr.write("\nerror: interrupted; nothing written\n")
-        return 130
+    newline = "\n" if stderr.isatty() else ""  # end the line of the terminal's "^C"
+    with _signal_handlers():
+        try:
+            if args.command == "run":
+                return cmd_run(args, stdout)
+            return cmd_table1(args, stdout, stderr)
+        except InputError as exc:
+            stderr.write(f"error: {_one_line(exc)}\n")
+            return 2
+        except OutputError as exc:
+            stderr.write(f"error: {_one_line(exc)}\n")
+            return 1
+        except KeyboardInterrupt:
+            stderr.write(f"{newline}error: interrupted (SIGINT); no output written\n")
+            return EXIT_SIGINT
+        except Terminated:
+            stderr.write(f"{newline}error: terminated (SIGTERM); no output written\n")
+            return EXIT_SIGTERM

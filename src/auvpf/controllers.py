@@ -100,6 +100,10 @@ class ControllerSettings:
         up at a yaw rate the vehicle can afford (the steady crab of a slow vehicle in a
         cross-current reaches 60 deg, which unfiltered made 150-deg full-thrust turns). With no
         current the crab is zero and the filter changes nothing.
+    los_pitch_limit : float
+        The benchmark's pitch setpoint (eq. 12) is clipped to this (rad): on a steep or
+        vertical segment ``gamma_p^v`` reaches -90 deg, where the Euler angles of eq. 1a are
+        singular. No Table I run comes near it.
     attack_angle_limit : float
         ``|alpha|`` of eq. 12 is clipped to this (rad); and ``alpha = 0`` when the vehicle does
         not move forward over ground (``u_r + u_c <= 0.01`` m/s), where ``atan2`` flips by
@@ -112,6 +116,7 @@ class ControllerSettings:
     pitch_limit: float = PITCH_LIMIT
     attack_angle_limit: float = math.radians(30.0)
     crab_time_constant_s: float = 10.0
+    los_pitch_limit: float = math.radians(60.0)
 
 
 def _current_geometry(position: np.ndarray, target: np.ndarray, current_ned: np.ndarray):
@@ -148,6 +153,7 @@ class PathFollowingController:
         self.vertical_mpc.reset()
         self.previous_steady: tuple[tuple[float, ...], SteadySetpoints] | None = None
         self.crab_filtered: float | None = None
+        self.previous_setpoints: Setpoints | None = None
         self.solver_fallbacks = 0
         self.infeasible_setpoints = 0
 
@@ -187,9 +193,19 @@ class PathFollowingController:
         """One control step: measured state and current estimate in, four thrusts out."""
         state = np.asarray(state, dtype=float)
         current_ned = np.asarray(current_ned, dtype=float)
-        sp = self.setpoints(state, current_ned, segment)
+        try:
+            sp = self.setpoints(state, current_ned, segment)
+            if not math.isfinite(sp.u_r + sp.w_r + sp.theta + sp.psi):
+                raise FloatingPointError("non-finite setpoint")
+        except (FloatingPointError, ValueError, ZeroDivisionError):
+            # setpoint stage failed: keep the last good setpoints (or hold still and level)
+            self.solver_fallbacks += 1
+            self.previous_steady = None
+            sp = self.previous_setpoints if self.previous_setpoints is not None else \
+                Setpoints(0.0, 0.0, 0.0, float(state[5]), feasible=False)
         if not sp.feasible:
             self.infeasible_setpoints += 1
+        self.previous_setpoints = sp
         u_r, v_r, w_r, _p, q, r = state[6:12]
         theta, psi = state[4], state[5]
         thrusts = self.previous_thrusts.copy()
@@ -248,6 +264,8 @@ class LOSController(PathFollowingController):
         limit = self.settings.attack_angle_limit
         alpha = 0.0 if ground[0] <= 0.01 else min(max(attack_angle(ground), -limit), limit)
         theta_s = los_pitch_setpoint(gamma_v, z_e, self.settings.lookahead_m, alpha)
+        lim = self.settings.los_pitch_limit
+        theta_s = min(max(theta_s, -lim), lim)
         d_xy, _d_z, u_c, psi_cd = _current_geometry(state[0:3], segment.end, current_ned)
         return optimal_surge_setpoint(self.vehicle, 0.0, theta_s, d_xy, u_c, psi_cd)
 

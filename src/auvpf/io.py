@@ -27,8 +27,10 @@ import io
 import json
 import math
 import os
+import re
 import secrets
 import shutil
+import socket
 import tempfile
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
@@ -42,6 +44,7 @@ __all__ = [
     "csv_text",
     "json_text",
     "nearest_existing_ancestor",
+    "remove_stale_staging",
     "save_figure_atomic",
     "to_jsonable",
     "write_bytes_atomic",
@@ -318,6 +321,51 @@ def save_figure_atomic(fig, path: Path | str, fmt: str | None = None, **savefig_
 
 
 # ---------------------------------------------------------------------- sets of files
+_STAGING_PREFIX = ".auvpf-staging-"
+
+
+def _host_tag() -> str:
+    """This host's name reduced to ``[A-Za-z0-9_]`` (part of the staging folder names)."""
+    return re.sub(r"\W", "_", socket.gethostname() or "host")[:40] or "host"
+
+
+def _staging_prefix() -> str:
+    return f"{_STAGING_PREFIX}{_host_tag()}-{os.getpid()}-"
+
+
+def _pid_running(pid: int) -> bool:
+    """Whether process ``pid`` exists (POSIX; elsewhere always True, nothing is removed)."""
+    if os.name != "posix" or pid <= 0:
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True  # e.g. another user's process
+    return True
+
+
+def remove_stale_staging(folder: Path | str) -> list[Path]:
+    """Delete staging folders in ``folder`` left by processes of this host that have died.
+
+    Only folders named ``.auvpf-staging-<this host>-<pid>-*`` whose process no longer runs
+    are removed (a run killed by SIGKILL leaves one). Returns the folders removed.
+    """
+    pattern = re.compile(re.escape(f"{_STAGING_PREFIX}{_host_tag()}-") + r"(\d+)-")
+    removed = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for entry in entries:
+        match = pattern.match(entry.name)
+        if match and entry.is_dir(follow_symlinks=False) and not _pid_running(int(match[1])):
+            shutil.rmtree(entry.path, ignore_errors=True)
+            removed.append(Path(entry.path))
+    return removed
+
+
 def nearest_existing_ancestor(path: Path | str) -> Path:
     """``path`` itself if it exists, else its closest existing parent folder."""
     path = Path(os.path.abspath(path))
@@ -330,7 +378,8 @@ class OutputSet:
     """Stage several output files and publish them only if every one was produced.
 
     Files are written into a hidden staging folder next to the output folder (inside its
-    nearest existing ancestor, so the final renames stay on one file system). Leaving the
+    nearest existing ancestor, so the final renames stay on one file system), named
+    ``.auvpf-staging-<host>-<pid>-<random>``: never like an output. Leaving the
     ``with`` block normally checks that every declared file exists, creates the output folder
     and moves the files in; leaving it by an exception deletes the staging folder, so nothing
     is written, not even the output folder.
@@ -351,7 +400,10 @@ class OutputSet:
     -----
     Each file is replaced atomically. If a rename fails halfway through the commit, the files
     already moved are rolled back (the previous versions are restored), so the folder holds
-    either the old set or the new one.
+    either the old set or the new one. A process killed outright (SIGKILL, power cut) leaves
+    its hidden staging folder behind, and the output folder as it was (or, if it died during
+    the renames, each file either old or new, never truncated); the next :meth:`open` in that
+    place removes staging folders of processes of this host that no longer run.
     """
 
     def __init__(self, directory: Path | str):
@@ -381,8 +433,9 @@ class OutputSet:
         base = nearest_existing_ancestor(self.directory)
         if not base.is_dir():
             raise OutputError(f"{base}: is not a folder, cannot create {self.directory}")
+        remove_stale_staging(base)
         try:
-            self._staging = Path(tempfile.mkdtemp(prefix=".auvpf-staging-", dir=base))
+            self._staging = Path(tempfile.mkdtemp(prefix=_staging_prefix(), dir=base))
         except OSError as exc:
             raise OutputError(f"{base}: cannot write here ({exc.strerror or exc})") from None
         self._names = []

@@ -74,6 +74,7 @@ def summarize(result: SimulationResult) -> dict:
         "completed": bool(result.completed),
         "termination": result.termination,
         "waypoints_reached": int(result.waypoints_reached),
+        "missed_waypoints": int(result.missed_waypoints),
         "waypoints_total": int(result.mission.n_segments),
         "energy_J": propulsion_energy(log, v.alpha, dt),
         "travel_time_s": float(result.travel_time_s) if result.completed else None,

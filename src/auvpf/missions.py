@@ -82,6 +82,43 @@ class Mission:
         return 0.0
 
 
+def advance_target(position: np.ndarray, waypoints: np.ndarray, target: int, radius: float,
+                   advance_when_passed: bool = True) -> tuple[int, int, int]:
+    """The course-transition rule: the target after the vehicle's move to ``position``.
+
+    The target ``WP_i`` is *reached* when the vehicle is within ``radius`` (m, 3D) of it (the
+    paper's rule). With ``advance_when_passed`` it is also given up as *missed* when the
+    vehicle has passed the plane through ``WP_i`` normal to the segment
+    ``WP_{i-1} -> WP_i`` without coming within the radius: otherwise a vehicle that overshoots
+    orbits the waypoint for ever. A zero-length segment (repeated waypoint) is reached at once.
+    Several waypoints can be passed in one call.
+
+    Returns
+    -------
+    target : int
+        The new target index (``len(waypoints)`` when the mission is over).
+    reached, missed : int
+        How many waypoints were reached and missed in this call.
+    """
+    reached = missed = 0
+    n = len(waypoints)
+    while target < n:
+        wp = waypoints[target]
+        d = position - wp
+        if float(d @ d) < radius * radius:
+            reached += 1
+        else:
+            seg = wp - waypoints[target - 1]
+            if float(seg @ seg) == 0.0:
+                reached += 1
+            elif advance_when_passed and float(d @ seg) > 0.0:
+                missed += 1
+            else:
+                break
+        target += 1
+    return target, reached, missed
+
+
 def mission_from_mapping(data, source: str = "mission") -> Mission:
     """Build and validate a :class:`Mission` from ``{waypoints: [[x, y, z], ...], ...}``.
 
@@ -124,9 +161,11 @@ def _coordinate(value, source: str, field: str) -> float:
     return out
 
 
-def _too_many_waypoints(source: str, count: str) -> InputError:
-    return InputError(source, "waypoints", f"{count} waypoints, more than the limit of "
-                                           f"{MAX_WAYPOINTS}; split the mission")
+def _too_many_waypoints(source: str, count: int | None) -> InputError:
+    """The error for a mission of ``count`` (None: more than the limit) waypoints."""
+    got = f"more than {MAX_WAYPOINTS}" if count is None else str(count)
+    return InputError(source, "waypoints", f"got {got} waypoints; expected at most "
+                                           f"{MAX_WAYPOINTS} (split the mission)")
 
 
 def make_mission(waypoints, source: str = "mission", name: str = "mission",
@@ -157,7 +196,7 @@ def make_mission(waypoints, source: str = "mission", name: str = "mission",
             raise InputError(source, "waypoints",
                              f"expected an (n, 3) array of [x, y, z] (m), got shape {wp.shape}")
         if len(wp) > MAX_WAYPOINTS:
-            raise _too_many_waypoints(source, str(len(wp)))
+            raise _too_many_waypoints(source, len(wp))
         bad = np.argwhere(~(np.abs(wp) <= MAX_COORDINATE_M))  # NaN compares False
         if len(bad):
             i, j = (int(k) for k in bad[0])
@@ -169,7 +208,7 @@ def make_mission(waypoints, source: str = "mission", name: str = "mission",
         if not hasattr(waypoints, "__len__"):
             waypoints = list(itertools.islice(waypoints, MAX_WAYPOINTS + 1))
         if len(waypoints) > MAX_WAYPOINTS:
-            raise _too_many_waypoints(source, str(len(waypoints)))
+            raise _too_many_waypoints(source, len(waypoints))
         rows = []
         for i, point in enumerate(waypoints):
             if isinstance(point, str | bytes | Mapping) or not hasattr(point, "__len__") \
@@ -217,7 +256,7 @@ def _mission_from_csv(text: str, source: str) -> Mission:
                                  f"expected 3 values x,y,z (m), got {len(row)}: "
                                  f"{describe(','.join(row))}")
             if len(wps) == MAX_WAYPOINTS:
-                raise _too_many_waypoints(source, "more than")
+                raise _too_many_waypoints(source, None)
             wps.append([_coordinate(parse_finite_float(cell.strip(), source, f"{line}: {axis}"),
                                     source, f"{line}: {axis}")
                         for axis, cell in zip("xyz", row, strict=True)])

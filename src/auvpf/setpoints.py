@@ -33,6 +33,10 @@ from .vehicle import Vehicle
 
 #: Default pitch range of the setpoint search (rad), see :func:`optimal_setpoints`.
 PITCH_LIMIT = math.radians(20.0)
+#: Floor on ``d_xy`` in 9b (m): right above or below the target (a vertical segment, or a depth
+#: error at the end of a leg) 9b asks for an unbounded vertical speed; with the floor it asks
+#: for the depth to be made good over the last half metre.
+MIN_HORIZONTAL_DISTANCE = 0.5
 #: Coarse grid of the eq. 9 search: speeds x pitch angles, then local iterations.
 SEARCH_GRID_SPEED, SEARCH_GRID_PITCH, SEARCH_ITERATIONS = 24, 25, 200
 
@@ -293,7 +297,7 @@ def optimal_setpoints(v: Vehicle, d_xy: float, d_z: float, current_speed: float,
         feasible speed at all, the best-effort setpoint is full surge with zero heave and
         pitch (``feasible=False``).
     """
-    d_xy_eff = max(d_xy, 1e-3)
+    d_xy_eff = max(d_xy, MIN_HORIZONTAL_DISTANCE)
     v_lo, v_hi = _speed_domain(v, current_speed, psi_cd)
     sp = steady_params(v)
     scale = 1.0

@@ -20,7 +20,7 @@ import numpy as np
 
 from .controllers import PathFollowingController, Segment
 from .currents import CurrentField
-from .missions import Mission
+from .missions import Mission, advance_target
 from .vehicle import Vehicle, rk4_plant_step, saturate, state_derivative
 
 #: Columns of the simulation log (SI units: s, m, rad, m/s, rad/s, N).
@@ -45,11 +45,18 @@ class SimulationSettings:
     max_time_s : float or None
         Stop (``completed = False``) after this time (s). ``None``: the path length at
         0.05 m/s plus 600 s (:func:`default_max_time`).
+    advance_when_passed : bool
+        Give a waypoint up (counted in ``missed_waypoints``) when the vehicle passes the plane
+        through it normal to its segment without coming within the acceptance radius; see
+        :func:`auvpf.missions.advance_target`. In the paper's runs every waypoint is reached
+        first, so this changes none of them. ``False``: the paper's 2 m rule alone (a vehicle
+        that overshoots may orbit until the time limit).
     """
 
     dt: float = 0.1
     substeps: int = 4
     max_time_s: float | None = None
+    advance_when_passed: bool = True
 
 
 @dataclass
@@ -67,6 +74,7 @@ class SimulationResult:
     solver_fallbacks: int
     infeasible_setpoints: int
     dt: float
+    missed_waypoints: int = 0
 
     @property
     def steps(self) -> int:
@@ -154,9 +162,12 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
     termination = "timeout"
     n = 0
     travel_time = math.nan
+    reached = missed = 0
     while n < max_steps:
-        while target < len(wps) and np.linalg.norm(x[0:3] - wps[target]) < radius:
-            target += 1
+        target, r_new, m_new = advance_target(x[0:3], wps, target, radius,
+                                              settings.advance_when_passed)
+        reached += r_new
+        missed += m_new
         if target >= len(wps):
             termination = "completed"
             travel_time = t
@@ -182,7 +193,7 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
             break
     return SimulationResult(
         log=log[:n].copy(), mission=mission, vehicle=vehicle, method=controller.name,
-        completed=termination == "completed", waypoints_reached=target - 1,
+        completed=termination == "completed", waypoints_reached=reached,
         travel_time_s=travel_time, termination=termination,
         solver_fallbacks=controller.solver_fallbacks,
-        infeasible_setpoints=controller.infeasible_setpoints, dt=dt)
+        infeasible_setpoints=controller.infeasible_setpoints, dt=dt, missed_waypoints=missed)

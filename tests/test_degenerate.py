@@ -1,0 +1,149 @@
+"""Degenerate geometry, missed waypoints, strong currents and injected solver faults.
+
+Each case has a defined outcome: the run ends (completed, or timeout with the reason), no
+value is NaN, and the summary counts what went wrong.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import auvpf.mpc as mpc
+from auvpf.controllers import make_controller
+from auvpf.currents import ConstantCurrent
+from auvpf.metrics import summarize
+from auvpf.missions import advance_target, make_mission
+from auvpf.setpoints import optimal_setpoints
+from auvpf.simulation import SimulationSettings, simulate
+from auvpf.vehicle import default_vehicle
+
+V = default_vehicle()
+
+
+def _run(waypoints, method="proposed", current=(0.0, 0.0), **kw):
+    mission = make_mission(waypoints, acceptance_radius_m=kw.pop("radius", 2.0))
+    settings = SimulationSettings(**kw)
+    res = simulate(V, mission, make_controller(method, V), ConstantCurrent(*current),
+                   settings=settings)
+    s = summarize(res)
+    assert np.all(np.isfinite(np.column_stack([res.log[c] for c in ("x", "y", "z", "T1")])))
+    return res, s
+
+
+# ---------------------------------------------------------------------- switching rule
+def test_advance_target_rules_by_hand():
+    wps = np.array([[0, 0, 0], [10, 0, 0], [10, 0, 0], [10, 10, 0]], dtype=float)
+    # 1.5 m short of WP1: within 2 m -> reached; WP2 repeats WP1 -> reached at once
+    assert advance_target(np.array([8.5, 0, 0]), wps, 1, 2.0) == (3, 2, 0)
+    # 3 m short of WP1, not passed: stays
+    assert advance_target(np.array([7.0, 0, 0]), wps, 1, 2.0) == (1, 0, 0)
+    # beyond the plane x = 10 but 3 m off to the side: missed
+    assert advance_target(np.array([10.5, -3.0, 0]), wps, 1, 2.0) == (3, 1, 1)
+    # the paper's rule alone keeps the target
+    assert advance_target(np.array([10.5, -3.0, 0]), wps, 1, 2.0, False) == (1, 0, 0)
+
+
+# ---------------------------------------------------------------------- geometry
+@pytest.mark.parametrize("method", ["proposed", "los"])
+def test_repeated_waypoint_is_skipped(method):
+    _res, s = _run([[0, 0, 0], [6, 0, 1], [6, 0, 1], [6, 6, 0]], method)
+    assert s["completed"] and s["missed_waypoints"] == 0 and s["waypoints_reached"] == 3
+
+
+@pytest.mark.parametrize("method", ["proposed", "los"])
+def test_waypoint_already_within_the_radius(method):
+    res, s = _run([[0, 0, 0], [1, 0, 0.5], [8, 0, 1]], method)
+    assert s["completed"] and s["waypoints_reached"] == 2
+    assert res.log["target"][0] == 2  # WP1 was reached before the first step
+
+
+@pytest.mark.parametrize("method", ["proposed", "los"])
+def test_vertical_segment_ends(method):
+    # d_xy = 0 makes 9b singular; the benchmark's gamma_v is -90 deg.
+    _res, s = _run([[0, 0, 0], [6, 0, 0], [6, 0, 6], [12, 0, 6]], method, max_time_s=2000.0)
+    assert s["completed"]
+    assert s["waypoints_reached"] + s["missed_waypoints"] == 3
+
+
+@pytest.mark.parametrize("method", ["proposed", "los"])
+def test_very_steep_segment(method):
+    _res, s = _run([[0, 0, 0], [2, 0, 15], [8, 0, 15]], method, max_time_s=2000.0)
+    assert s["completed"]
+    assert s["waypoints_reached"] + s["missed_waypoints"] == 2
+
+
+def test_very_long_segment():
+    _res, s = _run([[0, 0, 0], [120, 40, 5]], "proposed")
+    assert s["completed"] and s["missed_waypoints"] == 0 and s["cross_track_m"] < 0.5
+
+
+def test_thousand_waypoints():
+    # 1,000 waypoints 5 cm apart along a 50 m line: several are reached per step.
+    n = 1000
+    wps = np.column_stack((np.linspace(0, 50, n), np.zeros(n), np.linspace(0, 2, n)))
+    _res, s = _run(wps, "los")
+    assert s["completed"] and s["waypoints_reached"] == n - 1 and s["missed_waypoints"] == 0
+
+
+# ---------------------------------------------------------------------- missed waypoints
+ZIGZAG = [[0, 0, 0], [3, 0, 3], [6, 0, 0], [9, 0, 3]]  # 45-deg V-shapes in the vertical
+
+
+def test_overshoot_is_detected_and_counted():
+    # A 2 cm acceptance radius at the V-shaped corners: the pitch loop overshoots them all.
+    _res, s = _run(ZIGZAG, "los", radius=0.02)
+    assert s["completed"] and s["missed_waypoints"] == 3 and s["waypoints_reached"] == 0
+
+
+def test_paper_rule_alone_orbits_until_the_time_limit():
+    _res, s = _run(ZIGZAG, "los", radius=0.02, advance_when_passed=False, max_time_s=400.0)
+    assert not s["completed"] and s["termination"] == "timeout"
+    assert s["travel_time_s"] is None
+
+
+# ---------------------------------------------------------------------- strong currents
+def test_current_faster_than_the_vehicle_gives_flagged_best_effort():
+    # 1.2 m/s is beyond 2 T_max / X_u = 1.048 m/s: eq. 8 has no solution in the thruster limits
+    sp = optimal_setpoints(V, 20.0, 2.0, 1.2, math.pi)
+    assert not sp.feasible
+    assert all(math.isfinite(x) for x in (sp.u_r, sp.w_r, sp.theta))
+    assert abs(sp.u_r) <= 2 * V.T_max / V.X_u + 1e-12
+
+
+@pytest.mark.parametrize("method", ["proposed", "los"])
+def test_unbeatable_current_ends_by_timeout_not_crash(method):
+    _res, s = _run([[0, 0, 0], [20, 0, 0]], method, current=(-1.2, 0.0), max_time_s=60.0)
+    assert not s["completed"] and s["termination"] == "timeout"
+    assert s["infeasible_setpoints"] > 0
+
+
+# ---------------------------------------------------------------------- solver faults
+def test_injected_solver_failures_fall_back_and_the_mission_completes(monkeypatch):
+    calls = {"h": 0, "s": 0}
+    real_h = mpc._horizontal_first_move
+
+    def flaky_h(*args):
+        calls["h"] += 1
+        U, status, it = real_h(*args)
+        if calls["h"] % 7 == 0:
+            return U * np.nan, -1, it  # a failed solve with garbage output
+        return U, status, it
+
+    import auvpf.controllers as controllers
+    real_sp = controllers.optimal_setpoints
+
+    def flaky_sp(*args, **kw):
+        calls["s"] += 1
+        if calls["s"] % 11 == 0:
+            raise FloatingPointError("injected")
+        return real_sp(*args, **kw)
+
+    monkeypatch.setattr(mpc, "_horizontal_first_move", flaky_h)
+    monkeypatch.setattr(controllers, "optimal_setpoints", flaky_sp)
+    res, s = _run([[0, 0, 0], [8, 0, 2], [8, 6, 1]], "proposed")
+    assert s["completed"]
+    assert s["solver_fallbacks"] >= calls["h"] // 7 + calls["s"] // 11 > 0
+    assert np.max(np.abs(np.column_stack([res.log[c] for c in ("T1", "T2")]))) <= V.T_max
