@@ -15,8 +15,9 @@ What is measured (on the machine it runs on), and the keys of ``bench/results.js
    (``python -c``), so that start-up, imports and numba compilation or cache loading are
    counted. The peak memory is ``getrusage(RUSAGE_CHILDREN).ru_maxrss`` of this process after
    the child ended: the peak resident set of the *largest single process* of the child's tree
-   (the main process or one worker), not their sum; ``table1.rss_mb_by_process`` gives both
-   and an upper bound of the sum.
+   (the main process or one worker), not their sum. ``table1.peak_pss_total_mb`` is the
+   sampled peak of the whole tree (proportional set size: the pages the forked workers share
+   with their parent counted once); ``table1.rss_mb_by_process`` gives each process's peak.
 4. ``side_by_side.{horizontal,vertical}``: the MPC problems of eq. 10 and eq. 11 at states
    sampled along the same lawnmower run (measured plane state and the setpoints the
    controller used, from the log), solved by (a) our MPC (:class:`~auvpf.mpc.HorizontalMPC`,
@@ -25,7 +26,10 @@ What is measured (on the machine it runs on), and the keys of ``bench/results.js
    same model, cost and bounds (:class:`DoMPCPlaneMPC`). Times per solve, the speed-ups
    (their median time / ours), the first-move difference of ours against the reference and
    the relative difference of the optimal cost (both plans' costs evaluated by the same
-   nonlinear RK4 rollout, :func:`plan_cost`).
+   nonlinear RK4 rollout, :func:`plan_cost`). The states are evenly spaced in time, so most
+   lie on straight legs near their setpoints; ``side_by_side.transients.{horizontal,vertical}``
+   repeats the comparison at the states farthest from their setpoints
+   (:func:`transient_problems_from_log`: the start, course transitions, saturated turns).
 5. ``nmpc_loop_energy_rel_diff``, ``nmpc_loop_time_rel_diff``: one whole mission with the
    nonlinear reference MPC in the loop in place of ours (same stage 1), as fractions
    ``(ours - nmpc) / nmpc``; ``nmpc_loop.mission`` says which mission was run.
@@ -60,6 +64,7 @@ import platform
 import resource
 import subprocess
 import sys
+import threading
 import time
 import warnings
 from collections.abc import Callable, Sequence
@@ -312,6 +317,65 @@ def _maxrss_mb(value: float) -> float:
     return float(value) / (1024.0 * 1024.0 if sys.platform == "darwin" else 1024.0)
 
 
+def _process_tree(root: int) -> list[int]:
+    """``root`` and its descendants (Linux ``/proc``; just ``[root]`` elsewhere)."""
+    parents: dict[int, list[int]] = {}
+    with contextlib.suppress(OSError):
+        for entry in os.scandir("/proc"):
+            if not entry.name.isdigit():
+                continue
+            try:
+                stat = Path(entry.path, "stat").read_text()
+            except OSError:
+                continue
+            ppid = int(stat.rsplit(")", 1)[1].split()[1])
+            parents.setdefault(ppid, []).append(int(entry.name))
+    tree, todo = [], [root]
+    while todo:
+        pid = todo.pop()
+        tree.append(pid)
+        todo.extend(parents.get(pid, []))
+    return tree
+
+
+def _pss_kb(pid: int) -> int:
+    """Proportional set size of ``pid`` (KiB; shared pages split between their users), 0 if
+    unknown."""
+    try:
+        for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines():
+            if line.startswith("Pss:"):
+                return int(line.split()[1])
+    except (OSError, ValueError, IndexError):
+        pass
+    return 0
+
+
+class _TreeMemorySampler:
+    """Largest summed PSS of a process tree, sampled every ``interval_s`` in a thread."""
+
+    def __init__(self, pid: int, interval_s: float = 0.25):
+        self.pid, self.interval_s = pid, interval_s
+        self.peak_kb = 0
+        self.samples = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            total = sum(_pss_kb(pid) for pid in _process_tree(self.pid))
+            self.peak_kb = max(self.peak_kb, total)
+            self.samples += 1
+            self._stop.wait(self.interval_s)
+
+    def __enter__(self) -> _TreeMemorySampler:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        self._thread.join()
+
+
 def time_table1(jobs: int = 2, python: str | None = None, timeout_s: float = 3600.0) -> dict:
     """Wall time and peak memory of ``run_table1(jobs=jobs)`` in a fresh interpreter.
 
@@ -331,7 +395,10 @@ def time_table1(jobs: int = 2, python: str | None = None, timeout_s: float = 360
         ``peak_rss_mb`` (MB, ``RUSAGE_CHILDREN`` ``ru_maxrss`` of this process after the
         child ended: the largest single process of the child's tree; meaningful when no
         larger child ran before), ``rss_mb_by_process`` (the child's own peak, its largest
-        worker's, and ``sum_upper_bound`` = own + ``jobs`` x worker), ``rows``, ``jobs``.
+        worker's, and ``sum_upper_bound`` = own + ``jobs`` x worker, which counts pages the
+        forked workers share with their parent several times), ``peak_pss_total_mb`` (the
+        largest sum over the process tree of the proportional set size, each shared page
+        counted once, sampled every 0.25 s; Linux only, else None), ``rows``, ``jobs``.
 
     Raises
     ------
@@ -340,17 +407,26 @@ def time_table1(jobs: int = 2, python: str | None = None, timeout_s: float = 360
     """
     code = _TABLE1_CHILD.format(jobs=int(jobs))
     start = time.perf_counter()
-    proc = subprocess.run([python or sys.executable, "-c", code], capture_output=True,
-                          text=True, timeout=timeout_s, check=False)
+    proc = subprocess.Popen([python or sys.executable, "-c", code], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    with _TreeMemorySampler(proc.pid) as sampler:
+        try:
+            stdout, stderr = proc.communicate(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+            raise RuntimeError(f"run_table1 did not finish in {timeout_s:.0f} s") from None
     wall = time.perf_counter() - start
     peak = _maxrss_mb(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
     if proc.returncode != 0:
         raise RuntimeError(f"run_table1 failed (exit code {proc.returncode}): "
-                           f"{proc.stderr.strip()[-2000:]}")
-    report = json.loads(proc.stdout.strip().splitlines()[-1])
+                           f"{stderr.strip()[-2000:]}")
+    report = json.loads(stdout.strip().splitlines()[-1])
     own, worker = _maxrss_mb(report["self_maxrss"]), _maxrss_mb(report["children_maxrss"])
     return {"wall_s": wall, "inner_wall_s": float(report["inner_wall_s"]),
             "peak_rss_mb": peak, "rows": int(report["rows"]), "jobs": int(jobs),
+            "peak_pss_total_mb": sampler.peak_kb / 1024.0 if sampler.peak_kb else None,
+            "memory_samples": sampler.samples,
             "rss_mb_by_process": {"main": own, "largest_worker": worker,
                                   "sum_upper_bound": own + int(jobs) * worker}}
 
@@ -945,7 +1021,7 @@ def _quiet():
 # ---------------------------------------------------------------------- side by side
 def side_by_side(vehicle: Vehicle, problems: Sequence[PlaneProblem],
                  settings: MPCSettings | None = None, *, with_do_mpc: bool = True,
-                 rk4_substeps: int = 1, repeats: int = 20) -> dict:
+                 rk4_substeps: int = 1, repeats: int = 20, reference_repeats: int = 3) -> dict:
     """Our MPC, CasADi + IPOPT and do-mpc on the same problems of one plane.
 
     Parameters
@@ -960,8 +1036,12 @@ def side_by_side(vehicle: Vehicle, problems: Sequence[PlaneProblem],
     rk4_substeps : int
         RK4 steps per period in the nonlinear MPCs and in the cost rollout.
     repeats : int
-        Our MPC is timed this many times per problem (it takes microseconds); the median per
-        problem is used. The nonlinear MPCs are timed once per problem.
+        Our MPC is timed this many times per problem (it takes microseconds).
+    reference_repeats : int
+        IPOPT and do-mpc are timed this many times per problem (each from the same cold
+        start, so with the same result). The median per problem is used for all three, then
+        the median over the problems: one solve slowed down by another process on the
+        machine does not move the figure.
 
     Returns
     -------
@@ -1013,12 +1093,14 @@ def side_by_side(vehicle: Vehicle, problems: Sequence[PlaneProblem],
             move = our_first_move(ours, prob)
             times.append(clock() - start)
         plan = our_plan(vehicle, prob, settings)
-        ref = nlp.solve_problem(prob)
+        refs = [nlp.solve_problem(prob) for _ in range(max(1, reference_repeats))]
+        ref = refs[0]
         cost_ours = plan_cost(vehicle, prob, plan, settings, rk4_substeps)
         cost_ref = plan_cost(vehicle, prob, ref.plan, settings, rk4_substeps)
         move = np.asarray(move, dtype=float)
         row = {"log_index": prob.log_index, "ours_us": float(np.median(times)) / 1e3,
-               "ipopt_us": ref.solve_time_ns / 1e3, "ipopt_success": ref.success,
+               "ipopt_us": float(np.median([r.solve_time_ns for r in refs])) / 1e3,
+               "ipopt_success": ref.success,
                "ipopt_iterations": ref.iterations,
                "first_move_diff_N": float(np.max(np.abs(move - ref.plan[0]))),
                "plan_consistency_N": float(np.max(np.abs(plan[0] - move))),
@@ -1026,8 +1108,9 @@ def side_by_side(vehicle: Vehicle, problems: Sequence[PlaneProblem],
                "cost_ours": cost_ours, "cost_ipopt": cost_ref,
                "cost_rel_diff": relative_difference(cost_ours, cost_ref)}
         if dompc is not None:
-            dmove, dtime = dompc.first_move(prob)
-            row["do_mpc_us"] = dtime / 1e3
+            solves = [dompc.first_move(prob) for _ in range(max(1, reference_repeats))]
+            dmove = solves[0][0]
+            row["do_mpc_us"] = float(np.median([t for _m, t in solves])) / 1e3
             row["do_mpc_vs_ipopt_N"] = float(np.max(np.abs(dmove - ref.plan[0])))
         rows.append(row)
 
@@ -1061,6 +1144,8 @@ def side_by_side(vehicle: Vehicle, problems: Sequence[PlaneProblem],
         "saturated": sum(1 for r in rows if r["saturated"]),
         "ipopt_iterations_median": med("ipopt_iterations"),
         "rk4_substeps": rk4_substeps,
+        "repeats": {"ours": max(1, repeats), "ipopt": max(1, reference_repeats),
+                    "do_mpc": max(1, reference_repeats) if dompc is not None else 0},
         "notes": notes,
         "per_problem": rows,
     }
@@ -1145,7 +1230,7 @@ def run_benchmarks(out_path: Path | str = "bench/results.json", quick: bool = Fa
         ``"complete": false``, and a last time with ``"complete": true``.
     quick : bool
         Skip Table I and the NMPC loop (their entries are None) and compare only 6 states
-        side by side; for a first look, not for the quoted figures.
+        of each kind side by side; for a first look, not for the quoted figures.
     progress : callable or None
         ``progress(message)`` before each section (None: silent).
     samples : int
@@ -1303,9 +1388,10 @@ def format_results_table(results: dict) -> str:
     if results.get("table1_wall_s") is None:
         lines.append("Table I, 20 runs, 2 processes: n/a")
     else:
+        pss = (results.get("table1") or {}).get("peak_pss_total_mb")
         lines.append(f"Table I, 20 runs, 2 processes: {_fmt(results['table1_wall_s'])} s wall, "
                      f"peak RSS {_fmt(results.get('table1_peak_rss_mb'), '.0f')} MB "
-                     "(largest process)")
+                     f"(largest process), all processes {_fmt(pss, '.0f')} MB (PSS)")
     lines.append("")
     sbs = results.get("side_by_side")
     if sbs:

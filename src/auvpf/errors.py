@@ -56,7 +56,7 @@ _REPR = reprlib.Repr()
 _REPR.maxstring = 60
 _REPR.maxother = 60
 _REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 4
-_REPR.maxlevel = 3
+_REPR.maxlevel = 2
 
 
 def describe(value) -> str:
@@ -68,8 +68,9 @@ def describe(value) -> str:
     if isinstance(value, bool):
         return f"{value!r} (a boolean)"
     if isinstance(value, str):
-        return f"the string {_REPR.repr(value)}"
-    return _REPR.repr(value)
+        return f"the string {_REPR.repr(str(value))}"
+    text = _REPR.repr(value)
+    return text if len(text) <= 120 else text[:117] + "..."
 
 
 def as_finite_float(value, source: str, field: str) -> float:

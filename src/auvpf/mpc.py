@@ -487,6 +487,13 @@ def _plane_first_move(f0, A, B, x0, speed_index, angle_index, speed_ref, angle_r
     H, f = tracking_qp(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight)
     bound = np.full(2 * horizon, t_max)
     U, status, iterations = box_qp(H, f, -bound, bound, 50, 1e-10, u_init)
+    m = U.shape[0]
+    for i in range(m):
+        if not math.isfinite(U[i]):
+            return U, -1, iterations
+    # next warm start: the plan shifted by one step, written into u_init in place
+    for i in range(m - 2):
+        u_init[i] = U[i + 2]
     return U, status, iterations
 
 
@@ -514,9 +521,6 @@ class PlaneMPC:
         """Forget the previous plan (the QP's warm start)."""
         self._warm = np.zeros(2 * self.settings.horizon)
 
-    def _remember(self, U: np.ndarray) -> None:
-        """Keep the plan shifted by one step as the next warm start."""
-        self._warm = np.concatenate((U[2:], U[-2:]))
 
     @staticmethod
     def _vehicle_params(vehicle: Vehicle) -> np.ndarray:
@@ -526,10 +530,12 @@ class PlaneMPC:
         raise NotImplementedError
 
     def _check(self, U, status, iterations):
-        self.stats.solves += 1
-        self.stats.exitflag, self.stats.iterations = int(status), int(iterations)
-        if status < 1 or not math.isfinite(U[0] + U[1]):
-            self.stats.failures += 1
+        stats = self.stats
+        stats.solves += 1
+        stats.exitflag, stats.iterations = status, iterations
+        if status < 1:
+            stats.failures += 1
+            self.reset()
             raise FloatingPointError(f"QP solver failed (status {status})")
         return U
 
@@ -573,8 +579,7 @@ class HorizontalMPC(PlaneMPC):
         U, status, iterations = _horizontal_first_move(
             self._params, x0, float(theta), float(u_r_setpoint), float(psi_ref), s.horizon,
             s.dt, s.surge_weight, s.input_weight, self.vehicle.T_max, self._warm)
-        self._remember(self._check(U, status, iterations))
-        return U[0:2].copy()
+        return self._check(U, status, iterations)[0:2]
 
 
 class VerticalMPC(PlaneMPC):
@@ -599,5 +604,4 @@ class VerticalMPC(PlaneMPC):
         U, status, iterations = _vertical_first_move(
             self._params, x0, float(u_r), float(w_r_setpoint), float(theta_setpoint),
             s.horizon, s.dt, s.heave_weight, s.input_weight, self.vehicle.T_max, self._warm)
-        self._remember(self._check(U, status, iterations))
-        return U[0:2].copy()
+        return self._check(U, status, iterations)[0:2]

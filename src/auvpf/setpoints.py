@@ -211,7 +211,7 @@ def _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi, theta_limit,
     optimum): the local search only, so the setpoint follows one local optimum continuously
     instead of jumping between two near-equal ones. The local search (compass search) evaluates
     the 8 neighbours of the best point; it moves to the best one, or halves its spacing when
-    none is better, down to 1e-6 (m/s, rad). Iterates are clipped to the domain. Returns
+    none is better, down to 1e-5 (m/s, rad). Iterates are clipped to the domain. Returns
     ``(V, theta, cost)``; ``cost = inf`` if no feasible point was found. (All arguments are
     positional: numba dispatches calls with omitted defaults through its slow path.)
     """
@@ -220,7 +220,7 @@ def _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi, theta_limit,
         best_v = min(max(start_v, v_lo + 1e-9), v_hi)
         best_th = min(max(start_theta, -theta_limit), theta_limit)
         best_c = _eq9_objective(sp, best_v, best_th, slope, current_speed, psi_cd)[0]
-        dv, dth = 0.01, 0.02
+        dv, dth = 0.002, 0.004
     if not math.isfinite(best_c):
         best_i = 0
         for i in range(grid_v):
@@ -253,7 +253,7 @@ def _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi, theta_limit,
         if not moved:
             dv *= 0.5
             dth *= 0.5
-            if dv < 1e-6 and dth < 1e-6:
+            if dv < 1e-5 and dth < 1e-5:
                 break
     return best_v, best_th, best_c
 
