@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.auvpf-installed
 OUT    ?= results
 JOBS   ?= 2
 
-.PHONY: reproduce test lint clean
+.PHONY: reproduce test bench lint clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -22,6 +22,16 @@ reproduce: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check src tests
 	$(BIN)/python -m pytest -q
+
+BENCH_STAMP := $(VENV)/.auvpf-bench-installed
+
+$(BENCH_STAMP): $(STAMP) pyproject.toml
+	$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
+	touch $(BENCH_STAMP)
+
+## Benchmark suite (installs the optional `bench` extra: CasADi, do-mpc): bench/results.json
+bench: $(BENCH_STAMP)
+	$(BIN)/auvpf bench --out bench/results.json
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from auvpf import cli, controllers, simulation
@@ -52,8 +52,9 @@ from auvpf.vehicle import (
 V = default_vehicle()
 TOP_SPEED = 2.0 * V.T_max / V.X_u  # what check_current_speed compares with (m/s)
 
-#: Examples run per test (printed at the end of the module).
+#: Examples run per test, and how many of them were valid (printed at the end of the module).
 EXAMPLES: collections.Counter[str] = collections.Counter()
+VALID: collections.Counter[str] = collections.Counter()
 
 
 
@@ -70,13 +71,15 @@ class Reached(Exception):
 @pytest.fixture(scope="module", autouse=True)
 def _report_counts(request):
     yield
-    total = sum(EXAMPLES.values())
+    total, valid = sum(EXAMPLES.values()), sum(VALID.values())
     if not total:
         return
-    text = ", ".join(f"{k} {v}" for k, v in sorted(EXAMPLES.items()))
+    text = ", ".join(f"{k} {v}" + (f" ({VALID[k]} valid)" if VALID[k] else "")
+                     for k, v in sorted(EXAMPLES.items()))
     capture = request.config.pluginmanager.get_plugin("capturemanager")
     with capture.global_and_fixture_disabled() if capture else contextlib.nullcontext():
-        sys.stderr.write(f"\nfuzz_cli: {total} inputs ({text})\n")
+        sys.stderr.write(f"\nfuzz_cli: {total} inputs, {total - valid} of them malformed and "
+                         f"rejected, {valid} valid and accepted ({text})\n")
 
 
 @pytest.fixture
@@ -240,8 +243,9 @@ def bad_mission_text(draw):
         token = draw(st.sampled_from(BAD_TOKENS))
         return VALID_MISSION_TEXT.replace("[3, 0, 0.5]", f"[3, {token}, 0.5]")
     if kind == "setting_token":
+        token = draw(st.sampled_from(BAD_TOKENS))
         return VALID_MISSION_TEXT.replace("acceptance_radius_m: 2",
-                                          f"acceptance_radius_m: {draw(st.sampled_from(BAD_TOKENS))}")
+                                          f"acceptance_radius_m: {token}")
     if kind == "duplicate":
         key = draw(st.sampled_from(sorted(MISSION_KEYS - {"lookahead_m"})))
         value = "[[0, 0, 0], [1, 1, 1]]" if key == "waypoints" else "2"
@@ -398,6 +402,7 @@ def test_fuzz_garbage_vehicle_files(content, capsys, no_runs):
                   tag="vehicle garbage")
     if result[0]:  # accepted: only an empty document or known keys may be
         assert _maybe_valid_vehicle_yaml(content), content
+        VALID["vehicle garbage"] += 1
         return
     _assert_rejected(result, "v.yaml")
 
@@ -423,11 +428,12 @@ current_text = st.one_of(
     st.lists(number_text, min_size=1, max_size=4).map(",".join))
 
 
-def _check_argument(result, valid: bool):
+def _check_argument(result, valid: bool, tag: str):
     """A valid value reaches the run; an invalid one is one error line and exit code 2."""
     reached, rc, out, err, before, after = result
     assert after == before
     if valid:
+        VALID[tag] += 1
         assert reached, (rc, err)
     else:
         _assert_rejected(result)
@@ -437,7 +443,7 @@ def _check_argument(result, valid: bool):
 @given(text=current_text)
 def test_fuzz_current(text, capsys, no_runs):
     _check_argument(_cli(capsys, _run_argv(**{"--current": text}), tag="--current"),
-                    _oracle_current(text))
+                    _oracle_current(text), "--current")
 
 
 def _oracle_max_time(text: str) -> bool:
@@ -453,7 +459,7 @@ def _oracle_max_time(text: str) -> bool:
                       st.floats(min_value=1e4, max_value=1e6).map(repr)))
 def test_fuzz_max_time(text, capsys, no_runs):
     _check_argument(_cli(capsys, _run_argv(**{"--max-time": text}), tag="--max-time"),
-                    _oracle_max_time(text))
+                    _oracle_max_time(text), "--max-time")
 
 
 @fuzz(100)
@@ -461,7 +467,7 @@ def test_fuzz_max_time(text, capsys, no_runs):
     ["proposed", "los", "LOS", "Proposed", " los", "los ", "pid", "", "prop"])))
 def test_fuzz_method(text, capsys, no_runs):
     _check_argument(_cli(capsys, _run_argv(**{"--method": text}), tag="--method"),
-                    text in cli.METHODS)
+                    text in cli.METHODS, "--method")
 
 
 def _oracle_jobs(text: str) -> bool:
@@ -476,7 +482,7 @@ def _oracle_jobs(text: str) -> bool:
                       st.sampled_from(["1.0", "2 ", " 1", "+2", "1e1", "two", "0"])))
 def test_fuzz_jobs(text, capsys, no_runs):
     _check_argument(_cli(capsys, ["table1", "--out", "out", "--jobs", text], tag="--jobs"),
-                    _oracle_jobs(text))
+                    _oracle_jobs(text), "--jobs")
 
 
 @fuzz(100)
@@ -495,7 +501,8 @@ def test_fuzz_out(path, command, capsys, no_runs):
 def test_fuzz_file_names(name, option, capsys, no_runs):
     # a fresh, empty folder: no name but a built-in mission can be valid
     result = _cli(capsys, _run_argv(**{option: name}), tag="file names")
-    _check_argument(result, option == "--mission" and name in ("lawnmower", "inspection"))
+    _check_argument(result, option == "--mission" and name in ("lawnmower", "inspection"),
+                    "file names")
 
 
 WORDS = ["run", "table1", "--mission", "--method", "--current", "--vehicle", "--out",
@@ -509,9 +516,11 @@ def test_fuzz_argument_lists(argv, capsys, no_runs):
     reached, rc, out, err, before, after = _cli(capsys, argv, tag="argument lists")
     assert after == before, "something was written"
     if reached:
+        VALID["argument lists"] += 1
         return  # a valid command line (validation passed, nothing started)
     if rc == 0:  # an abbreviation of --help or --version
         assert err == "" and ("usage:" in out or out.startswith("auvpf "))
+        VALID["argument lists"] += 1
         return
     _assert_rejected((reached, rc, out, err, before, after))
 
@@ -541,8 +550,6 @@ def test_fuzz_subprocess_smoke(case):
                 path.write_text(content, encoding="utf-8")
         before = _listing(tmp)
         argv = _run_argv(**{option: value, "--out": str(tmp / "out")})
-        if option == "--current":
-            argv = [a for a in argv]
         proc = subprocess.run([sys.executable, "-m", "auvpf", *argv], cwd=tmp,
                               capture_output=True, text=True, timeout=120,
                               env={**os.environ, "MPLBACKEND": "Agg"})

@@ -631,6 +631,13 @@ def our_first_move(mpc, problem: PlaneProblem) -> np.ndarray:
                      problem.angle_setpoint)
 
 
+def _cold_start(mpc) -> None:
+    """Forget ``mpc``'s warm start (previous plan), if it keeps one."""
+    reset = getattr(mpc, "reset", None)
+    if callable(reset):
+        reset()
+
+
 def our_plan(vehicle: Vehicle, problem: PlaneProblem,
              settings: MPCSettings | None = None) -> np.ndarray:
     """Our MPC's whole plan ``(N, 2)`` (N): the same linearised QP as ``solve``, all moves.
@@ -1036,7 +1043,9 @@ def side_by_side(vehicle: Vehicle, problems: Sequence[PlaneProblem],
     rk4_substeps : int
         RK4 steps per period in the nonlinear MPCs and in the cost rollout.
     repeats : int
-        Our MPC is timed this many times per problem (it takes microseconds).
+        Our MPC is timed this many times per problem (it takes microseconds), each from a
+        cold start (its warm start, if it keeps one, is reset first): like the references,
+        it solves each problem from scratch.
     reference_repeats : int
         IPOPT and do-mpc are timed this many times per problem (each from the same cold
         start, so with the same result). The median per problem is used for all three, then
@@ -1089,6 +1098,7 @@ def side_by_side(vehicle: Vehicle, problems: Sequence[PlaneProblem],
     for prob in problems:
         times = []
         for _ in range(max(1, repeats)):
+            _cold_start(ours)
             start = clock()
             move = our_first_move(ours, prob)
             times.append(clock() - start)
@@ -1373,12 +1383,14 @@ def format_results_table(results: dict) -> str:
              f"{' (quick)' if results.get('quick') else ''}",
              f"machine: {m.get('platform', 'n/a')}, {m.get('cpu_model') or 'CPU n/a'}, "
              f"{m.get('cpu_count', 'n/a')} CPUs; {m.get('python', 'n/a')}",
-             "versions: " + ", ".join(f"{k} {v[k] or 'n/a'}" for k in v), ""]
+             "versions: " + ", ".join(f"{k} {v[k] or 'n/a'}" for k in sorted(v)), ""]
     setup = results.get("setup") or {}
     cur = setup.get("current_mps") or BENCH_CURRENT
     lines.append(f"control step, {setup.get('mission', BENCH_MISSION)} at "
                  f"[{cur[0]:g}, {cur[1]:g}] m/s   median us    p99 us    max us   steps")
-    for method, st in (results.get("controller_step_us") or {}).items():
+    steps = results.get("controller_step_us") or {}
+    for method in sorted(steps, key=lambda k: (BENCH_METHODS + (k,)).index(k)):
+        st = steps[method]
         lines.append(f"  {method:<36}{_fmt(st.get('median')):>10}{_fmt(st.get('p99')):>10}"
                      f"{_fmt(st.get('max')):>10}{st.get('n', 0):>8}")
     ps = results.get("plant_step_us") or {}
@@ -1421,10 +1433,10 @@ def format_results_table(results: dict) -> str:
         lines.append("")
         lines.append(f"NMPC in the loop ({loop['mission']}, {loop['method']}): energy "
                      f"{_fmt(loop['nmpc']['energy_J'])} J vs ours {_fmt(loop['ours']['energy_J'])}"
-                     f" J ({_fmt(_pct(loop.get('energy_rel_diff')), '+.2f')} %), time "
+                     f" J ({_fmt(_pct(loop.get('energy_rel_diff')), '+.2g')} %), time "
                      f"{_fmt(loop['nmpc']['travel_time_s'])} s vs ours "
                      f"{_fmt(loop['ours']['travel_time_s'])} s "
-                     f"({_fmt(_pct(loop.get('time_rel_diff')), '+.2f')} %)")
+                     f"({_fmt(_pct(loop.get('time_rel_diff')), '+.2g')} %)")
     else:
         lines.append("")
         lines.append("NMPC in the loop: n/a")

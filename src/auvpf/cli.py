@@ -85,6 +85,14 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--max-time", default=None, metavar="S", dest="max_time",
                      help="stop the run after S seconds of simulated time "
                           "(default: from the path length)")
+
+    bench = sub.add_parser(
+        "bench", help="run the benchmark suite, write bench/results.json",
+        description="Time the controller step, the plant and Table I, and compare our MPC "
+                    "with CasADi + IPOPT and do-mpc on the same problems (those two need the "
+                    "optional extra: pip install 'auvpf[bench]').")
+    bench.add_argument("--out", default=os.path.join("bench", "results.json"), metavar="FILE")
+    bench.add_argument("--quick", action="store_true", help="skip Table I and the NMPC loop")
     return parser
 
 
@@ -449,6 +457,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             if args.command == "run":
                 return cmd_run(args, stdout)
+            if args.command == "bench":
+                from .benchmark import main as bench_main
+                return bench_main(["--out", args.out] + ["--quick"] * args.quick)
             return cmd_table1(args, stdout, stderr)
         except InputError as exc:
             stderr.write(f"error: {_one_line(exc)}\n")

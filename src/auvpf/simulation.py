@@ -7,8 +7,8 @@ stiff (``K_p / (I_x - K_pdot)`` ~ 45 1/s, above RK4's stability limit at 0.1 s).
 convergence test in ``tests/test_simulation.py`` shows that halving the sub-step changes a
 mission's energy by far less than 0.5 %.
 
-The log is a NumPy structured array with named columns (:data:`LOG_COLUMNS`), preallocated
-for the maximum mission time and trimmed once at the end.
+The log is a NumPy structured array with named columns (:data:`LOG_COLUMNS`), filled from a
+buffer preallocated for the maximum mission time and named once at the end.
 """
 
 from __future__ import annotations
@@ -151,11 +151,12 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
     max_time = settings.max_time_s if settings.max_time_s is not None \
         else default_max_time(mission)
     max_steps = int(math.ceil(max_time / dt))
-    log = np.zeros(max_steps, dtype=LOG_DTYPE)
+    buf = np.zeros((max_steps, len(LOG_COLUMNS)))  # filled row by row, named at the end
     controller.reset()
 
     wps = mission.waypoints
     radius = mission.acceptance_radius_m
+    segments = [Segment(wps[i - 1], wps[i]) for i in range(1, len(wps))]
     target = 1
     x = initial_state(mission)
     t = 0.0
@@ -172,27 +173,27 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
             termination = "completed"
             travel_time = t
             break
-        segment = Segment(wps[target - 1], wps[target])
-        out = controller.step(x, estimate.velocity(x[0:3], t), segment)
+        out = controller.step(x, estimate.velocity(x[0:3], t), segments[target - 1])
         thrusts = saturate(vehicle, out.thrusts)
-        row = log[n]
-        for i, name in enumerate(LOG_COLUMNS[1:13]):
-            row[name] = x[i]
-        row["t"] = t
-        row["T1"], row["T2"], row["T3"], row["T4"] = thrusts
         sp = out.setpoints
-        row["u_r_s"], row["w_r_s"], row["theta_s"], row["psi_s"] = sp.u_r, sp.w_r, sp.theta, \
-            sp.psi
-        row["target"] = target
-        row["feasible"] = sp.feasible
+        row = buf[n]
+        row[0] = t
+        row[1:13] = x
+        row[13:17] = thrusts
+        row[17], row[18], row[19], row[20] = sp.u_r, sp.w_r, sp.theta, sp.psi
+        row[21] = target
+        row[22] = sp.feasible
         x = plant_step(vehicle, x, thrusts, current, t, dt, settings.substeps)
         n += 1
         t = round(n * dt, 9)
         if not np.all(np.isfinite(x)) or np.max(np.abs(x[6:9])) > 50.0:
             termination = "diverged"
             break
+    log = np.zeros(n, dtype=LOG_DTYPE)
+    for i, name in enumerate(LOG_COLUMNS):
+        log[name] = buf[:n, i]
     return SimulationResult(
-        log=log[:n].copy(), mission=mission, vehicle=vehicle, method=controller.name,
+        log=log, mission=mission, vehicle=vehicle, method=controller.name,
         completed=termination == "completed", waypoints_reached=reached,
         travel_time_s=travel_time, termination=termination,
         solver_fallbacks=controller.solver_fallbacks,

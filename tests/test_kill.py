@@ -1,0 +1,192 @@
+"""A run killed mid-way leaves no file that looks complete (issue 4, item 8).
+
+``python -m auvpf run`` is started in a subprocess through a small wrapper that holds it at a
+known point (inside the closed-loop simulation, or inside the figure while the other outputs
+are already staged) and announces it with a marker file; the test then sends a signal:
+
+* SIGKILL: no clean-up is possible. The output folder must hold no new file: it does not exist
+  (fresh run) or holds the previous run's files byte for byte. The only trace is a hidden
+  staging folder ``.auvpf-staging-<host>-<pid>-*``, never named like an output, which the next
+  run removes.
+* SIGTERM / SIGINT: a clean end, exit code 143 / 130, one ``error:`` line, no traceback, and
+  no trace at all (the staging folder is deleted).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from auvpf import cli
+
+pytestmark = pytest.mark.skipif(os.name != "posix", reason="POSIX signals")
+
+OUTPUTS = {"summary.json", "trajectory.csv", "trajectory.png"}
+
+WRAPPER = textwrap.dedent('''
+    """Run the auvpf CLI, holding it at AUVPF_TEST_HOLD (simulate | plot) after a marker."""
+    import os
+    import pathlib
+    import sys
+    import time
+
+    import auvpf.plots
+    import auvpf.simulation
+
+    marker = pathlib.Path(os.environ["AUVPF_TEST_MARK"])
+    hold = os.environ["AUVPF_TEST_HOLD"]
+    real_simulate = auvpf.simulation.simulate
+    real_plot = auvpf.plots.plot_trajectory
+
+
+    def simulate(*args, **kwargs):
+        if hold == "simulate":
+            marker.write_text("simulating")
+        return real_simulate(*args, **kwargs)
+
+
+    def plot_trajectory(results, mission, path):
+        real_plot(results, mission, path)
+        if hold == "plot":  # summary.json and trajectory.csv are staged by now
+            marker.write_text("staged")
+            time.sleep(600)
+
+
+    auvpf.simulation.simulate = simulate
+    auvpf.plots.plot_trajectory = plot_trajectory
+
+    from auvpf.cli import main
+
+    raise SystemExit(main(sys.argv[1:]))
+''')
+
+
+@pytest.fixture
+def mission_file(tmp_path):
+    path = tmp_path / "tiny.yaml"
+    path.write_text("name: tiny\nwaypoints:\n  - [0, 0, 0]\n  - [3, 0, 0.5]\n  - [3, 3, 1]\n")
+    return path
+
+
+@pytest.fixture
+def long_mission(tmp_path):
+    """Two kilometres in a straight line: with a 20000 s limit, minutes of simulation."""
+    path = tmp_path / "long.csv"
+    path.write_text("x,y,z\n0,0,0\n1000,0,2\n2000,0,2\n")
+    return str(path)
+
+
+def _digest(folder: Path) -> dict[str, str]:
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in folder.iterdir() if p.is_file()}
+
+
+def _start(tmp_path: Path, out: Path, hold: str, mission: str, max_time: str):
+    wrapper = tmp_path / "hold_wrapper.py"
+    wrapper.write_text(WRAPPER)
+    marker = tmp_path / f"marker-{hold}"
+    marker.unlink(missing_ok=True)
+    env = {**os.environ, "MPLBACKEND": "Agg", "AUVPF_TEST_MARK": str(marker),
+           "AUVPF_TEST_HOLD": hold}
+    proc = subprocess.Popen(
+        [sys.executable, str(wrapper), "run", "--mission", mission, "--method", "proposed",
+         "--out", str(out), "--max-time", max_time],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
+    deadline = time.monotonic() + 120.0
+    while not marker.exists():
+        if proc.poll() is not None:
+            out_text, err_text = proc.communicate()
+            pytest.fail(f"the run ended before the hold point: {proc.returncode}\n{err_text}")
+        if time.monotonic() > deadline:
+            proc.kill()
+            pytest.fail("the run did not reach the hold point within 120 s")
+        time.sleep(0.05)
+    return proc
+
+
+def _stop(proc, sig, delay: float):
+    time.sleep(delay)
+    assert proc.poll() is None, "the run ended before it could be killed"
+    proc.send_signal(sig)
+    try:
+        out, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail(f"the run did not end within 60 s of {sig!r}")
+    return proc.returncode, out, err
+
+
+def _staging_folders(folder: Path) -> list[Path]:
+    return [p for p in folder.iterdir() if p.name.startswith(".auvpf-staging-")]
+
+
+def _previous_outputs(mission_file: Path, out: Path) -> dict[str, str]:
+    """A complete earlier run in ``out`` (in-process, half a second of simulated time)."""
+    assert cli.main(["run", "--mission", str(mission_file), "--method", "los",
+                     "--out", str(out), "--max-time", "0.5"]) == 0
+    assert {p.name for p in out.iterdir()} == OUTPUTS
+    return _digest(out)
+
+
+def test_sigkill_during_simulation_leaves_nothing(tmp_path, long_mission):
+    out = tmp_path / "out"
+    proc = _start(tmp_path, out, "simulate", long_mission, "20000")
+    rc, _, _ = _stop(proc, signal.SIGKILL, delay=1.5)
+    assert rc == -signal.SIGKILL
+    assert not out.exists()
+    assert not [p for p in tmp_path.rglob("*") if p.name in OUTPUTS]
+    assert not _staging_folders(tmp_path)  # nothing is staged before the simulation ends
+
+
+def test_sigkill_while_staging_keeps_previous_outputs(tmp_path, mission_file, capsys):
+    out = tmp_path / "out"
+    before = _previous_outputs(mission_file, out)
+    proc = _start(tmp_path, out, "plot", str(mission_file), "1")
+    rc, _, _ = _stop(proc, signal.SIGKILL, delay=0.2)
+    assert rc == -signal.SIGKILL
+    # the previous set, byte for byte; the new, staged files only in a hidden folder that is
+    # not named like an output
+    assert _digest(out) == before
+    staging = _staging_folders(out)
+    assert len(staging) == 1 and staging[0].is_dir()
+    assert staging[0].name.startswith(".") and staging[0].name not in OUTPUTS
+    assert {p.name for p in out.iterdir()} == OUTPUTS | {staging[0].name}
+    # the next run removes the dead process's staging folder and publishes its own set
+    assert cli.main(["run", "--mission", str(mission_file), "--method", "los",
+                     "--out", str(out), "--max-time", "0.3"]) == 0
+    capsys.readouterr()
+    assert {p.name for p in out.iterdir()} == OUTPUTS
+    assert _digest(out)["summary.json"] != before["summary.json"]
+
+
+@pytest.mark.parametrize("sig, code, word", [(signal.SIGTERM, 143, "SIGTERM"),
+                                             (signal.SIGINT, 130, "SIGINT")])
+def test_sigterm_sigint_during_simulation_end_cleanly(tmp_path, long_mission, sig, code, word):
+    out = tmp_path / "out"
+    proc = _start(tmp_path, out, "simulate", long_mission, "20000")
+    rc, stdout, stderr = _stop(proc, sig, delay=1.0)
+    assert rc == code, stderr
+    lines = stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and word in lines[0], stderr
+    assert "Traceback" not in stderr and stdout == ""
+    assert not out.exists() and not _staging_folders(tmp_path)
+
+
+def test_sigterm_while_staging_discards_the_staged_files(tmp_path, mission_file):
+    out = tmp_path / "out"
+    before = _previous_outputs(mission_file, out)
+    proc = _start(tmp_path, out, "plot", str(mission_file), "1")
+    rc, stdout, stderr = _stop(proc, signal.SIGTERM, delay=0.2)
+    assert rc == 143, stderr
+    assert stderr.startswith("error: ") and len(stderr.splitlines()) == 1, stderr
+    assert _digest(out) == before and not _staging_folders(out)
+    assert {p.name for p in out.iterdir()} == OUTPUTS
