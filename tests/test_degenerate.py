@@ -11,7 +11,6 @@ import math
 import numpy as np
 import pytest
 
-import auvpf.mpc as mpc
 from auvpf.controllers import make_controller
 from auvpf.currents import ConstantCurrent
 from auvpf.metrics import summarize
@@ -121,29 +120,88 @@ def test_unbeatable_current_ends_by_timeout_not_crash(method):
 
 
 # ---------------------------------------------------------------------- solver faults
-def test_injected_solver_failures_fall_back_and_the_mission_completes(monkeypatch):
-    calls = {"h": 0, "s": 0}
-    real_h = mpc._horizontal_first_move
+class _FaultyInputs:
+    """Wraps a controller: every 7th step a NaN heave reading (the vertical QP fails), every
+    11th step a NaN current estimate (the setpoint stage fails)."""
 
-    def flaky_h(*args):
-        calls["h"] += 1
-        U, status, it = real_h(*args)
-        if calls["h"] % 7 == 0:
-            return U * np.nan, -1, it  # a failed solve with garbage output
-        return U, status, it
+    def __init__(self, controller):
+        self.inner, self.calls, self.name = controller, 0, controller.name
 
-    import auvpf.controllers as controllers
-    real_sp = controllers.optimal_setpoints
+    def reset(self):
+        self.inner.reset()
+        self.calls = 0
 
-    def flaky_sp(*args, **kw):
-        calls["s"] += 1
-        if calls["s"] % 11 == 0:
-            raise FloatingPointError("injected")
-        return real_sp(*args, **kw)
+    def step(self, state, current, segment):
+        self.calls += 1
+        state, current = np.array(state), np.array(current)
+        if self.calls % 7 == 0:
+            state[8] = np.nan
+        if self.calls % 11 == 0:
+            current[:] = np.nan
+        return self.inner.step(state, current, segment)
 
-    monkeypatch.setattr(mpc, "_horizontal_first_move", flaky_h)
-    monkeypatch.setattr(controllers, "optimal_setpoints", flaky_sp)
-    res, s = _run([[0, 0, 0], [8, 0, 2], [8, 6, 1]], "proposed")
+    @property
+    def solver_fallbacks(self):
+        return self.inner.solver_fallbacks
+
+    @property
+    def infeasible_setpoints(self):
+        return self.inner.infeasible_setpoints
+
+
+@pytest.mark.parametrize("method", ["proposed", "los"])
+def test_failed_solves_fall_back_and_the_mission_completes(method):
+    mission = make_mission([[0, 0, 0], [8, 0, 2], [8, 6, 1]])
+    ctrl = _FaultyInputs(make_controller(method, V))
+    res = simulate(V, mission, ctrl, ConstantCurrent(0.02, 0.03))
+    s = summarize(res)
     assert s["completed"]
-    assert s["solver_fallbacks"] >= calls["h"] // 7 + calls["s"] // 11 > 0
-    assert np.max(np.abs(np.column_stack([res.log[c] for c in ("T1", "T2")]))) <= V.T_max
+    # every injected fault was caught: at least one fallback per faulty step
+    assert s["solver_fallbacks"] >= ctrl.calls // 7 + ctrl.calls // 11 - ctrl.calls // 77
+    log = res.log
+    assert np.all(np.isfinite(np.column_stack([log[c] for c in ("T1", "T2", "T3", "T4",
+                                                                 "u_r_s", "psi_s")])))
+    assert np.max(np.abs(np.column_stack([log[c] for c in ("T1", "T2", "T3", "T4")]))) \
+        <= V.T_max
+
+
+def test_replaced_mpc_objects_fall_back_too(monkeypatch):
+    # The composed path (user-supplied stage-2 objects): a QP that fails every 7th solve.
+    ctrl = make_controller("proposed", V)
+
+    class Flaky(type(ctrl.horizontal_mpc)):
+        calls = 0
+
+        def solve(self, *args):
+            Flaky.calls += 1
+            if Flaky.calls % 7 == 0:
+                raise FloatingPointError("injected")
+            return super().solve(*args)
+
+    ctrl.horizontal_mpc = Flaky(V, ctrl.settings.mpc)
+    mission = make_mission([[0, 0, 0], [8, 0, 2], [8, 6, 1]])
+    s = summarize(simulate(V, mission, ctrl, ConstantCurrent()))
+    assert s["completed"] and s["solver_fallbacks"] == Flaky.calls // 7 > 0
+
+
+# ---------------------------------------------------------------------- plant divergence
+def test_diverging_plant_stops_with_an_error_and_a_written_log(tmp_path, capsys):
+    # A valid but numerically absurd vehicle: roll time constant 1e-4 / 10 s, far below the
+    # RK4 sub-step, so the first turn blows the roll mode up.
+    from auvpf.cli import main
+
+    vehicle = tmp_path / "twitchy.yaml"
+    vehicle.write_text("I_x: 1.0e-4\nK_pdot: -1.0e-5\n")
+    mission = tmp_path / "m.yaml"
+    mission.write_text("waypoints: [[0, 0, 0], [8, 0, 2], [8, 6, 1]]\n")
+    out = tmp_path / "out"
+    code = main(["run", "--mission", str(mission), "--method", "proposed", "--vehicle",
+                 str(vehicle), "--current", "0.05,0.05", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert err.startswith("error: the plant diverged") and err.count("\n") == 1
+    import json
+
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["termination"] == "diverged" and summary["completed"] is False
+    assert (out / "trajectory.csv").read_text().count("\n") == summary["steps"] + 1

@@ -285,6 +285,11 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
         out.write_csv("trajectory.csv", result.log, LOG_COLUMNS)
         plot_trajectory({args.method: result}, mission, out.path("trajectory.png"))
     stdout.write(format_run_summary(summary, out_dir))
+    if result.termination == "diverged":
+        t_end = float(result.log["t"][-1]) + result.dt if result.steps else 0.0
+        sys.stderr.write(f"error: the plant diverged at t = {t_end:.1f} s (non-finite state or "
+                         f"a speed above 50 m/s); the log up to then is in {out_dir}\n")
+        return 1
     return 0
 
 
@@ -473,3 +478,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         except Terminated:
             stderr.write(f"{newline}error: terminated (SIGTERM); no output written\n")
             return EXIT_SIGTERM
+        except SystemError as exc:
+            # A signal that lands inside a compiled (numba) call surfaces as SystemError
+            # "returned a result with an exception set", with the handler's exception as cause.
+            cause = exc.__cause__ or exc.__context__
+            if isinstance(cause, KeyboardInterrupt):
+                stderr.write(f"{newline}error: interrupted (SIGINT); no output written\n")
+                return EXIT_SIGINT
+            if isinstance(cause, Terminated):
+                stderr.write(f"{newline}error: terminated (SIGTERM); no output written\n")
+                return EXIT_SIGTERM
+            raise

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+from numba import njit
 
 from .errors import InputError
 from .guidance import (
@@ -47,9 +48,21 @@ from .guidance import (
     vertical_cross_track_error,
     vertical_path_angle,
 )
-from .mpc import HorizontalMPC, MPCSettings, VerticalMPC
-from .setpoints import PITCH_LIMIT, SteadySetpoints, optimal_setpoints, optimal_surge_setpoint
-from .vehicle import Rzyx, Vehicle, saturate
+from .mpc import (
+    HorizontalMPC,
+    MPCSettings,
+    VerticalMPC,
+    _horizontal_first_move,
+    _vertical_first_move,
+)
+from .setpoints import (
+    PITCH_LIMIT,
+    SteadySetpoints,
+    _optimal_setpoints,
+    _optimal_surge_setpoint,
+    speed_limit,
+)
+from .vehicle import Rzyx, Vehicle
 
 
 @dataclass(frozen=True)
@@ -119,66 +132,212 @@ class ControllerSettings:
     los_pitch_limit: float = math.radians(60.0)
 
 
-def _current_geometry(position: np.ndarray, target: np.ndarray, current_ned: np.ndarray):
+# ---------------------------------------------------------------------- compiled step
+# Layout of the controller's memory (a float array, updated in place by the compiled step).
+_M_HAS_STEADY, _M_KEY, _M_V, _M_TH, _M_FEAS = 0, 1, 4, 5, 6  # previous eq. 9 optimum
+_M_HAS_CRAB, _M_CRAB = 7, 8  # filtered crab angle
+_M_HAS_SP, _M_SP = 9, 10  # previous setpoints u, w, theta, psi, feasible (10..14)
+_M_THRUSTS = 15  # previous thrusts (15..18)
+_MEMORY_SIZE = 19
+# Layout of the settings array.
+(_C_LOOKAHEAD, _C_MEASURED, _C_PITCH_LIMIT, _C_ATTACK_LIMIT, _C_CRAB_TAU, _C_LOS_PITCH,
+ _C_HORIZON, _C_DT, _C_LAM_H, _C_LAM_V, _C_RHO, _C_TMAX, _C_VHI) = range(13)
+
+
+@njit(cache=True)
+def _current_geometry(position, target, current_ned):
     """``d_xy, d_z, U_c, psi_cd`` of eqs. 8-9 (m, m, m/s, rad)."""
-    d = target - position
-    d_xy = math.hypot(d[0], d[1])
-    psi_d = math.atan2(d[1], d[0])
+    dx, dy = target[0] - position[0], target[1] - position[1]
+    psi_d = math.atan2(dy, dx)
     u_c = math.hypot(current_ned[0], current_ned[1])
     psi_c = math.atan2(current_ned[1], current_ned[0])
-    return d_xy, float(d[2]), u_c, psi_c - psi_d
+    return math.hypot(dx, dy), target[2] - position[2], u_c, psi_c - psi_d
+
+
+@njit(cache=True)
+def _ground_velocity_body(state, current_ned):
+    """Velocity over ground in {b}: ``nu_r[0:3] + R(Theta)^T V_c`` (m/s)."""
+    R = Rzyx(state[3], state[4], state[5])
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = state[6 + i] + R[0, i] * current_ned[0] + R[1, i] * current_ned[1] \
+            + R[2, i] * current_ned[2]
+    return out
+
+
+@njit(cache=True)
+def _steady_proposed(sp, cfg, mem, state, current_ned, seg_end):
+    """Eq. 9 with the warm start kept in ``mem`` (fields of :class:`SteadySetpoints`)."""
+    d_xy, d_z, u_c, psi_cd = _current_geometry(state, seg_end, current_ned)
+    gv, gt = math.nan, math.nan
+    if mem[_M_HAS_STEADY] > 0.0 and mem[_M_FEAS] > 0.0 and mem[_M_KEY] == seg_end[0] \
+            and mem[_M_KEY + 1] == seg_end[1] and mem[_M_KEY + 2] == seg_end[2]:
+        gv, gt = mem[_M_V], mem[_M_TH]
+    res = _optimal_setpoints(sp, d_xy, d_z, u_c, psi_cd, cfg[_C_PITCH_LIMIT], gv, gt,
+                             cfg[_C_VHI])
+    mem[_M_HAS_STEADY] = 1.0
+    mem[_M_KEY], mem[_M_KEY + 1], mem[_M_KEY + 2] = seg_end[0], seg_end[1], seg_end[2]
+    mem[_M_V], mem[_M_TH] = res[3], res[2]
+    mem[_M_FEAS] = 1.0 if res[6] else 0.0
+    return res
+
+
+@njit(cache=True)
+def _steady_los(sp, cfg, state, current_ned, seg_start, seg_end):
+    """``w_r,s = 0``, ``theta_s`` by eq. 12 (guarded), ``u_r,s`` by eq. 13."""
+    gamma_v = vertical_path_angle(seg_start, seg_end)
+    z_e = vertical_cross_track_error(state, seg_start, gamma_v)
+    ground = _ground_velocity_body(state, current_ned)
+    limit = cfg[_C_ATTACK_LIMIT]
+    alpha = 0.0 if ground[0] <= 0.01 else min(max(attack_angle(ground), -limit), limit)
+    theta_s = los_pitch_setpoint(gamma_v, z_e, cfg[_C_LOOKAHEAD], alpha)
+    theta_s = min(max(theta_s, -cfg[_C_LOS_PITCH]), cfg[_C_LOS_PITCH])
+    d_xy, _d_z, u_c, psi_cd = _current_geometry(state, seg_end, current_ned)
+    return _optimal_surge_setpoint(sp, 0.0, theta_s, d_xy, u_c, psi_cd)
+
+
+@njit(cache=True)
+def _yaw_setpoint(cfg, mem, state, current_ned, seg_start, seg_end, relative_speed):
+    """Eq. 4 with the configured sideslip term; the crab filter's state is in ``mem``."""
+    lookahead = cfg[_C_LOOKAHEAD]
+    gamma_h = horizontal_path_angle(seg_start, seg_end)
+    y_e = horizontal_cross_track_error(state, seg_start, gamma_h)
+    if cfg[_C_MEASURED] > 0.0:
+        beta = sideslip_angle(_ground_velocity_body(state, current_ned), state[4])
+    else:
+        beta = crab_angle(current_ned, gamma_h, relative_speed)
+        tau = cfg[_C_CRAB_TAU]
+        if mem[_M_HAS_CRAB] > 0.0 and tau > 0.0:
+            gain = min(1.0, cfg[_C_DT] / tau)
+            beta = mem[_M_CRAB] + gain * (beta - mem[_M_CRAB])
+        mem[_M_HAS_CRAB] = 1.0
+        mem[_M_CRAB] = beta
+    return los_yaw_setpoint(gamma_h, y_e, lookahead, beta)
+
+
+@njit(cache=True)
+def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_ned,
+                  seg_start, seg_end):
+    """One control step of either method (0 proposed, 1 LOS), compiled end to end.
+
+    Stage 1 (eq. 9 or eqs. 12-13, then eq. 4) and stage 2 (eqs. 10-11) with the fallbacks:
+    a non-finite measurement or current estimate, or non-finite setpoints -> the previous
+    setpoints (or level, still, heading held); a failed QP -> that plane's previous thrusts. Returns ``(thrusts, u_s, w_s, theta_s, psi_s,
+    feasible, fallbacks)``; ``mem``, ``warm_h``, ``warm_v`` are updated in place.
+    """
+    fallbacks = 0
+    finite_inputs = True
+    for i in range(state.shape[0]):
+        finite_inputs = finite_inputs and math.isfinite(state[i])
+    for i in range(current_ned.shape[0]):
+        finite_inputs = finite_inputs and math.isfinite(current_ned[i])
+    u_s, w_s, th_s, psi_s, feasible = math.nan, math.nan, math.nan, math.nan, False
+    if finite_inputs:
+        if method == 0:
+            st = _steady_proposed(sp, cfg, mem, state, current_ned, seg_end)
+        else:
+            st = _steady_los(sp, cfg, state, current_ned, seg_start, seg_end)
+        u_s, w_s, th_s, feasible = st[0], st[1], st[2], st[6]
+        psi_s = _yaw_setpoint(cfg, mem, state, current_ned, seg_start, seg_end, st[3])
+    if not math.isfinite(u_s + w_s + th_s + psi_s):
+        fallbacks += 1
+        mem[_M_HAS_STEADY] = 0.0
+        mem[_M_HAS_CRAB] = 0.0
+        if mem[_M_HAS_SP] > 0.0:
+            u_s, w_s, th_s, psi_s = mem[_M_SP], mem[_M_SP + 1], mem[_M_SP + 2], mem[_M_SP + 3]
+            feasible = mem[_M_SP + 4] > 0.0
+        else:
+            u_s, w_s, th_s, psi_s, feasible = 0.0, 0.0, 0.0, state[5], False
+    mem[_M_HAS_SP] = 1.0
+    mem[_M_SP], mem[_M_SP + 1], mem[_M_SP + 2], mem[_M_SP + 3] = u_s, w_s, th_s, psi_s
+    mem[_M_SP + 4] = 1.0 if feasible else 0.0
+    thrusts = np.empty(4)
+    for i in range(4):
+        thrusts[i] = mem[_M_THRUSTS + i]
+    horizon, dt, rho, t_max = int(cfg[_C_HORIZON]), cfg[_C_DT], cfg[_C_RHO], cfg[_C_TMAX]
+    psi = state[5]
+    d = psi_s - psi
+    psi_ref = psi + ((d + math.pi) % (2.0 * math.pi) - math.pi)
+    xh = np.array([state[6], state[7], state[11], psi])
+    U, status, _it = _horizontal_first_move(hp, xh, state[4], u_s, psi_ref, horizon, dt,
+                                            cfg[_C_LAM_H], rho, t_max, warm_h)
+    if status >= 1:
+        thrusts[0], thrusts[1] = U[0], U[1]
+    else:
+        fallbacks += 1
+        warm_h[:] = 0.0
+    xv = np.array([state[8], state[10], state[4]])
+    U, status, _it = _vertical_first_move(vp, xv, state[6], w_s, th_s, horizon, dt,
+                                          cfg[_C_LAM_V], rho, t_max, warm_v)
+    if status >= 1:
+        thrusts[2], thrusts[3] = U[0], U[1]
+    else:
+        fallbacks += 1
+        warm_v[:] = 0.0
+    for i in range(4):
+        thrusts[i] = min(max(thrusts[i], -t_max), t_max)
+        mem[_M_THRUSTS + i] = thrusts[i]
+    return thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks
 
 
 class PathFollowingController:
     """Two-stage controller (Fig. 1): stage-1 setpoints, stage-2 tracking MPCs.
 
-    Subclasses implement :meth:`steady_setpoints` (surge, heave, pitch); the yaw setpoint and
-    the MPCs are shared. The object keeps only the previous thrusts (the fallback if a QP fails)
-    and counters; :meth:`reset` clears them.
+    Subclasses choose the stage-1 law; the yaw setpoint and the MPCs are shared. The object
+    keeps only a small memory (previous thrusts and setpoints, the previous eq. 9 optimum, the
+    crab filter, the QP warm starts) and counters; :meth:`reset` clears them. :meth:`step` runs
+    as one compiled call (:func:`_control_step`); :meth:`setpoints`, :meth:`steady_setpoints`
+    and :meth:`yaw_setpoint` expose its stage 1 from the same compiled functions.
     """
 
     name = "controller"
+    _method = -1
 
     def __init__(self, vehicle: Vehicle, settings: ControllerSettings | None = None):
         self.vehicle = vehicle
         self.settings = settings or ControllerSettings()
-        self.horizontal_mpc = HorizontalMPC(vehicle, self.settings.mpc)
-        self.vertical_mpc = VerticalMPC(vehicle, self.settings.mpc)
+        st, m = self.settings, self.settings.mpc
+        if st.sideslip not in ("crab", "measured"):
+            raise InputError("ControllerSettings", "sideslip",
+                             f"expected 'crab' or 'measured', got {st.sideslip!r}")
+        if m.qp_solver != "native":
+            raise InputError("MPCSettings", "qp_solver", "the controllers use the compiled "
+                             "'native' solver; DAQP is available in HorizontalMPC/VerticalMPC")
+        self.horizontal_mpc = HorizontalMPC(vehicle, m)
+        self.vertical_mpc = VerticalMPC(vehicle, m)
+        self._cfg = np.array([
+            st.lookahead_m, 1.0 if st.sideslip == "measured" else 0.0, st.pitch_limit,
+            st.attack_angle_limit, st.crab_time_constant_s, st.los_pitch_limit,
+            float(m.horizon), m.dt, m.surge_weight, m.heave_weight, m.input_weight,
+            vehicle.T_max, speed_limit(vehicle)])
         self.reset()
 
     def reset(self) -> None:
-        """Forget the previous thrusts, setpoints and counters (call before a new run)."""
-        self.previous_thrusts = np.zeros(4)
+        """Forget the previous thrusts, setpoints, warm starts and counters (new run)."""
+        self._memory = np.zeros(_MEMORY_SIZE)
         self.horizontal_mpc.reset()
         self.vertical_mpc.reset()
-        self.previous_steady: tuple[tuple[float, ...], SteadySetpoints] | None = None
-        self.crab_filtered: float | None = None
-        self.previous_setpoints: Setpoints | None = None
         self.solver_fallbacks = 0
         self.infeasible_setpoints = 0
+
+    @property
+    def previous_thrusts(self) -> np.ndarray:
+        """The last thrusts returned by :meth:`step` (N)."""
+        return self._memory[_M_THRUSTS:_M_THRUSTS + 4].copy()
 
     # ------------------------------------------------------------------ stage 1
     def steady_setpoints(self, state: np.ndarray, current_ned: np.ndarray,
                          segment: Segment) -> SteadySetpoints:
-        """Relative surge, relative heave and pitch setpoints."""
+        """Relative surge, relative heave and pitch setpoints (updates the warm start)."""
         raise NotImplementedError
 
     def yaw_setpoint(self, state: np.ndarray, current_ned: np.ndarray, segment: Segment,
                      relative_speed: float) -> float:
-        """Eq. (4) with the configured sideslip term (rad)."""
-        lookahead = self.settings.lookahead_m
-        gamma_h = horizontal_path_angle(segment.start, segment.end)
-        y_e = horizontal_cross_track_error(state, segment.start, gamma_h)
-        if self.settings.sideslip == "measured":
-            beta = sideslip_angle(ground_velocity_body(state, current_ned), state[4])
-        else:
-            beta = crab_angle(current_ned, gamma_h, relative_speed)
-            tau = self.settings.crab_time_constant_s
-            if self.crab_filtered is not None and tau > 0.0:
-                gain = min(1.0, self.settings.mpc.dt / tau)
-                beta = self.crab_filtered + gain * (beta - self.crab_filtered)
-            self.crab_filtered = beta
-        return los_yaw_setpoint(gamma_h, y_e, lookahead, beta)
+        """Eq. (4) with the configured sideslip term (rad); updates the crab filter."""
+        return _yaw_setpoint(self._cfg, self._memory, np.asarray(state, dtype=float),
+                             np.asarray(current_ned, dtype=float),
+                             np.asarray(segment.start, dtype=float),
+                             np.asarray(segment.end, dtype=float), float(relative_speed))
 
     def setpoints(self, state: np.ndarray, current_ned: np.ndarray,
                   segment: Segment) -> Setpoints:
@@ -187,28 +346,51 @@ class PathFollowingController:
         psi_s = self.yaw_setpoint(state, current_ned, segment, sp.v_uw)
         return Setpoints(sp.u_r, sp.w_r, sp.theta, psi_s, sp.feasible)
 
-    # ------------------------------------------------------------------ stage 2
+    # ------------------------------------------------------------------ both stages
     def step(self, state: np.ndarray, current_ned: np.ndarray,
              segment: Segment) -> ControlOutput:
-        """One control step: measured state and current estimate in, four thrusts out."""
+        """One control step: measured state and current estimate in, four thrusts out.
+
+        With the built-in MPCs this is one compiled call; if ``horizontal_mpc`` or
+        ``vertical_mpc`` was replaced by another object with the same ``solve`` method (a
+        nonlinear MPC, say), the step composes stage 1 and those objects in Python, with the
+        same fallbacks.
+        """
+        if type(self.horizontal_mpc) is not HorizontalMPC \
+                or type(self.vertical_mpc) is not VerticalMPC:
+            return self._step_composed(state, current_ned, segment)
+        thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _control_step(
+            self._method, self.vehicle.steady_params, self.horizontal_mpc._params,
+            self.vertical_mpc._params, self._cfg, self._memory, self.horizontal_mpc._warm,
+            self.vertical_mpc._warm, np.asarray(state, dtype=float),
+            np.asarray(current_ned, dtype=float), np.asarray(segment.start, dtype=float),
+            np.asarray(segment.end, dtype=float))
+        self.solver_fallbacks += fallbacks
+        if not feasible:
+            self.infeasible_setpoints += 1
+        return ControlOutput(thrusts, Setpoints(u_s, w_s, th_s, psi_s, feasible))
+
+    def _step_composed(self, state, current_ned, segment) -> ControlOutput:
+        """:meth:`step` with user-supplied stage-2 objects (same fallbacks as the kernel)."""
         state = np.asarray(state, dtype=float)
         current_ned = np.asarray(current_ned, dtype=float)
-        try:
+        mem = self._memory
+        if np.all(np.isfinite(state)) and np.all(np.isfinite(current_ned)):
             sp = self.setpoints(state, current_ned, segment)
-            if not math.isfinite(sp.u_r + sp.w_r + sp.theta + sp.psi):
-                raise FloatingPointError("non-finite setpoint")
-        except (FloatingPointError, ValueError, ZeroDivisionError):
-            # setpoint stage failed: keep the last good setpoints (or hold still and level)
+        else:
+            sp = Setpoints(math.nan, math.nan, math.nan, math.nan, False)
+        if not math.isfinite(sp.u_r + sp.w_r + sp.theta + sp.psi):
             self.solver_fallbacks += 1
-            self.previous_steady = None
-            sp = self.previous_setpoints if self.previous_setpoints is not None else \
-                Setpoints(0.0, 0.0, 0.0, float(state[5]), feasible=False)
+            mem[_M_HAS_STEADY] = mem[_M_HAS_CRAB] = 0.0
+            sp = Setpoints(*mem[_M_SP:_M_SP + 4], feasible=bool(mem[_M_SP + 4] > 0.0)) \
+                if mem[_M_HAS_SP] > 0.0 else Setpoints(0.0, 0.0, 0.0, float(state[5]), False)
+        mem[_M_HAS_SP] = 1.0
+        mem[_M_SP:_M_SP + 5] = sp.u_r, sp.w_r, sp.theta, sp.psi, float(sp.feasible)
         if not sp.feasible:
             self.infeasible_setpoints += 1
-        self.previous_setpoints = sp
         u_r, v_r, w_r, _p, q, r = state[6:12]
         theta, psi = state[4], state[5]
-        thrusts = self.previous_thrusts.copy()
+        thrusts = mem[_M_THRUSTS:_M_THRUSTS + 4].copy()
         try:
             thrusts[0:2] = self.horizontal_mpc.solve(u_r, v_r, r, psi, theta, sp.u_r, sp.psi)
         except FloatingPointError:
@@ -217,21 +399,22 @@ class PathFollowingController:
             thrusts[2:4] = self.vertical_mpc.solve(u_r, w_r, q, theta, sp.w_r, sp.theta)
         except FloatingPointError:
             self.solver_fallbacks += 1
-        thrusts = saturate(self.vehicle, thrusts)
-        self.previous_thrusts = thrusts
+        thrusts = np.clip(thrusts, -self.vehicle.T_max, self.vehicle.T_max)
+        mem[_M_THRUSTS:_M_THRUSTS + 4] = thrusts
         return ControlOutput(thrusts, sp)
 
 
 def ground_velocity_body(state: np.ndarray, current_ned: np.ndarray) -> np.ndarray:
     """Velocity over ground in {b}: ``nu_r[0:3] + R(Theta)^T V_c`` (m/s)."""
-    R = Rzyx(state[3], state[4], state[5])
-    return state[6:9] + R.T @ current_ned
+    return _ground_velocity_body(np.asarray(state, dtype=float),
+                                 np.asarray(current_ned, dtype=float))
 
 
 class EnergyOptimalController(PathFollowingController):
     """The paper's proposed energy-optimal 3D path-following controller (Sec. III)."""
 
     name = "proposed"
+    _method = 0
 
     def steady_setpoints(self, state, current_ned, segment):
         """Eq. (9) from the vehicle's position, the target waypoint and the current estimate.
@@ -239,35 +422,23 @@ class EnergyOptimalController(PathFollowingController):
         Within a segment the search starts from the previous step's optimum (continuity);
         the first step of each segment searches the whole domain.
         """
-        d_xy, d_z, u_c, psi_cd = _current_geometry(state[0:3], segment.end, current_ned)
-        key = tuple(segment.end)
-        guess = None
-        if self.previous_steady is not None and self.previous_steady[0] == key \
-                and self.previous_steady[1].feasible:
-            guess = (self.previous_steady[1].v_uw, self.previous_steady[1].theta)
-        sp = optimal_setpoints(self.vehicle, d_xy, d_z, u_c, psi_cd,
-                               pitch_limit=self.settings.pitch_limit, initial_guess=guess)
-        self.previous_steady = (key, sp)
-        return sp
+        return SteadySetpoints(*_steady_proposed(
+            self.vehicle.steady_params, self._cfg, self._memory, np.asarray(state, dtype=float),
+            np.asarray(current_ned, dtype=float), np.asarray(segment.end, dtype=float)))
 
 
 class LOSController(PathFollowingController):
     """The paper's benchmark: conventional 3D LOS-based control (Sec. IV-A, eqs. 12-13)."""
 
     name = "los"
+    _method = 1
 
     def steady_setpoints(self, state, current_ned, segment):
         """``w_r,s = 0``, ``theta_s`` by eq. (12), ``u_r,s`` by eq. (13)."""
-        gamma_v = vertical_path_angle(segment.start, segment.end)
-        z_e = vertical_cross_track_error(state, segment.start, gamma_v)
-        ground = ground_velocity_body(state, current_ned)
-        limit = self.settings.attack_angle_limit
-        alpha = 0.0 if ground[0] <= 0.01 else min(max(attack_angle(ground), -limit), limit)
-        theta_s = los_pitch_setpoint(gamma_v, z_e, self.settings.lookahead_m, alpha)
-        lim = self.settings.los_pitch_limit
-        theta_s = min(max(theta_s, -lim), lim)
-        d_xy, _d_z, u_c, psi_cd = _current_geometry(state[0:3], segment.end, current_ned)
-        return optimal_surge_setpoint(self.vehicle, 0.0, theta_s, d_xy, u_c, psi_cd)
+        return SteadySetpoints(*_steady_los(
+            self.vehicle.steady_params, self._cfg, np.asarray(state, dtype=float),
+            np.asarray(current_ned, dtype=float), np.asarray(segment.start, dtype=float),
+            np.asarray(segment.end, dtype=float)))
 
 
 CONTROLLERS = {"proposed": EnergyOptimalController, "los": LOSController}

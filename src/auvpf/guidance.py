@@ -1,7 +1,8 @@
 """Line-of-sight guidance in the horizontal (eq. 4) and vertical (eq. 12) planes.
 
 All angles in rad, positions in m (NED). ``wp_prev`` is the last-visited waypoint
-``WP_{i-1}`` and ``wp_next`` the target ``WP_i``.
+``WP_{i-1}`` and ``wp_next`` the target ``WP_i``. The functions are compiled (numba) so that the
+controllers' compiled step calls the same code; positions are NumPy arrays.
 """
 
 from __future__ import annotations
@@ -9,8 +10,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 
+@njit(cache=True)
 def horizontal_path_angle(wp_prev: np.ndarray, wp_next: np.ndarray) -> float:
     """Path-tangential angle ``gamma_p^h = atan2(WP_i^y - WP_{i-1}^y, WP_i^x - WP_{i-1}^x)``.
 
@@ -19,6 +22,7 @@ def horizontal_path_angle(wp_prev: np.ndarray, wp_next: np.ndarray) -> float:
     return math.atan2(wp_next[1] - wp_prev[1], wp_next[0] - wp_prev[0])
 
 
+@njit(cache=True)
 def horizontal_cross_track_error(position: np.ndarray, wp_prev: np.ndarray,
                                  gamma_h: float) -> float:
     """Cross-track error ``y_e = -(x - WP^x) sin(gamma) + (y - WP^y) cos(gamma)`` (m), eq. (4).
@@ -29,6 +33,7 @@ def horizontal_cross_track_error(position: np.ndarray, wp_prev: np.ndarray,
             + (position[1] - wp_prev[1]) * math.cos(gamma_h))
 
 
+@njit(cache=True)
 def sideslip_angle(ground_velocity_body: np.ndarray, theta: float) -> float:
     """Sideslip under currents ``beta = atan2(v, u cos(theta) + w sin(theta))`` (rad), eq. (4).
 
@@ -43,6 +48,7 @@ def sideslip_angle(ground_velocity_body: np.ndarray, theta: float) -> float:
     return math.atan2(v, u * math.cos(theta) + w * math.sin(theta))
 
 
+@njit(cache=True)
 def crab_angle(current_ned: np.ndarray, course: float, relative_speed: float) -> float:
     """Steady-state sideslip (crab) angle ``beta_ss`` (rad) that makes the course ``course``.
 
@@ -65,11 +71,13 @@ def crab_angle(current_ned: np.ndarray, course: float, relative_speed: float) ->
     return math.asin(ratio)
 
 
+@njit(cache=True)
 def los_yaw_setpoint(gamma_h: float, y_e: float, lookahead: float, beta: float) -> float:
     """Eq. (4), LOS yaw angle setpoint ``psi_s = gamma_p^h - atan(y_e / Delta_h) - beta`` (rad)."""
     return gamma_h - math.atan(y_e / lookahead) - beta
 
 
+@njit(cache=True)
 def vertical_path_angle(wp_prev: np.ndarray, wp_next: np.ndarray) -> float:
     """Vertical path angle ``gamma_p^v = atan2(WP_{i-1}^z - WP_i^z, horizontal length)``, eq. (12).
 
@@ -79,6 +87,7 @@ def vertical_path_angle(wp_prev: np.ndarray, wp_next: np.ndarray) -> float:
     return math.atan2(wp_prev[2] - wp_next[2], dxy)
 
 
+@njit(cache=True)
 def vertical_cross_track_error(position: np.ndarray, wp_prev: np.ndarray,
                                gamma_v: float) -> float:
     """Vertical cross-track error of eq. (12) (m).
@@ -90,11 +99,13 @@ def vertical_cross_track_error(position: np.ndarray, wp_prev: np.ndarray,
     return dxy * math.sin(gamma_v) + (position[2] - wp_prev[2]) * math.cos(gamma_v)
 
 
+@njit(cache=True)
 def attack_angle(ground_velocity_body: np.ndarray) -> float:
     """Angle of attack under currents ``alpha = atan2(w_r + w_c, u_r + u_c)`` (rad), eq. (12)."""
     return math.atan2(ground_velocity_body[2], ground_velocity_body[0])
 
 
+@njit(cache=True)
 def los_pitch_setpoint(gamma_v: float, z_e: float, lookahead: float, alpha: float) -> float:
     """Eq. (12), LOS pitch setpoint ``theta_s = gamma_p^v + atan(z_e / Delta_v) + alpha`` (rad)."""
     return gamma_v + math.atan(z_e / lookahead) + alpha

@@ -187,13 +187,25 @@ def tracking_qp(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight)
     P = np.empty((N, ny, nu))  # Markov blocks C Phi^i Gamma
     e = np.empty((N, ny))  # free-response error y_free(k+1) - ref
     p = gamma.copy()
+    p_next = np.empty_like(p)
     x = x0.copy()
+    x_next = np.empty_like(x)
     for k in range(N):
         for i in range(ny):
             for c in range(nu):
                 P[k, i, c] = p[outputs[i], c]
-        p = _mm(phi, p)
-        x = _mv(phi, x) + drift
+        for r in range(nx):  # p <- Phi p, x <- Phi x + drift, in place
+            acc_x = drift[r]
+            for q in range(nx):
+                acc_x += phi[r, q] * x[q]
+            x_next[r] = acc_x
+            for c in range(nu):
+                acc = 0.0
+                for q in range(nx):
+                    acc += phi[r, q] * p[q, c]
+                p_next[r, c] = acc
+        p, p_next = p_next, p
+        x, x_next = x_next, x
         for i in range(ny):
             e[k, i] = x[outputs[i]] - refs[i]
     m = N * nu
@@ -257,6 +269,15 @@ def box_qp(H, f, lower, upper, max_iter, tol, x_init):
     grad = Hx + f
     value = 0.5 * _dot(x, Hx) + _dot(f, x)
     free = np.ones(n, dtype=np.bool_)
+    idx = np.empty(n, dtype=np.int64)
+    Hf = np.empty((n, n))
+    gf = np.empty(n)
+    L = np.zeros((n, n))
+    y = np.empty(n)
+    d = np.empty(n)
+    dx = np.zeros(n)
+    xc = np.empty(n)
+    Hxc = np.empty(n)
     for it in range(max_iter):
         nfree = 0
         for i in range(n):
@@ -267,7 +288,6 @@ def box_qp(H, f, lower, upper, max_iter, tol, x_init):
                 nfree += 1
         if nfree == 0:
             return x, 1, it
-        idx = np.empty(nfree, dtype=np.int64)
         k = 0
         gnorm = 0.0
         for i in range(n):
@@ -277,14 +297,11 @@ def box_qp(H, f, lower, upper, max_iter, tol, x_init):
                 k += 1
         if gnorm < tol * tol:
             return x, 1, it
-        Hf = np.empty((nfree, nfree))
-        gf = np.empty(nfree)
         for a in range(nfree):
             gf[a] = grad[idx[a]]
             for b in range(nfree):
                 Hf[a, b] = H[idx[a], idx[b]]
-        # Cholesky Hf = L L'
-        L = np.zeros((nfree, nfree))
+        # Cholesky Hf = L L' (lower triangle of the first nfree rows and columns)
         for a in range(nfree):
             acc = Hf[a, a]
             for c in range(a):
@@ -297,30 +314,31 @@ def box_qp(H, f, lower, upper, max_iter, tol, x_init):
                 for c in range(a):
                     acc2 -= L[b, c] * L[a, c]
                 L[b, a] = acc2 / L[a, a]
-        y = np.empty(nfree)
         for a in range(nfree):
             acc = -gf[a]
             for c in range(a):
                 acc -= L[a, c] * y[c]
             y[a] = acc / L[a, a]
-        d = np.empty(nfree)
         for a in range(nfree - 1, -1, -1):
             acc = y[a]
             for c in range(a + 1, nfree):
                 acc -= L[c, a] * d[c]
             d[a] = acc / L[a, a]
-        dx = np.zeros(n)
+        dx[:] = 0.0
         for a in range(nfree):
             dx[idx[a]] = d[a]
         slope = _dot(dx, grad)
         step = 1.0
         accepted = False
-        xc = x.copy()
         vc = value
         for _ in range(30):
             for i in range(n):
                 xc[i] = min(max(x[i] + step * dx[i], lower[i]), upper[i])
-            Hxc = _mv(H, xc)
+            for i in range(n):
+                acc = 0.0
+                for j in range(n):
+                    acc += H[i, j] * xc[j]
+                Hxc[i] = acc
             vc = 0.5 * _dot(xc, Hxc) + _dot(f, xc)
             if vc - value <= 0.1 * step * slope or vc < value - 1e-300:
                 accepted = True
@@ -329,9 +347,10 @@ def box_qp(H, f, lower, upper, max_iter, tol, x_init):
         if not accepted:
             return x, 1, it
         improvement = value - vc
-        x = xc
+        x[:] = xc
         value = vc
-        grad = _mv(H, x) + f
+        for i in range(n):
+            grad[i] = Hxc[i] + f[i]
         if improvement <= 1e-14 * (1.0 + abs(value)):
             return x, 1, it + 1
     return x, 0, max_iter

@@ -171,13 +171,17 @@ class SteadySetpoints:
     slope_scale: float = 1.0
 
 
-def _speed_domain(v: Vehicle, current_speed: float, psi_cd: float) -> tuple[float, float]:
-    """Open interval of ``V_uw`` (m/s) where eq. 8 is defined and ``U_h > 0`` (9c)."""
+@njit(cache=True)
+def _speed_domain(current_speed, psi_cd):
+    """Lower end of the open interval of ``V_uw`` (m/s) where eq. 8 is defined and 9c holds."""
     v_a = current_speed * math.cos(psi_cd)
     v_p = abs(current_speed * math.sin(psi_cd))
-    v_lo = v_p if v_a >= 0.0 else current_speed
-    v_hi = 2.0 * v.T_max / min(v.X_u, v.Z_w)
-    return v_lo, v_hi
+    return v_p if v_a >= 0.0 else current_speed
+
+
+def speed_limit(v: Vehicle) -> float:
+    """Upper end of the setpoint search in ``V_uw`` (m/s): ``2 T_max / min(X_u, Z_w)``."""
+    return 2.0 * v.T_max / min(v.X_u, v.Z_w)
 
 
 @njit(cache=True)
@@ -297,37 +301,50 @@ def optimal_setpoints(v: Vehicle, d_xy: float, d_z: float, current_speed: float,
         feasible speed at all, the best-effort setpoint is full surge with zero heave and
         pitch (``feasible=False``).
     """
+    guess = (math.nan, math.nan) if initial_guess is None else initial_guess
+    return SteadySetpoints(*_optimal_setpoints(
+        steady_params(v), float(d_xy), float(d_z), float(current_speed), float(psi_cd),
+        float(pitch_limit), float(guess[0]), float(guess[1]), speed_limit(v)))
+
+
+@njit(cache=True)
+def _optimal_setpoints(sp, d_xy, d_z, current_speed, psi_cd, pitch_limit, guess_v, guess_theta,
+                       v_hi):
+    """Compiled body of :func:`optimal_setpoints`: the fields of :class:`SteadySetpoints`."""
     d_xy_eff = max(d_xy, MIN_HORIZONTAL_DISTANCE)
-    v_lo, v_hi = _speed_domain(v, current_speed, psi_cd)
-    sp = steady_params(v)
+    v_lo = _speed_domain(current_speed, psi_cd)
     scale = 1.0
     for _ in range(12):
         slope = scale * d_z / d_xy_eff
+        bc = math.inf
         if v_hi > v_lo:
-            guess = initial_guess if (initial_guess is not None and scale == 1.0) \
-                else (math.nan, math.nan)
+            gv = guess_v if scale == 1.0 else math.nan
+            gt = guess_theta if scale == 1.0 else math.nan
             bv, bth, bc = _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi,
-                                          pitch_limit, float(guess[0]), float(guess[1]),
-                                          SEARCH_GRID_SPEED, SEARCH_GRID_PITCH,
-                                          SEARCH_ITERATIONS)
-        else:
-            bc = math.inf
+                                          pitch_limit, gv, gt, SEARCH_GRID_SPEED,
+                                          SEARCH_GRID_PITCH, SEARCH_ITERATIONS)
         if math.isfinite(bc):
             _, u_r, w_r, u_h = _eq9_objective(sp, bv, bth, slope, current_speed, psi_cd)
-            return SteadySetpoints(u_r, w_r, bth, bv, u_h, bc * d_xy,
-                                   feasible=scale == 1.0, slope_scale=scale)
+            return u_r, w_r, bth, bv, u_h, bc * d_xy, scale == 1.0, scale
         scale *= 0.5
-    return best_effort_setpoints(v, current_speed, psi_cd, d_xy)
+    return _best_effort(sp, current_speed, psi_cd)
+
+
+@njit(cache=True)
+def _best_effort(sp, current_speed, psi_cd):
+    """Full surge, no heave, level: the fields of :class:`SteadySetpoints` (flagged)."""
+    u_max = 2.0 * sp[8] / sp[0]
+    u_h = _speed_towards_waypoint(u_max, current_speed, psi_cd)
+    if math.isnan(u_h):
+        u_h = -math.inf
+    return u_max, 0.0, 0.0, u_max, u_h, math.inf, False, 0.0
 
 
 def best_effort_setpoints(v: Vehicle, current_speed: float, psi_cd: float,
                           d_xy: float) -> SteadySetpoints:
     """Setpoint when no feasible steady state exists: full surge, no heave, level (flagged)."""
-    u_max = (2.0 * v.T_max) / v.X_u
-    u_h = speed_towards_waypoint(u_max, current_speed, psi_cd)
-    u_h = float(u_h) if np.isfinite(u_h) else -math.inf
-    return SteadySetpoints(u_max, 0.0, 0.0, u_max, u_h, math.inf, feasible=False,
-                           slope_scale=0.0)
+    return SteadySetpoints(*_best_effort(steady_params(v), float(current_speed),
+                                         float(psi_cd)))
 
 
 @njit(cache=True)
@@ -383,11 +400,18 @@ def optimal_surge_setpoint(v: Vehicle, w_r: float, theta: float, d_xy: float,
     X_u]`` followed by golden-section refinement inside the bracket of the best grid point;
     steady thrusts must be within ``+-T_max``.
     """
-    u_hi = 2.0 * v.T_max / v.X_u
-    u_best, c_best = _surge_search(steady_params(v), float(w_r), float(theta),
-                                   float(current_speed), float(psi_cd), u_hi, 48, 40)
+    return SteadySetpoints(*_optimal_surge_setpoint(
+        steady_params(v), float(w_r), float(theta), float(d_xy), float(current_speed),
+        float(psi_cd)))
+
+
+@njit(cache=True)
+def _optimal_surge_setpoint(sp, w_r, theta, d_xy, current_speed, psi_cd):
+    """Compiled body of :func:`optimal_surge_setpoint`: the fields of :class:`SteadySetpoints`."""
+    u_hi = 2.0 * sp[8] / sp[0]
+    u_best, c_best = _surge_search(sp, w_r, theta, current_speed, psi_cd, u_hi, 48, 40)
     if not math.isfinite(c_best):
-        return best_effort_setpoints(v, current_speed, psi_cd, d_xy)
+        return _best_effort(sp, current_speed, psi_cd)
     v_uw = math.cos(theta) * u_best + math.sin(theta) * w_r
     u_h = _speed_towards_waypoint(v_uw, current_speed, psi_cd)
-    return SteadySetpoints(u_best, float(w_r), float(theta), v_uw, u_h, c_best * d_xy)
+    return u_best, w_r, theta, v_uw, u_h, c_best * d_xy, True, 1.0
