@@ -123,3 +123,27 @@ def test_timeout_ends_the_run_with_completed_false():
     assert not res.completed and res.termination == "timeout"
     assert res.steps == 50
     assert summarize(res)["travel_time_s"] is None
+
+
+class _FieldLike:
+    """A current field that does not declare itself constant (the plant asks at every stage)."""
+
+    def __init__(self, vx, vy):
+        self.calls = 0
+        self._v = np.array([vx, vy, 0.0])
+
+    def velocity(self, position, t):
+        self.calls += 1
+        return self._v.copy()
+
+
+def test_general_current_fields_use_the_same_plant():
+    # The compiled constant-current integrator and the generic per-stage path agree.
+    mission = _short_mission()
+    field = _FieldLike(0.04, -0.03)
+    a = summarize(simulate(V, mission, make_controller("proposed", V), field))
+    b = summarize(simulate(V, mission, make_controller("proposed", V),
+                           ConstantCurrent(0.04, -0.03)))
+    assert field.calls > 4 * a["steps"]  # asked at every RK4 stage
+    for key in ("energy_J", "travel_time_s", "cross_track_m"):
+        assert a[key] == pytest.approx(b[key], rel=1e-9)

@@ -222,8 +222,9 @@ def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_n
 
     Stage 1 (eq. 9 or eqs. 12-13, then eq. 4) and stage 2 (eqs. 10-11) with the fallbacks:
     a non-finite measurement or current estimate, or non-finite setpoints -> the previous
-    setpoints (or level, still, heading held); a failed QP -> that plane's previous thrusts. Returns ``(thrusts, u_s, w_s, theta_s, psi_s,
-    feasible, fallbacks)``; ``mem``, ``warm_h``, ``warm_v`` are updated in place.
+    setpoints (or level, still, heading held); a failed QP -> that plane's previous thrusts.
+    Returns ``(thrusts, u_s, w_s, theta_s, psi_s, feasible, fallbacks)``; ``mem``, ``warm_h``
+    and ``warm_v`` are updated in place.
     """
     fallbacks = 0
     finite_inputs = True
