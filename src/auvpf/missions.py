@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from numba import njit
 
 from .errors import (
     MAX_MISSION_FILE_BYTES,
@@ -100,21 +101,34 @@ def advance_target(position: np.ndarray, waypoints: np.ndarray, target: int, rad
     reached, missed : int
         How many waypoints were reached and missed in this call.
     """
-    reached = missed = 0
-    n = len(waypoints)
+    return _advance_target(np.asarray(position, dtype=float), waypoints, int(target),
+                           float(radius), bool(advance_when_passed))
+
+
+@njit(cache=True)
+def _advance_target(position, waypoints, target, radius, advance_when_passed):
+    """Compiled body of :func:`advance_target` (it runs every control step)."""
+    reached = 0
+    missed = 0
+    n = waypoints.shape[0]
     while target < n:
-        wp = waypoints[target]
-        d = position - wp
-        if float(d @ d) < radius * radius:
+        dd = 0.0
+        dseg = 0.0
+        seg2 = 0.0
+        for k in range(3):
+            d = position[k] - waypoints[target, k]
+            seg = waypoints[target, k] - waypoints[target - 1, k]
+            dd += d * d
+            dseg += d * seg
+            seg2 += seg * seg
+        if dd < radius * radius:
             reached += 1
+        elif seg2 == 0.0:
+            reached += 1
+        elif advance_when_passed and dseg > 0.0:
+            missed += 1
         else:
-            seg = wp - waypoints[target - 1]
-            if float(seg @ seg) == 0.0:
-                reached += 1
-            elif advance_when_passed and float(d @ seg) > 0.0:
-                missed += 1
-            else:
-                break
+            break
         target += 1
     return target, reached, missed
 

@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .controllers import PathFollowingController, Segment
 from .currents import CurrentField
@@ -110,6 +111,15 @@ def plant_step(vehicle: Vehicle, x: np.ndarray, thrusts: np.ndarray, current: Cu
     return x
 
 
+@njit(cache=True)
+def _diverged(x) -> bool:
+    """A non-finite state, or a relative speed above 50 m/s."""
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return True
+    return abs(x[6]) > 50.0 or abs(x[7]) > 50.0 or abs(x[8]) > 50.0
+
+
 def initial_state(mission: Mission) -> np.ndarray:
     """At rest at ``WP_0``, level, heading towards ``WP_1``."""
     x = np.zeros(12)
@@ -186,7 +196,7 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
         x = plant_step(vehicle, x, thrusts, current, t, dt, settings.substeps)
         n += 1
         t = round(n * dt, 9)
-        if not np.all(np.isfinite(x)) or np.max(np.abs(x[6:9])) > 50.0:
+        if _diverged(x):
             termination = "diverged"
             break
     log = np.zeros(n, dtype=LOG_DTYPE)

@@ -457,7 +457,16 @@ def thruster_power(v: Vehicle, thrusts) -> np.ndarray:
 
 def saturate(v: Vehicle, thrusts) -> np.ndarray:
     """Thrusts clipped to ``[-T_max, T_max]`` (N): what the thrusters actually deliver."""
-    return np.clip(np.asarray(thrusts, dtype=float), -v.T_max, v.T_max)
+    return _saturate(np.asarray(thrusts, dtype=float), v.T_max)
+
+
+@njit(cache=True)
+def _saturate(thrusts, t_max):
+    """Compiled body of :func:`saturate` (``np.clip`` costs ~10 us on 4 numbers)."""
+    out = np.empty_like(thrusts)
+    for i in range(thrusts.shape[0]):
+        out[i] = min(max(thrusts[i], -t_max), t_max)
+    return out
 
 
 @njit(cache=True)
