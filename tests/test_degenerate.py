@@ -205,3 +205,19 @@ def test_diverging_plant_stops_with_an_error_and_a_written_log(tmp_path, capsys)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["termination"] == "diverged" and summary["completed"] is False
     assert (out / "trajectory.csv").read_text().count("\n") == summary["steps"] + 1
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"waypoints": [[0, 0, 0]]}, "waypoints"),
+    ({"waypoints": [[0, 0], [1, 1]]}, "waypoints"),
+    ({"waypoints": [[0, 0, 0], [1, np.nan, 0]]}, "waypoints"),
+    ({"waypoints": [[0, 0, 0], [1, 0, 0]], "acceptance_radius_m": 0.0}, "acceptance_radius_m"),
+    ({"waypoints": [[0, 0, 0], [1, 0, 0]], "lookahead_m": -2.0}, "lookahead_m"),
+])
+def test_mission_built_directly_is_checked(kwargs, field):
+    from auvpf.errors import InputError
+    from auvpf.missions import Mission
+
+    with pytest.raises(InputError) as info:
+        Mission(**kwargs)
+    assert info.value.field == field

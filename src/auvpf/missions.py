@@ -60,7 +60,21 @@ class Mission:
     name: str = field(default="mission", compare=False)
 
     def __post_init__(self):
-        wp = np.array(self.waypoints, dtype=float)
+        try:
+            wp = np.array(self.waypoints, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError("Mission", "waypoints",
+                             "expected an (n, 3) array of [x, y, z] (m)") from None
+        if wp.ndim != 2 or wp.shape[1] != 3 or len(wp) < 2:
+            raise InputError("Mission", "waypoints",
+                             f"expected an (n, 3) array with n >= 2, got shape {wp.shape}")
+        if not np.all(np.isfinite(wp)):
+            raise InputError("Mission", "waypoints", "every coordinate must be finite")
+        for key in ("acceptance_radius_m", "lookahead_m"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int | float) \
+                    or not math.isfinite(value) or value <= 0.0:
+                raise InputError("Mission", key, f"expected a distance > 0 (m), got {value!r}")
         wp.setflags(write=False)
         object.__setattr__(self, "waypoints", wp)
 

@@ -180,8 +180,13 @@ def _speed_domain(current_speed, psi_cd):
 
 
 def speed_limit(v: Vehicle) -> float:
-    """Upper end of the setpoint search in ``V_uw`` (m/s): ``2 T_max / min(X_u, Z_w)``."""
-    return 2.0 * v.T_max / min(v.X_u, v.Z_w)
+    """Upper end of the setpoint search in ``V_uw`` (m/s).
+
+    With every steady thrust within ``T_max``, ``|X_u u_r| <= 2 T_max + |W - B|`` and
+    ``|Z_w w_r| <= 2 T_max + |W - B|``, so ``V_uw <= |(u_r, w_r)|`` is at most
+    ``(2 T_max + |W - B|) sqrt(1 / X_u^2 + 1 / Z_w^2)``.
+    """
+    return (2.0 * v.T_max + abs(v.W - v.B)) * math.sqrt(1.0 / v.X_u ** 2 + 1.0 / v.Z_w ** 2)
 
 
 @njit(cache=True)
@@ -215,7 +220,7 @@ def _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi, theta_limit,
     optimum): the local search only, so the setpoint follows one local optimum continuously
     instead of jumping between two near-equal ones. The local search (compass search) evaluates
     the 8 neighbours of the best point; it moves to the best one, or halves its spacing when
-    none is better, down to 1e-5 (m/s, rad). Iterates are clipped to the domain. Returns
+    none is better, down to 1e-5 (m/s, rad; finer next to v_lo). Iterates are clipped to the domain. Returns
     ``(V, theta, cost)``; ``cost = inf`` if no feasible point was found. (All arguments are
     positional: numba dispatches calls with omitted defaults through its slow path.)
     """
@@ -227,9 +232,14 @@ def _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi, theta_limit,
         dv, dth = 0.002, 0.004
     if not math.isfinite(best_c):
         best_i = 0
-        for i in range(grid_v):
-            s = (i + 1.0) / grid_v
-            vv = v_lo + (v_hi - v_lo) * s * s
+        # speeds: 4 just above v_lo (where eq. 8's U_h is smallest, and where a steep 9b
+        # leaves only a thin feasible sliver in a strong current), then a grid in s^2
+        for i in range(-4, grid_v):
+            if i < 0:
+                vv = v_lo + (v_hi - v_lo) * 10.0 ** (i - 2)
+            else:
+                s = (i + 1.0) / grid_v
+                vv = v_lo + (v_hi - v_lo) * s * s
             for j in range(grid_theta):
                 th = -theta_limit + 2.0 * theta_limit * j / (grid_theta - 1.0)
                 c = _eq9_objective(sp, vv, th, slope, current_speed, psi_cd)[0]
@@ -237,9 +247,12 @@ def _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi, theta_limit,
                     best_v, best_th, best_c, best_i = vv, th, c, i
         if not math.isfinite(best_c):
             return best_v, best_th, best_c
-        s_hi = (min(best_i + 1, grid_v - 1) + 1.0) / grid_v
-        s_lo = (max(best_i - 1, 0) + 1.0) / grid_v
-        dv = max(0.25 * (v_hi - v_lo) * (s_hi * s_hi - s_lo * s_lo), 1e-4)
+        if best_i < 0:
+            dv = max(0.5 * (best_v - v_lo), 1e-9)
+        else:
+            s_hi = (min(best_i + 1, grid_v - 1) + 1.0) / grid_v
+            s_lo = (max(best_i - 1, 0) + 1.0) / grid_v
+            dv = max(0.25 * (v_hi - v_lo) * (s_hi * s_hi - s_lo * s_lo), 1e-4)
         dth = theta_limit / (grid_theta - 1.0)
     for _ in range(iterations):
         cv, ct = best_v, best_th
@@ -257,7 +270,7 @@ def _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi, theta_limit,
         if not moved:
             dv *= 0.5
             dth *= 0.5
-            if dv < 1e-5 and dth < 1e-5:
+            if dv < min(1e-5, 0.1 * (best_v - v_lo) + 1e-12) and dth < 1e-5:
                 break
     return best_v, best_th, best_c
 
