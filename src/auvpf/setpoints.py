@@ -220,8 +220,8 @@ def _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi, theta_limit,
     optimum): the local search only, so the setpoint follows one local optimum continuously
     instead of jumping between two near-equal ones. The local search (compass search) evaluates
     the 8 neighbours of the best point; it moves to the best one, or halves its spacing when
-    none is better, down to 1e-5 (m/s, rad; finer next to v_lo). Iterates are clipped to the domain. Returns
-    ``(V, theta, cost)``; ``cost = inf`` if no feasible point was found. (All arguments are
+    none is better, down to 1e-5 (m/s, rad; finer next to v_lo). Iterates are clipped to the
+    domain. Returns ``(V, theta, cost)``; ``cost = inf`` if no feasible point was found. (All arguments are
     positional: numba dispatches calls with omitted defaults through its slow path.)
     """
     best_v, best_th, best_c = v_hi, 0.0, math.inf
