@@ -221,8 +221,9 @@ def _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi, theta_limit,
     instead of jumping between two near-equal ones. The local search (compass search) evaluates
     the 8 neighbours of the best point; it moves to the best one, or halves its spacing when
     none is better, down to 1e-5 (m/s, rad; finer next to v_lo). Iterates are clipped to the
-    domain. Returns ``(V, theta, cost)``; ``cost = inf`` if no feasible point was found. (All arguments are
-    positional: numba dispatches calls with omitted defaults through its slow path.)
+    domain. Returns ``(V, theta, cost)``; ``cost = inf`` if no feasible point was found.
+    (All arguments are positional: numba dispatches calls with omitted defaults through its
+    slow path.)
     """
     best_v, best_th, best_c = v_hi, 0.0, math.inf
     if math.isfinite(start_v) and math.isfinite(start_theta):
