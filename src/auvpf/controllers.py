@@ -405,12 +405,6 @@ class PathFollowingController:
         return ControlOutput(thrusts, sp)
 
 
-def ground_velocity_body(state: np.ndarray, current_ned: np.ndarray) -> np.ndarray:
-    """Velocity over ground in {b}: ``nu_r[0:3] + R(Theta)^T V_c`` (m/s)."""
-    return _ground_velocity_body(np.asarray(state, dtype=float),
-                                 np.asarray(current_ned, dtype=float))
-
-
 class EnergyOptimalController(PathFollowingController):
     """The paper's proposed energy-optimal 3D path-following controller (Sec. III)."""
 

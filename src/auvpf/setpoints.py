@@ -354,13 +354,6 @@ def _best_effort(sp, current_speed, psi_cd):
     return u_max, 0.0, 0.0, u_max, u_h, math.inf, False, 0.0
 
 
-def best_effort_setpoints(v: Vehicle, current_speed: float, psi_cd: float,
-                          d_xy: float) -> SteadySetpoints:
-    """Setpoint when no feasible steady state exists: full surge, no heave, level (flagged)."""
-    return SteadySetpoints(*_best_effort(steady_params(v), float(current_speed),
-                                         float(psi_cd)))
-
-
 @njit(cache=True)
 def _eq13_objective(sp, u_r, w_r, theta, current_speed, psi_cd):
     """``E / d_xy`` (J/m) of eq. 13 at ``u_r``; ``inf`` if infeasible (thrust limits, 9c)."""

@@ -92,7 +92,12 @@ def plant_step(vehicle: Vehicle, x: np.ndarray, thrusts: np.ndarray, current: Cu
     compiled kernel :func:`auvpf.vehicle.rk4_plant_step`; any other field is asked for the
     current at every RK4 stage.
     """
-    delivered = saturate(vehicle, thrusts)
+    return _integrate(vehicle, x, saturate(vehicle, thrusts), current, t, dt, substeps)
+
+
+def _integrate(vehicle: Vehicle, x: np.ndarray, delivered: np.ndarray, current: CurrentField,
+               t: float, dt: float, substeps: int) -> np.ndarray:
+    """:func:`plant_step` with thrusts already saturated (the closed loop saturates once)."""
     if getattr(current, "is_constant", False):
         return rk4_plant_step(*vehicle.plant_arrays, x, delivered,
                               np.asarray(current.velocity(x[0:3], t), dtype=float), dt, substeps)
@@ -193,7 +198,7 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
         row[17], row[18], row[19], row[20] = sp.u_r, sp.w_r, sp.theta, sp.psi
         row[21] = target
         row[22] = sp.feasible
-        x = plant_step(vehicle, x, thrusts, current, t, dt, settings.substeps)
+        x = _integrate(vehicle, x, thrusts, current, t, dt, settings.substeps)
         n += 1
         t = round(n * dt, 9)
         if _diverged(x):
