@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from auvpf.currents import ConstantCurrent, CurrentField, parse_current
-from auvpf.errors import InputError
+from auvpf.inputs import InputError
 
 
 def test_constant_current_everywhere_and_always():

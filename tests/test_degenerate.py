@@ -63,14 +63,17 @@ def test_waypoint_already_within_the_radius(method):
 def test_vertical_segment_ends(method):
     # d_xy = 0 makes 9b singular; the benchmark's gamma_v is -90 deg.
     _res, s = _run([[0, 0, 0], [6, 0, 0], [6, 0, 6], [12, 0, 6]], method, max_time_s=2000.0)
-    assert s["completed"]
+    # the path is flown to its end; completed only if no waypoint was given up
+    assert s["termination"] == ("completed" if s["missed_waypoints"] == 0 else "missed_waypoints")
+    assert s["completed"] == (s["missed_waypoints"] == 0)
     assert s["waypoints_reached"] + s["missed_waypoints"] == 3
 
 
 @pytest.mark.parametrize("method", ["proposed", "los"])
 def test_very_steep_segment(method):
     _res, s = _run([[0, 0, 0], [2, 0, 15], [8, 0, 15]], method, max_time_s=2000.0)
-    assert s["completed"]
+    assert s["termination"] == ("completed" if s["missed_waypoints"] == 0 else "missed_waypoints")
+    assert s["completed"] == (s["missed_waypoints"] == 0)
     assert s["waypoints_reached"] + s["missed_waypoints"] == 2
 
 
@@ -94,7 +97,9 @@ ZIGZAG = [[0, 0, 0], [3, 0, 3], [6, 0, 0], [9, 0, 3]]  # 45-deg V-shapes in the 
 def test_overshoot_is_detected_and_counted():
     # A 2 cm acceptance radius at the V-shaped corners: the pitch loop overshoots them all.
     _res, s = _run(ZIGZAG, "los", radius=0.02)
-    assert s["completed"] and s["missed_waypoints"] == 3 and s["waypoints_reached"] == 0
+    # passed every waypoint without reaching one: the path ends, but it is not completed
+    assert not s["completed"] and s["termination"] == "missed_waypoints"
+    assert s["missed_waypoints"] == 3 and s["waypoints_reached"] == 0
 
 
 def test_paper_rule_alone_orbits_until_the_time_limit():
@@ -130,6 +135,9 @@ class _FaultyInputs:
     def reset(self):
         self.inner.reset()
         self.calls = 0
+
+    def __getattr__(self, name):  # name, dt, settings ... of the wrapped controller
+        return getattr(self.inner, name)
 
     def step(self, state, current, segment):
         self.calls += 1
@@ -215,7 +223,7 @@ def test_diverging_plant_stops_with_an_error_and_a_written_log(tmp_path, capsys)
     ({"waypoints": [[0, 0, 0], [1, 0, 0]], "lookahead_m": -2.0}, "lookahead_m"),
 ])
 def test_mission_built_directly_is_checked(kwargs, field):
-    from auvpf.errors import InputError
+    from auvpf.inputs import InputError
     from auvpf.missions import Mission
 
     with pytest.raises(InputError) as info:

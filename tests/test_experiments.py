@@ -7,7 +7,7 @@ import math
 import pytest
 
 from auvpf import experiments as ex
-from auvpf.errors import InputError
+from auvpf.inputs import InputError
 from auvpf.io import json_text
 from auvpf.simulation import SimulationResult, SimulationSettings
 

@@ -39,7 +39,8 @@ from hypothesis import strategies as st
 
 from auvpf import cli, controllers, simulation
 from auvpf import experiments as ex
-from auvpf.errors import InputError, load_yaml_text
+from auvpf.controllers import METHODS
+from auvpf.inputs import InputError, load_yaml_text
 from auvpf.missions import MISSION_KEYS
 from auvpf.vehicle import (
     ADDED_MASS_PARAMETERS,
@@ -467,7 +468,7 @@ def test_fuzz_max_time(text, capsys, no_runs):
     ["proposed", "los", "LOS", "Proposed", " los", "los ", "pid", "", "prop"])))
 def test_fuzz_method(text, capsys, no_runs):
     _check_argument(_cli(capsys, _run_argv(**{"--method": text}), tag="--method"),
-                    text in cli.METHODS, "--method")
+                    text in METHODS, "--method")
 
 
 def _oracle_jobs(text: str) -> bool:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from auvpf.errors import InputError
+from auvpf.inputs import InputError
 from auvpf.missions import (
     Mission,
     dump_mission_yaml,

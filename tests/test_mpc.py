@@ -11,15 +11,12 @@ import math
 
 import numpy as np
 import pytest
-from scipy.optimize import lsq_linear, minimize
 
 from auvpf.mpc import (
     HorizontalMPC,
     MPCSettings,
     VerticalMPC,
-    condense,
     horizontal_model,
-    solve_box_qp,
     vertical_model,
 )
 from auvpf.vehicle import (
@@ -235,55 +232,29 @@ def test_vertical_jacobian_matches_finite_differences(x, u_r):
     np.testing.assert_allclose(A, J, atol=1e-7)
 
 
-# ---------------------------------------------------------------------- QP machinery
-def test_condense_matches_direct_simulation():
-    rng = np.random.default_rng(3)
-    nx, nu, N = 4, 2, 6
-    phi = np.eye(nx) + 0.1 * rng.normal(size=(nx, nx))
-    gamma = rng.normal(size=(nx, nu))
-    drift = rng.normal(size=nx)
-    x0 = rng.normal(size=nx)
-    outputs = np.array([0, 3])
-    S, y_free = condense(phi, gamma, drift, x0, outputs, N)
-    assert S.shape == (N * 2, N * nu) and y_free.shape == (N * 2,)
-    U = rng.normal(size=N * nu)
-    x = x0.copy()
-    Y = []
-    for k in range(N):  # y(1) is one step ahead of x0
-        x = phi @ x + gamma @ U[k * nu:(k + 1) * nu] + drift
-        Y.extend(x[[0, 3]])
-    np.testing.assert_allclose(S @ U + y_free, Y, atol=1e-12)
-    # causality: y(k) depends on u(0..k-1) only
-    assert not S[0:2, nu:].any()
+@pytest.mark.parametrize("state, setpoints", [((0.0, 0.0, 0.0, 0.0, 0.0), (0.5, 0.6)),
+                                              ((0.2, 0.05, 0.1, 1.0, 0.1), (0.1, -2.5))])
+def test_horizontal_daqp_option_matches_the_native_solver(state, setpoints):
+    native = HorizontalMPC(V)
+    dq = HorizontalMPC(V, MPCSettings(qp_solver="daqp"))
+    for _ in range(3):  # the warm start carries over between steps on both paths
+        a = native.solve(*state, *setpoints)
+        b = dq.solve(*state, *setpoints)
+        np.testing.assert_allclose(a, b, atol=1e-7)
+    np.testing.assert_allclose(native.warm_start, dq.warm_start, atol=1e-6)
+    assert dq.stats.solves == 3 and dq.stats.failures == 0
 
 
-def test_condense_accepts_the_documented_tuple_of_outputs():
-    # The published signature (commit 4b94ce6): ``outputs: tuple[int, ...]``.
-    phi, gamma = np.eye(2), np.array([[1.0], [0.5]])
-    S, y_free = condense(phi, gamma, np.zeros(2), np.array([1.0, 2.0]), (1,), 2)
-    # x(1) = x0 + gamma u0, x(2) = x(1) + gamma u1: y = x[1] -> [[0.5, 0], [0.5, 0.5]], [2, 2]
-    np.testing.assert_allclose(S, [[0.5, 0.0], [0.5, 0.5]])
-    np.testing.assert_allclose(y_free, [2.0, 2.0])
+def test_vertical_daqp_option_matches_the_native_solver():
+    native = VerticalMPC(V)
+    dq = VerticalMPC(V, MPCSettings(qp_solver="daqp"))
+    for setpoints in ((0.1, 0.3), (-0.2, -0.4)):
+        np.testing.assert_allclose(native.solve(0.2, 0.0, 0.0, 0.0, *setpoints),
+                                   dq.solve(0.2, 0.0, 0.0, 0.0, *setpoints), atol=1e-7)
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_box_qp_agrees_with_scipy(seed):
-    rng = np.random.default_rng(seed)
-    n = 10
-    G = rng.normal(size=(n, n))
-    H = G @ G.T + 0.5 * np.eye(n)
-    f = 5.0 * rng.normal(size=n)
-    lower = -rng.uniform(0.2, 1.0, n)
-    upper = rng.uniform(0.2, 1.0, n)
-    x, exitflag, _iters = solve_box_qp(H, f, lower, upper)
-    assert exitflag == 1
-    # 0.5 x'Hx + f'x = 0.5 |L'x + L^-1 f|^2 + const with H = L L': a bounded least-squares
-    L = np.linalg.cholesky(H)
-    ref = lsq_linear(L.T, -np.linalg.solve(L, f), bounds=(lower, upper), method="bvls",
-                     tol=1e-14)
-    np.testing.assert_allclose(x, ref.x, atol=1e-7)
-    assert np.sum(np.isclose(x, lower) | np.isclose(x, upper)) >= 1  # some bound is active
-    res = minimize(lambda z: 0.5 * z @ H @ z + f @ z, np.zeros(n), jac=lambda z: H @ z + f,
-                   bounds=list(zip(lower, upper, strict=True)), method="L-BFGS-B",
-                   options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 10_000})
-    np.testing.assert_allclose(x, res.x, atol=1e-5)
+def test_unknown_qp_solver_is_an_input_error():
+    from auvpf.inputs import InputError
+
+    with pytest.raises(InputError, match="qp_solver"):
+        HorizontalMPC(V, MPCSettings(qp_solver="osqp"))

@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 
 from auvpf import plots
+from auvpf.currents import ConstantCurrent
+from auvpf.fossen import ssa
 from auvpf.missions import inspection, make_mission
 from auvpf.simulation import LOG_DTYPE, SimulationResult
 from auvpf.vehicle import default_vehicle
@@ -41,13 +43,15 @@ def fake_result(mission, offset_m: float, method: str, n: int = 120) -> Simulati
     log["w_r"], log["w_r_s"] = 0.01, 0.02
     log["theta"], log["theta_s"] = -0.1, -0.12
     log["psi"] = np.linspace(2.9, 3.4, n)                 # crosses +pi, unwrapped
-    log["psi_s"] = plots._wrap_angle(log["psi"] + 0.05)   # wrapped to [-pi, pi)
+    log["psi_s"] = ssa(log["psi"] + 0.05)   # wrapped to [-pi, pi)
     log["T1"], log["T2"], log["T3"], log["T4"] = 2.0, 1.5, -1.0, 1.0
     log["feasible"] = True
     return SimulationResult(
-        log=log, mission=mission, vehicle=default_vehicle(), method=method, completed=True,
-        waypoints_reached=mission.n_segments, travel_time_s=float(log["t"][-1]),
-        termination="completed", solver_fallbacks=0, infeasible_setpoints=0, dt=0.5)
+        log=log, mission=mission, vehicle=default_vehicle(), method=method,
+        current=ConstantCurrent(0.0417, 0.0963), current_estimate=ConstantCurrent(0.0417, 0.0963),
+        completed=True, waypoints_reached=mission.n_segments, missed_waypoints=0,
+        travel_time_s=float(log["t"][-1]), termination="completed", solver_fallbacks=0,
+        infeasible_setpoints=0, dt=0.5)
 
 
 @pytest.fixture(scope="module")

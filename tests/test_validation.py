@@ -1,6 +1,6 @@
 """Input validation where inputs enter: mission, vehicle and current, files and Python API.
 
-Every rejected input raises :class:`auvpf.errors.InputError` naming the source (file or
+Every rejected input raises :class:`auvpf.inputs.InputError` naming the source (file or
 argument), the field, the offending value and what was expected. The CLI side (one ``error:``
 line, exit code 2, nothing written) is in ``tests/test_cli.py`` and ``tests/test_fuzz_cli.py``.
 """
@@ -16,7 +16,7 @@ import pytest
 
 from auvpf import cli
 from auvpf.currents import ConstantCurrent, parse_current
-from auvpf.errors import (
+from auvpf.inputs import (
     MAX_MISSION_FILE_BYTES,
     MAX_VEHICLE_FILE_BYTES,
     InputError,

@@ -19,23 +19,16 @@ import math
 import numpy as np
 import pytest
 
-from auvpf.errors import InputError
+from auvpf.inputs import InputError
 from auvpf.setpoints import steady_state_thrusts
+from auvpf.fossen import Rzyx, Smtrx, Tzyx, eulerang, gvect, m2c, sat, ssa
 from auvpf.vehicle import (
-    Rzyx,
-    Smtrx,
-    Tzyx,
     damping_matrix,
     default_vehicle,
-    eulerang,
     free_ascent_speed,
-    gvect,
     load_vehicle,
-    m2c,
     mass_matrix,
     relative_acceleration,
-    saturate,
-    ssa,
     state_derivative,
     thrust_allocation_matrix,
     thruster_power,
@@ -45,6 +38,11 @@ from auvpf.vehicle import (
 # The hand-derived numbers below use drop-sphere.md's assumed Z_w = 10 and M_q = 10 (the shipped
 # defaults were fitted to 15 and 5, see README); every other value is the shipped default.
 V = default_vehicle().with_values(Z_w=10.0, M_q=10.0)
+
+
+def restoring(eta):
+    """Fossen's g(eta) of ``V`` (eq. 4.6) at the attitude of ``eta``."""
+    return gvect(V.W, V.B, float(eta[4]), float(eta[3]), V.r_g, V.r_b)
 M11, M22, M33 = 30.42, 40.42, 40.42
 MZG = 0.0363476
 BG_Z = 2.17048048
@@ -136,7 +134,7 @@ def test_tzyx_hand_values():
 
 def test_eulerang_is_block_diagonal():
     eta = np.array([1.0, 2.0, 3.0, 0.1, 0.2, 0.3])
-    J = eulerang(eta)
+    J = eulerang(*eta[3:6])
     np.testing.assert_allclose(J[0:3, 0:3], Rzyx(0.1, 0.2, 0.3), atol=1e-15)
     np.testing.assert_allclose(J[3:6, 3:6], Tzyx(0.1, 0.2), atol=1e-15)
     assert not J[0:3, 3:6].any() and not J[3:6, 0:3].any()
@@ -214,14 +212,14 @@ def test_damping_matrix_is_diagonal_linear_damping():
 
 def test_gvect_hand_values():
     # level: g = [0, 0, -(W - B), 0, 0, 0] = [0, 0, 1.47, 0, 0, 0] (net upward force on LHS)
-    np.testing.assert_allclose(gvect(V, np.zeros(6)), [0, 0, 1.47, 0, 0, 0], atol=1e-9)
+    np.testing.assert_allclose(restoring(np.zeros(6)), [0, 0, 1.47, 0, 0, 0], atol=1e-9)
     # theta = 30 deg: X = (W - B) sin 30 = -0.735, Z = 1.47 cos 30 = 1.273057,
     # M = BG_z sin 30 = 1.08524024 (restoring: on the LHS, so a nose-up pitch is pushed down)
-    g = gvect(V, np.array([0, 0, 0, 0, math.radians(30), 0]))
+    g = restoring(np.array([0, 0, 0, 0, math.radians(30), 0]))
     np.testing.assert_allclose(g, [-0.735, 0, 1.47 * math.sqrt(3) / 2, 0, BG_Z / 2, 0],
                                atol=1e-9)
     # phi = 30 deg: Y = -(W - B) sin 30 = 0.735, Z = 1.273057, K = BG_z sin 30
-    g = gvect(V, np.array([0, 0, 0, math.radians(30), 0, 0]))
+    g = restoring(np.array([0, 0, 0, math.radians(30), 0, 0]))
     np.testing.assert_allclose(g, [0, 0.735, 1.47 * math.sqrt(3) / 2, BG_Z / 2, 0, 0],
                                atol=1e-9)
 
@@ -230,7 +228,10 @@ def test_thruster_power_and_saturation_hand_values():
     # alpha T^2 with alpha = 0.4052: 1 -> 0.4052, -2 -> 1.6208, 7.86 -> 0.4052 * 61.7796
     np.testing.assert_allclose(thruster_power(V, [1.0, -2.0, 0.0, 7.86]),
                                [0.4052, 1.6208, 0.0, 25.03309392], atol=1e-9)
-    np.testing.assert_allclose(saturate(V, [10.0, -10.0, 3.0, -7.86]), [7.86, -7.86, 3.0, -7.86])
+    np.testing.assert_allclose(sat(np.array([10.0, -10.0, 3.0, -7.86]), V.T_max),
+                               [7.86, -7.86, 3.0, -7.86])
+    x = np.linspace(-20.0, 20.0, 41)
+    np.testing.assert_array_equal(sat(x, 7.86), np.clip(x, -7.86, 7.86))
 
 
 def test_relative_acceleration_matches_dense_form_of_eq1b():
@@ -242,7 +243,7 @@ def test_relative_acceleration_matches_dense_form_of_eq1b():
         eta = np.concatenate((rng.normal(size=3), rng.uniform(-0.6, 0.6, 3)))
         nu = rng.normal(scale=0.3, size=6)
         tau = rng.normal(size=6)
-        expected = np.linalg.solve(M, tau - m2c(M, nu) @ nu - D @ nu - gvect(V, eta))
+        expected = np.linalg.solve(M, tau - m2c(M, nu) @ nu - D @ nu - restoring(eta))
         np.testing.assert_allclose(relative_acceleration(V, eta, nu, tau), expected,
                                    rtol=1e-10, atol=1e-12)
         x = np.concatenate((eta, nu))

@@ -78,17 +78,17 @@ from .currents import ConstantCurrent
 from .io import write_json_atomic
 from .metrics import summarize
 from .missions import get_mission
+from .fossen import ssa
 from .mpc import (
     HorizontalMPC,
     MPCSettings,
     VerticalMPC,
     horizontal_model,
-    solve_box_qp,
-    tracking_qp,
     vertical_model,
 )
+from .qp import solve_box_qp, tracking_qp
 from .simulation import SimulationResult, SimulationSettings, plant_step, simulate
-from .vehicle import Vehicle, default_vehicle, ssa
+from .vehicle import Vehicle, default_vehicle
 
 #: The current of the benchmark runs ``(V_c^x, V_c^y)`` (m/s, NED): Table I's first case.
 BENCH_CURRENT: tuple[float, float] = (0.0417, 0.0963)

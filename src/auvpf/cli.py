@@ -30,10 +30,8 @@ from pathlib import Path
 from typing import TextIO
 
 from . import __version__
-from .errors import InputError, check_path_text
+from .inputs import InputError, check_path_text
 
-#: Method names accepted by ``--method`` (the keys of :data:`auvpf.controllers.CONTROLLERS`).
-METHODS = ("proposed", "los")
 #: Longest simulated time (s) of one run, given by ``--max-time`` or derived from the path
 #: length; the simulation log is allocated for it (about 170 bytes per 0.1 s step).
 MAX_SIMULATED_TIME_S = 1e5
@@ -74,6 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "summary.json, trajectory.csv and trajectory.png.")
     run.add_argument("--mission", required=True, metavar="lawnmower|inspection|FILE",
                      help="built-in mission name, or a YAML/CSV waypoint file")
+    from .controllers import METHODS
+
     run.add_argument("--method", required=True, choices=METHODS,
                      help="proposed (energy-optimal) or los (3D LOS benchmark)")
     run.add_argument("--current", default="0,0", metavar="VX,VY",
@@ -184,7 +184,7 @@ def check_current_speed(current, vehicle, source: str = "--current",
     The top speed is ``2 T_max / X_u`` (m/s, both horizontal thrusters at ``T_max``); the
     vehicle cannot make headway against a current at least that fast.
     """
-    top_speed = 2.0 * vehicle.T_max / vehicle.X_u
+    top_speed = vehicle.max_surge_speed
     if current.speed >= top_speed:
         of = f" of {vehicle_source}" if vehicle_source else ""
         raise InputError(source, "speed",
@@ -255,7 +255,7 @@ class Progress:
 # ---------------------------------------------------------------------- commands
 def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     """``auvpf run``: one mission, one method; summary.json, trajectory.csv, trajectory.png."""
-    from .controllers import make_controller
+    from .controllers import ControllerSettings, make_controller
     from .currents import parse_current
     from .io import OutputSet
     from .metrics import summarize
@@ -273,12 +273,10 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     out_dir = check_output_dir(args.out)
     plot_trajectory, _ = _import_plots()
 
-    controller = make_controller(args.method, vehicle)
+    controller = make_controller(args.method, vehicle, ControllerSettings().for_mission(mission))
     result = simulate(vehicle, mission, controller, current,
                       settings=SimulationSettings(max_time_s=max_time))
     summary = summarize(result)
-    summary["current_x_mps"] = current.vx
-    summary["current_y_mps"] = current.vy
 
     with OutputSet(out_dir) as out:
         out.write_json("summary.json", summary)

@@ -30,13 +30,13 @@ current spin on the spot; the README compares the two in the zero-current cases.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Literal
+from dataclasses import dataclass, field, replace
+from typing import ClassVar, Literal, NamedTuple
 
 import numpy as np
 from numba import njit
 
-from .errors import InputError
+from .inputs import InputError
 from .guidance import (
     attack_angle,
     crab_angle,
@@ -48,21 +48,16 @@ from .guidance import (
     vertical_cross_track_error,
     vertical_path_angle,
 )
-from .mpc import (
-    HorizontalMPC,
-    MPCSettings,
-    VerticalMPC,
-    _horizontal_first_move,
-    _vertical_first_move,
-)
+from .fossen import Rzyx, sat, ssa
+from .mpc import HorizontalMPC, MPCSettings, VerticalMPC, horizontal_plan, vertical_plan
 from .setpoints import (
     PITCH_LIMIT,
     SteadySetpoints,
     _optimal_setpoints,
     _optimal_surge_setpoint,
-    speed_limit,
+    steady_state_params,
 )
-from .vehicle import Rzyx, Vehicle
+from .vehicle import Vehicle
 
 
 @dataclass(frozen=True)
@@ -131,17 +126,56 @@ class ControllerSettings:
     crab_time_constant_s: float = 10.0
     los_pitch_limit: float = math.radians(60.0)
 
+    def for_mission(self, mission) -> ControllerSettings:
+        """These settings with the mission's LOS lookahead (``Mission.lookahead_m``)."""
+        return replace(self, lookahead_m=float(mission.lookahead_m))
+
 
 # ---------------------------------------------------------------------- compiled step
-# Layout of the controller's memory (a float array, updated in place by the compiled step).
-_M_HAS_STEADY, _M_KEY, _M_V, _M_TH, _M_FEAS = 0, 1, 4, 5, 6  # previous eq. 9 optimum
-_M_HAS_CRAB, _M_CRAB = 7, 8  # filtered crab angle
-_M_HAS_SP, _M_SP = 9, 10  # previous setpoints u, w, theta, psi, feasible (10..14)
-_M_THRUSTS = 15  # previous thrusts (15..18)
-_MEMORY_SIZE = 19
-# Layout of the settings array.
-(_C_LOOKAHEAD, _C_MEASURED, _C_PITCH_LIMIT, _C_ATTACK_LIMIT, _C_CRAB_TAU, _C_LOS_PITCH,
- _C_HORIZON, _C_DT, _C_LAM_H, _C_LAM_V, _C_RHO, _C_TMAX, _C_VHI) = range(13)
+class KernelConfig(NamedTuple):
+    """The settings as the compiled step reads them (from :class:`ControllerSettings`)."""
+
+    lookahead: float  #: Delta_h = Delta_v (m)
+    measured_sideslip: bool  #: the paper's measured beta in eq. 4 (else the filtered crab)
+    pitch_limit: float  #: eq. 9 pitch range (rad)
+    attack_angle_limit: float  #: |alpha| bound of eq. 12 (rad)
+    crab_time_constant: float  #: crab filter (s)
+    los_pitch_limit: float  #: eq. 12 pitch setpoint bound (rad)
+    horizon: int  #: N
+    dt: float  #: control period (s)
+    surge_weight: float  #: lambda_h
+    heave_weight: float  #: lambda_v
+    input_weight: float  #: rho (N^-2)
+    T_max: float  #: thrust limit (N)
+
+
+def kernel_config(settings: ControllerSettings, vehicle: Vehicle) -> KernelConfig:
+    """The :class:`KernelConfig` of a controller's settings and vehicle."""
+    m = settings.mpc
+    return KernelConfig(
+        float(settings.lookahead_m), settings.sideslip == "measured",
+        float(settings.pitch_limit), float(settings.attack_angle_limit),
+        float(settings.crab_time_constant_s), float(settings.los_pitch_limit), int(m.horizon),
+        float(m.dt), float(m.surge_weight), float(m.heave_weight), float(m.input_weight),
+        float(vehicle.T_max))
+
+
+#: The controller's memory between steps: one record, updated in place by the compiled step.
+MEMORY_DTYPE = np.dtype([
+    ("has_steady", np.bool_),  # a previous eq. 9 optimum exists (the search's warm start)
+    ("steady_target_x", np.float64), ("steady_target_y", np.float64),
+    ("steady_target_z", np.float64),  # ... for this target waypoint (m)
+    ("steady_v_uw", np.float64), ("steady_theta", np.float64),  # (m/s, rad)
+    ("steady_feasible", np.bool_),
+    ("has_crab", np.bool_), ("crab", np.float64),  # filtered crab angle (rad)
+    ("has_setpoints", np.bool_),  # previous setpoints (the fallback)
+    ("u_r_s", np.float64), ("w_r_s", np.float64), ("theta_s", np.float64),
+    ("psi_s", np.float64), ("setpoints_feasible", np.bool_),
+    ("T1", np.float64), ("T2", np.float64), ("T3", np.float64), ("T4", np.float64),
+])
+
+#: Method codes of the compiled step (one per controller class, :attr:`_method`).
+METHOD_PROPOSED, METHOD_LOS = 0, 1
 
 
 @njit(cache=True)
@@ -167,18 +201,18 @@ def _ground_velocity_body(state, current_ned):
 
 @njit(cache=True)
 def _steady_proposed(sp, cfg, mem, state, current_ned, seg_end):
-    """Eq. 9 with the warm start kept in ``mem`` (fields of :class:`SteadySetpoints`)."""
+    """Eq. 9 with the warm start kept in the memory record ``mem[0]``."""
+    m = mem[0]
     d_xy, d_z, u_c, psi_cd = _current_geometry(state, seg_end, current_ned)
     gv, gt = math.nan, math.nan
-    if mem[_M_HAS_STEADY] > 0.0 and mem[_M_FEAS] > 0.0 and mem[_M_KEY] == seg_end[0] \
-            and mem[_M_KEY + 1] == seg_end[1] and mem[_M_KEY + 2] == seg_end[2]:
-        gv, gt = mem[_M_V], mem[_M_TH]
-    res = _optimal_setpoints(sp, d_xy, d_z, u_c, psi_cd, cfg[_C_PITCH_LIMIT], gv, gt,
-                             cfg[_C_VHI])
-    mem[_M_HAS_STEADY] = 1.0
-    mem[_M_KEY], mem[_M_KEY + 1], mem[_M_KEY + 2] = seg_end[0], seg_end[1], seg_end[2]
-    mem[_M_V], mem[_M_TH] = res[3], res[2]
-    mem[_M_FEAS] = 1.0 if res[6] else 0.0
+    if m.has_steady and m.steady_feasible and m.steady_target_x == seg_end[0] \
+            and m.steady_target_y == seg_end[1] and m.steady_target_z == seg_end[2]:
+        gv, gt = m.steady_v_uw, m.steady_theta
+    res = _optimal_setpoints(sp, d_xy, d_z, u_c, psi_cd, cfg.pitch_limit, gv, gt)
+    m.has_steady = True
+    m.steady_target_x, m.steady_target_y, m.steady_target_z = seg_end[0], seg_end[1], seg_end[2]
+    m.steady_v_uw, m.steady_theta = res.v_uw, res.theta
+    m.steady_feasible = res.feasible
     return res
 
 
@@ -188,96 +222,108 @@ def _steady_los(sp, cfg, state, current_ned, seg_start, seg_end):
     gamma_v = vertical_path_angle(seg_start, seg_end)
     z_e = vertical_cross_track_error(state, seg_start, gamma_v)
     ground = _ground_velocity_body(state, current_ned)
-    limit = cfg[_C_ATTACK_LIMIT]
+    limit = cfg.attack_angle_limit
     alpha = 0.0 if ground[0] <= 0.01 else min(max(attack_angle(ground), -limit), limit)
-    theta_s = los_pitch_setpoint(gamma_v, z_e, cfg[_C_LOOKAHEAD], alpha)
-    theta_s = min(max(theta_s, -cfg[_C_LOS_PITCH]), cfg[_C_LOS_PITCH])
+    theta_s = los_pitch_setpoint(gamma_v, z_e, cfg.lookahead, alpha)
+    theta_s = min(max(theta_s, -cfg.los_pitch_limit), cfg.los_pitch_limit)
     d_xy, _d_z, u_c, psi_cd = _current_geometry(state, seg_end, current_ned)
     return _optimal_surge_setpoint(sp, 0.0, theta_s, d_xy, u_c, psi_cd)
 
 
 @njit(cache=True)
 def _yaw_setpoint(cfg, mem, state, current_ned, seg_start, seg_end, relative_speed):
-    """Eq. 4 with the configured sideslip term; the crab filter's state is in ``mem``."""
-    lookahead = cfg[_C_LOOKAHEAD]
+    """Eq. 4 with the configured sideslip term; the crab filter's state is in ``mem[0]``."""
+    m = mem[0]
     gamma_h = horizontal_path_angle(seg_start, seg_end)
     y_e = horizontal_cross_track_error(state, seg_start, gamma_h)
-    if cfg[_C_MEASURED] > 0.0:
+    if cfg.measured_sideslip:
         beta = sideslip_angle(_ground_velocity_body(state, current_ned), state[4])
     else:
         beta = crab_angle(current_ned, gamma_h, relative_speed)
-        tau = cfg[_C_CRAB_TAU]
-        if mem[_M_HAS_CRAB] > 0.0 and tau > 0.0:
-            gain = min(1.0, cfg[_C_DT] / tau)
-            beta = mem[_M_CRAB] + gain * (beta - mem[_M_CRAB])
-        mem[_M_HAS_CRAB] = 1.0
-        mem[_M_CRAB] = beta
-    return los_yaw_setpoint(gamma_h, y_e, lookahead, beta)
+        tau = cfg.crab_time_constant
+        if m.has_crab and tau > 0.0:
+            gain = min(1.0, cfg.dt / tau)
+            beta = m.crab + gain * (beta - m.crab)
+        m.has_crab = True
+        m.crab = beta
+    return los_yaw_setpoint(gamma_h, y_e, cfg.lookahead, beta)
+
+
+@njit(cache=True)
+def _all_finite(a):
+    for i in range(a.shape[0]):
+        if not math.isfinite(a[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg_end):
+    """Stage 1 of either method with its fallback (compiled).
+
+    Eq. 9 (proposed) or eqs. 12-13 (LOS) and eq. 4. A non-finite measurement or current
+    estimate, or non-finite setpoints, fall back to the previous setpoints (or level, still,
+    heading held, flagged infeasible). Returns ``(u_r_s, w_r_s, theta_s, psi_s, feasible,
+    fallbacks)`` and keeps them in the memory record ``mem[0]``.
+    """
+    m = mem[0]
+    u_s, w_s, th_s, psi_s, feasible = math.nan, math.nan, math.nan, math.nan, False
+    if _all_finite(state) and _all_finite(current_ned):
+        if method == METHOD_PROPOSED:
+            st = _steady_proposed(sp, cfg, mem, state, current_ned, seg_end)
+        else:
+            st = _steady_los(sp, cfg, state, current_ned, seg_start, seg_end)
+        u_s, w_s, th_s, feasible = st.u_r, st.w_r, st.theta, st.feasible
+        psi_s = _yaw_setpoint(cfg, mem, state, current_ned, seg_start, seg_end, st.v_uw)
+    fallbacks = 0
+    if not math.isfinite(u_s + w_s + th_s + psi_s):
+        fallbacks = 1
+        m.has_steady = False
+        m.has_crab = False
+        if m.has_setpoints:
+            u_s, w_s, th_s, psi_s = m.u_r_s, m.w_r_s, m.theta_s, m.psi_s
+            feasible = m.setpoints_feasible
+        else:
+            u_s, w_s, th_s, psi_s, feasible = 0.0, 0.0, 0.0, state[5], False
+    m.has_setpoints = True
+    m.u_r_s, m.w_r_s, m.theta_s, m.psi_s = u_s, w_s, th_s, psi_s
+    m.setpoints_feasible = feasible
+    return u_s, w_s, th_s, psi_s, feasible, fallbacks
 
 
 @njit(cache=True)
 def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_ned,
                   seg_start, seg_end):
-    """One control step of either method (0 proposed, 1 LOS), compiled end to end.
+    """One control step of either method, compiled end to end.
 
-    Stage 1 (eq. 9 or eqs. 12-13, then eq. 4) and stage 2 (eqs. 10-11) with the fallbacks:
-    a non-finite measurement or current estimate, or non-finite setpoints -> the previous
-    setpoints (or level, still, heading held); a failed QP -> that plane's previous thrusts.
-    Returns ``(thrusts, u_s, w_s, theta_s, psi_s, feasible, fallbacks)``; ``mem``, ``warm_h``
-    and ``warm_v`` are updated in place.
+    :func:`_stage1`, then stage 2 (eqs. 10-11); a failed QP keeps that plane's previous
+    thrusts. Returns ``(thrusts, u_s, w_s, theta_s, psi_s, feasible, fallbacks)``; ``mem``,
+    ``warm_h`` and ``warm_v`` are updated in place.
     """
-    fallbacks = 0
-    finite_inputs = True
-    for i in range(state.shape[0]):
-        finite_inputs = finite_inputs and math.isfinite(state[i])
-    for i in range(current_ned.shape[0]):
-        finite_inputs = finite_inputs and math.isfinite(current_ned[i])
-    u_s, w_s, th_s, psi_s, feasible = math.nan, math.nan, math.nan, math.nan, False
-    if finite_inputs:
-        if method == 0:
-            st = _steady_proposed(sp, cfg, mem, state, current_ned, seg_end)
-        else:
-            st = _steady_los(sp, cfg, state, current_ned, seg_start, seg_end)
-        u_s, w_s, th_s, feasible = st[0], st[1], st[2], st[6]
-        psi_s = _yaw_setpoint(cfg, mem, state, current_ned, seg_start, seg_end, st[3])
-    if not math.isfinite(u_s + w_s + th_s + psi_s):
-        fallbacks += 1
-        mem[_M_HAS_STEADY] = 0.0
-        mem[_M_HAS_CRAB] = 0.0
-        if mem[_M_HAS_SP] > 0.0:
-            u_s, w_s, th_s, psi_s = mem[_M_SP], mem[_M_SP + 1], mem[_M_SP + 2], mem[_M_SP + 3]
-            feasible = mem[_M_SP + 4] > 0.0
-        else:
-            u_s, w_s, th_s, psi_s, feasible = 0.0, 0.0, 0.0, state[5], False
-    mem[_M_HAS_SP] = 1.0
-    mem[_M_SP], mem[_M_SP + 1], mem[_M_SP + 2], mem[_M_SP + 3] = u_s, w_s, th_s, psi_s
-    mem[_M_SP + 4] = 1.0 if feasible else 0.0
-    thrusts = np.empty(4)
-    for i in range(4):
-        thrusts[i] = mem[_M_THRUSTS + i]
-    horizon, dt, rho, t_max = int(cfg[_C_HORIZON]), cfg[_C_DT], cfg[_C_RHO], cfg[_C_TMAX]
+    u_s, w_s, th_s, psi_s, feasible, fallbacks = _stage1(method, sp, cfg, mem, state,
+                                                         current_ned, seg_start, seg_end)
+    m = mem[0]
+    thrusts = np.array([m.T1, m.T2, m.T3, m.T4])
     psi = state[5]
-    d = psi_s - psi
-    psi_ref = psi + ((d + math.pi) % (2.0 * math.pi) - math.pi)
+    psi_ref = psi + ssa(psi_s - psi)
     xh = np.array([state[6], state[7], state[11], psi])
-    U, status, _it = _horizontal_first_move(hp, xh, state[4], u_s, psi_ref, horizon, dt,
-                                            cfg[_C_LAM_H], rho, t_max, warm_h)
+    U, status, _it = horizontal_plan(hp, xh, state[4], u_s, psi_ref, cfg.horizon, cfg.dt,
+                                     cfg.surge_weight, cfg.input_weight, cfg.T_max, warm_h)
     if status >= 1:
         thrusts[0], thrusts[1] = U[0], U[1]
     else:
         fallbacks += 1
         warm_h[:] = 0.0
     xv = np.array([state[8], state[10], state[4]])
-    U, status, _it = _vertical_first_move(vp, xv, state[6], w_s, th_s, horizon, dt,
-                                          cfg[_C_LAM_V], rho, t_max, warm_v)
+    U, status, _it = vertical_plan(vp, xv, state[6], w_s, th_s, cfg.horizon, cfg.dt,
+                                   cfg.heave_weight, cfg.input_weight, cfg.T_max, warm_v)
     if status >= 1:
         thrusts[2], thrusts[3] = U[0], U[1]
     else:
         fallbacks += 1
         warm_v[:] = 0.0
-    for i in range(4):
-        thrusts[i] = min(max(thrusts[i], -t_max), t_max)
-        mem[_M_THRUSTS + i] = thrusts[i]
+    thrusts = sat(thrusts, cfg.T_max)
+    m.T1, m.T2, m.T3, m.T4 = thrusts[0], thrusts[1], thrusts[2], thrusts[3]
     return thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks
 
 
@@ -285,16 +331,23 @@ class PathFollowingController:
     """Two-stage controller (Fig. 1): stage-1 setpoints, stage-2 tracking MPCs.
 
     Subclasses choose the stage-1 law; the yaw setpoint and the MPCs are shared. The object
-    keeps only a small memory (previous thrusts and setpoints, the previous eq. 9 optimum, the
-    crab filter, the QP warm starts) and counters; :meth:`reset` clears them. :meth:`step` runs
-    as one compiled call (:func:`_control_step`); :meth:`setpoints`, :meth:`steady_setpoints`
-    and :meth:`yaw_setpoint` expose its stage 1 from the same compiled functions.
+    keeps only a small memory (a :data:`MEMORY_DTYPE` record: previous thrusts and setpoints,
+    the previous eq. 9 optimum, the crab filter; and the QP warm starts) and counters;
+    :meth:`reset` clears them. :meth:`step` runs as one compiled call (:func:`_control_step`);
+    :meth:`setpoints`, :meth:`steady_setpoints` and :meth:`yaw_setpoint` expose its stage 1
+    from the same compiled functions.
     """
 
-    name = "controller"
-    _method = -1
+    #: Method name (the key of :data:`CONTROLLERS`, ``--method``).
+    name: ClassVar[str] = "controller"
+    #: Legend label in figures and tables.
+    label: ClassVar[str] = "controller"
+    _method: ClassVar[int] = -1
 
     def __init__(self, vehicle: Vehicle, settings: ControllerSettings | None = None):
+        if not isinstance(vehicle, Vehicle):
+            raise InputError(type(self).__name__, "vehicle",
+                             f"expected a Vehicle, got {type(vehicle).__name__}")
         self.vehicle = vehicle
         self.settings = settings or ControllerSettings()
         st, m = self.settings, self.settings.mpc
@@ -306,25 +359,22 @@ class PathFollowingController:
                              "'native' solver; DAQP is available in HorizontalMPC/VerticalMPC")
         self.horizontal_mpc = HorizontalMPC(vehicle, m)
         self.vertical_mpc = VerticalMPC(vehicle, m)
-        self._cfg = np.array([
-            st.lookahead_m, 1.0 if st.sideslip == "measured" else 0.0, st.pitch_limit,
-            st.attack_angle_limit, st.crab_time_constant_s, st.los_pitch_limit,
-            float(m.horizon), m.dt, m.surge_weight, m.heave_weight, m.input_weight,
-            vehicle.T_max, speed_limit(vehicle)])
+        self._steady_params = steady_state_params(vehicle)
+        self._config = kernel_config(st, vehicle)
         self.reset()
+
+    @property
+    def dt(self) -> float:
+        """Control period (s): the MPCs' discretisation step, and the closed loop's."""
+        return self.settings.mpc.dt
 
     def reset(self) -> None:
         """Forget the previous thrusts, setpoints, warm starts and counters (new run)."""
-        self._memory = np.zeros(_MEMORY_SIZE)
+        self._memory = np.zeros(1, dtype=MEMORY_DTYPE)
         self.horizontal_mpc.reset()
         self.vertical_mpc.reset()
         self.solver_fallbacks = 0
         self.infeasible_setpoints = 0
-
-    @property
-    def previous_thrusts(self) -> np.ndarray:
-        """The last thrusts returned by :meth:`step` (N)."""
-        return self._memory[_M_THRUSTS:_M_THRUSTS + 4].copy()
 
     # ------------------------------------------------------------------ stage 1
     def steady_setpoints(self, state: np.ndarray, current_ned: np.ndarray,
@@ -335,7 +385,7 @@ class PathFollowingController:
     def yaw_setpoint(self, state: np.ndarray, current_ned: np.ndarray, segment: Segment,
                      relative_speed: float) -> float:
         """Eq. (4) with the configured sideslip term (rad); updates the crab filter."""
-        return _yaw_setpoint(self._cfg, self._memory, np.asarray(state, dtype=float),
+        return _yaw_setpoint(self._config, self._memory, np.asarray(state, dtype=float),
                              np.asarray(current_ned, dtype=float),
                              np.asarray(segment.start, dtype=float),
                              np.asarray(segment.end, dtype=float), float(relative_speed))
@@ -354,62 +404,57 @@ class PathFollowingController:
 
         With the built-in MPCs this is one compiled call; if ``horizontal_mpc`` or
         ``vertical_mpc`` was replaced by another object with the same ``solve`` method (a
-        nonlinear MPC, say), the step composes stage 1 and those objects in Python, with the
+        nonlinear MPC, say), stage 1 runs compiled and stage 2 calls those objects, with the
         same fallbacks.
         """
-        if type(self.horizontal_mpc) is not HorizontalMPC \
-                or type(self.vertical_mpc) is not VerticalMPC:
-            return self._step_composed(state, current_ned, segment)
-        thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _control_step(
-            self._method, self.vehicle.steady_params, self.horizontal_mpc._params,
-            self.vertical_mpc._params, self._cfg, self._memory, self.horizontal_mpc._warm,
-            self.vertical_mpc._warm, np.asarray(state, dtype=float),
-            np.asarray(current_ned, dtype=float), np.asarray(segment.start, dtype=float),
-            np.asarray(segment.end, dtype=float))
-        self.solver_fallbacks += fallbacks
-        if not feasible:
-            self.infeasible_setpoints += 1
-        return ControlOutput(thrusts, Setpoints(u_s, w_s, th_s, psi_s, feasible))
-
-    def _step_composed(self, state, current_ned, segment) -> ControlOutput:
-        """:meth:`step` with user-supplied stage-2 objects (same fallbacks as the kernel)."""
         state = np.asarray(state, dtype=float)
         current_ned = np.asarray(current_ned, dtype=float)
-        mem = self._memory
-        if np.all(np.isfinite(state)) and np.all(np.isfinite(current_ned)):
-            sp = self.setpoints(state, current_ned, segment)
-        else:
-            sp = Setpoints(math.nan, math.nan, math.nan, math.nan, False)
-        if not math.isfinite(sp.u_r + sp.w_r + sp.theta + sp.psi):
-            self.solver_fallbacks += 1
-            mem[_M_HAS_STEADY] = mem[_M_HAS_CRAB] = 0.0
-            sp = Setpoints(*mem[_M_SP:_M_SP + 4], feasible=bool(mem[_M_SP + 4] > 0.0)) \
-                if mem[_M_HAS_SP] > 0.0 else Setpoints(0.0, 0.0, 0.0, float(state[5]), False)
-        mem[_M_HAS_SP] = 1.0
-        mem[_M_SP:_M_SP + 5] = sp.u_r, sp.w_r, sp.theta, sp.psi, float(sp.feasible)
-        if not sp.feasible:
+        start = np.asarray(segment.start, dtype=float)
+        end = np.asarray(segment.end, dtype=float)
+        if type(self.horizontal_mpc) is not HorizontalMPC \
+                or type(self.vertical_mpc) is not VerticalMPC:
+            return self._step_composed(state, current_ned, start, end)
+        thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _control_step(
+            self._method, self._steady_params, self.horizontal_mpc.params,
+            self.vertical_mpc.params, self._config, self._memory,
+            self.horizontal_mpc.warm_start, self.vertical_mpc.warm_start, state, current_ned,
+            start, end)
+        return self._output(thrusts, Setpoints(u_s, w_s, th_s, psi_s, feasible), fallbacks)
+
+    def _output(self, thrusts, setpoints: Setpoints, fallbacks: int) -> ControlOutput:
+        self.solver_fallbacks += fallbacks
+        if not setpoints.feasible:
             self.infeasible_setpoints += 1
+        return ControlOutput(thrusts, setpoints)
+
+    def _step_composed(self, state, current_ned, start, end) -> ControlOutput:
+        """:meth:`step` with user-supplied stage-2 objects (stage 1 and fallbacks shared)."""
+        u_s, w_s, th_s, psi_s, feasible, fallbacks = _stage1(
+            self._method, self._steady_params, self._config, self._memory, state, current_ned,
+            start, end)
+        m = self._memory[0]
+        thrusts = np.array([m["T1"], m["T2"], m["T3"], m["T4"]])
         u_r, v_r, w_r, _p, q, r = state[6:12]
         theta, psi = state[4], state[5]
-        thrusts = mem[_M_THRUSTS:_M_THRUSTS + 4].copy()
         try:
-            thrusts[0:2] = self.horizontal_mpc.solve(u_r, v_r, r, psi, theta, sp.u_r, sp.psi)
+            thrusts[0:2] = self.horizontal_mpc.solve(u_r, v_r, r, psi, theta, u_s, psi_s)
         except FloatingPointError:
-            self.solver_fallbacks += 1
+            fallbacks += 1
         try:
-            thrusts[2:4] = self.vertical_mpc.solve(u_r, w_r, q, theta, sp.w_r, sp.theta)
+            thrusts[2:4] = self.vertical_mpc.solve(u_r, w_r, q, theta, w_s, th_s)
         except FloatingPointError:
-            self.solver_fallbacks += 1
-        thrusts = np.clip(thrusts, -self.vehicle.T_max, self.vehicle.T_max)
-        mem[_M_THRUSTS:_M_THRUSTS + 4] = thrusts
-        return ControlOutput(thrusts, sp)
+            fallbacks += 1
+        thrusts = sat(thrusts, self.vehicle.T_max)
+        m["T1"], m["T2"], m["T3"], m["T4"] = thrusts
+        return self._output(thrusts, Setpoints(u_s, w_s, th_s, psi_s, feasible), fallbacks)
 
 
 class EnergyOptimalController(PathFollowingController):
     """The paper's proposed energy-optimal 3D path-following controller (Sec. III)."""
 
     name = "proposed"
-    _method = 0
+    label = "Proposed"
+    _method = METHOD_PROPOSED
 
     def steady_setpoints(self, state, current_ned, segment):
         """Eq. (9) from the vehicle's position, the target waypoint and the current estimate.
@@ -417,34 +462,45 @@ class EnergyOptimalController(PathFollowingController):
         Within a segment the search starts from the previous step's optimum (continuity);
         the first step of each segment searches the whole domain.
         """
-        return SteadySetpoints(*_steady_proposed(
-            self.vehicle.steady_params, self._cfg, self._memory, np.asarray(state, dtype=float),
-            np.asarray(current_ned, dtype=float), np.asarray(segment.end, dtype=float)))
+        return _steady_proposed(
+            self._steady_params, self._config, self._memory, np.asarray(state, dtype=float),
+            np.asarray(current_ned, dtype=float), np.asarray(segment.end, dtype=float))
 
 
 class LOSController(PathFollowingController):
     """The paper's benchmark: conventional 3D LOS-based control (Sec. IV-A, eqs. 12-13)."""
 
     name = "los"
-    _method = 1
+    label = "LOS"
+    _method = METHOD_LOS
 
     def steady_setpoints(self, state, current_ned, segment):
         """``w_r,s = 0``, ``theta_s`` by eq. (12), ``u_r,s`` by eq. (13)."""
-        return SteadySetpoints(*_steady_los(
-            self.vehicle.steady_params, self._cfg, np.asarray(state, dtype=float),
+        return _steady_los(
+            self._steady_params, self._config, np.asarray(state, dtype=float),
             np.asarray(current_ned, dtype=float), np.asarray(segment.start, dtype=float),
-            np.asarray(segment.end, dtype=float)))
+            np.asarray(segment.end, dtype=float))
 
 
-CONTROLLERS = {"proposed": EnergyOptimalController, "los": LOSController}
+#: The methods by name: the one registry (``--method``, figures, tables).
+CONTROLLERS: dict[str, type[PathFollowingController]] = {
+    cls.name: cls for cls in (EnergyOptimalController, LOSController)}
+#: Method names, in registry order.
+METHODS: tuple[str, ...] = tuple(CONTROLLERS)
+
+
+def method_label(method: str) -> str:
+    """Display label of a method name (``"proposed"`` -> ``"Proposed"``); others unchanged."""
+    cls = CONTROLLERS.get(str(method))
+    return cls.label if cls is not None else str(method)
 
 
 def make_controller(method: str, vehicle: Vehicle,
                     settings: ControllerSettings | None = None) -> PathFollowingController:
-    """A controller by method name: ``"proposed"`` or ``"los"``."""
+    """A controller by method name (one of :data:`METHODS`)."""
     try:
         cls = CONTROLLERS[method]
-    except KeyError:
+    except (KeyError, TypeError):
         raise InputError("method", "", f"unknown method {method!r}; expected one of "
                          f"{', '.join(CONTROLLERS)}") from None
     return cls(vehicle, settings)

@@ -15,7 +15,7 @@ from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
-from .errors import InputError, as_finite_float, describe, parse_finite_float
+from .inputs import InputError, as_finite_float, describe, parse_finite_float
 
 
 @runtime_checkable
@@ -51,6 +51,10 @@ class ConstantCurrent:
     def velocity(self, position: np.ndarray, t: float) -> np.ndarray:
         """The same ``[vx, vy, 0]`` (m/s) everywhere and always."""
         return np.array([self.vx, self.vy, 0.0])
+
+    def describe(self) -> dict:
+        """The field as data (``summary.json``): kind and velocity (m/s, NED)."""
+        return {"kind": "constant", "velocity_mps": [self.vx, self.vy, 0.0]}
 
     @property
     def speed(self) -> float:

@@ -32,9 +32,9 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from .controllers import make_controller
+from .controllers import ControllerSettings, make_controller
 from .currents import ConstantCurrent
-from .errors import InputError
+from .inputs import InputError
 from .metrics import summarize
 from .missions import get_mission
 from .simulation import SimulationResult, SimulationSettings, simulate
@@ -162,11 +162,9 @@ def run_case(mission_name: str, method: str, current_xy: Sequence[float],
     vehicle = default_vehicle() if vehicle is None else vehicle
     mission = get_mission(mission_name)
     current = ConstantCurrent(float(current_xy[0]), float(current_xy[1]))
-    controller = make_controller(method, vehicle)
+    controller = make_controller(method, vehicle, ControllerSettings().for_mission(mission))
     result = simulate(vehicle, mission, controller, current, settings=settings)
     row = summarize(result)
-    row["current_x_mps"] = current.vx
-    row["current_y_mps"] = current.vy
     if keep_result:
         row["result"] = result
     return row

@@ -5,6 +5,7 @@ Thrusts are held over each control period, so the integrals below are exact sums
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -35,12 +36,16 @@ def energy_by_dof(log: np.ndarray, alpha: float, dt: float) -> dict[str, float]:
 
 
 def distance_to_segment(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Euclidean distance (m) of each of ``points`` (n, 3) to the segment ``a``-``b``."""
-    ab = b - a
-    L2 = float(ab @ ab)
-    if L2 == 0.0:
-        return np.linalg.norm(points - a, axis=1)
-    s = np.clip((points - a) @ ab / L2, 0.0, 1.0)
+    """Euclidean distance (m) of each of ``points`` (n, 3) to the segment ``a``-``b``.
+
+    ``a`` and ``b`` are one segment (3,) or one segment per point (n, 3); a zero-length
+    segment is its point.
+    """
+    a = np.broadcast_to(np.asarray(a, dtype=float), points.shape)
+    ab = np.broadcast_to(np.asarray(b, dtype=float), points.shape) - a
+    L2 = np.einsum("ij,ij->i", ab, ab)
+    s = np.einsum("ij,ij->i", points - a, ab) / np.where(L2 > 0.0, L2, 1.0)
+    s = np.clip(np.where(L2 > 0.0, s, 0.0), 0.0, 1.0)
     return np.linalg.norm(points - (a + s[:, None] * ab), axis=1)
 
 
@@ -49,35 +54,40 @@ def cross_track_error_3d(log: np.ndarray, waypoints: np.ndarray, radius: float) 
 
     Mean distance to the active 3D segment over the samples farther than ``radius`` from
     both of its waypoints (the paper: "when the vehicle is away from the waypoint by 2 m").
-    NaN if no sample qualifies.
+    NaN if no sample qualifies. Vectorised over the samples: the cost does not grow with the
+    number of waypoints.
     """
+    if len(log) == 0:
+        return math.nan
     pos = np.column_stack((log["x"], log["y"], log["z"]))
-    total, count = 0.0, 0
-    for target in np.unique(log["target"]):
-        sel = log["target"] == target
-        a, b = waypoints[target - 1], waypoints[target]
-        p = pos[sel]
-        away = (np.linalg.norm(p - a, axis=1) > radius) & (np.linalg.norm(p - b, axis=1) > radius)
-        if np.any(away):
-            d = distance_to_segment(p[away], a, b)
-            total += float(np.sum(d))
-            count += int(d.size)
-    return total / count if count else math.nan
+    target = np.asarray(log["target"], dtype=np.int64)
+    a, b = waypoints[target - 1], waypoints[target]
+    away = (np.linalg.norm(pos - a, axis=1) > radius) & (np.linalg.norm(pos - b, axis=1) > radius)
+    if not np.any(away):
+        return math.nan
+    return float(np.mean(distance_to_segment(pos[away], a[away], b[away])))
 
 
 def summarize(result: SimulationResult) -> dict:
-    """The run's summary (what ``summary.json`` holds)."""
+    """The run's summary (what ``summary.json`` holds).
+
+    ``energy_J`` is propulsion energy (eq. 3 integrated, comparable with the paper);
+    ``waypoints_total`` counts the waypoints to reach, ``WP_1 .. WP_Nw`` (the start ``WP_0``
+    is not one); ``travel_time_s`` is the time at which the path was finished (None if it was
+    not); ``provenance`` says how the run was made.
+    """
     v, log, dt = result.vehicle, result.log, result.dt
-    return {
+    finished = result.termination in ("completed", "missed_waypoints")
+    out = {
         "mission": result.mission.name,
         "method": result.method,
         "completed": bool(result.completed),
         "termination": result.termination,
         "waypoints_reached": int(result.waypoints_reached),
         "missed_waypoints": int(result.missed_waypoints),
-        "waypoints_total": int(result.mission.n_segments),
+        "waypoints_total": int(result.waypoints_total),
         "energy_J": propulsion_energy(log, v.alpha, dt),
-        "travel_time_s": float(result.travel_time_s) if result.completed else None,
+        "travel_time_s": float(result.travel_time_s) if finished else None,
         "cross_track_m": cross_track_error_3d(log, result.mission.waypoints,
                                               result.mission.acceptance_radius_m),
         "energy_by_dof_J": energy_by_dof(log, v.alpha, dt),
@@ -85,3 +95,41 @@ def summarize(result: SimulationResult) -> dict:
         "solver_fallbacks": int(result.solver_fallbacks),
         "infeasible_setpoints": int(result.infeasible_setpoints),
     }
+    out.update(current_columns(result.current))
+    out["provenance"] = provenance(result)
+    return out
+
+
+def current_columns(current) -> dict:
+    """``current_x_mps``, ``current_y_mps`` of a constant current (empty for other fields)."""
+    if getattr(current, "is_constant", False) and hasattr(current, "vx"):
+        return {"current_x_mps": float(current.vx), "current_y_mps": float(current.vy)}
+    return {}
+
+
+def provenance(result: SimulationResult) -> dict:
+    """How a run was made: auvpf's version, the vehicle, mission, current and settings."""
+    from . import __version__
+
+    describe = getattr(result.current, "describe", None)
+    current = describe() if callable(describe) else {"kind": type(result.current).__name__}
+    estimate = result.current_estimate
+    return {
+        "auvpf_version": __version__,
+        "vehicle": {"name": result.vehicle.name, "parameters": result.vehicle.as_dict()},
+        "mission": {"name": result.mission.name, "source": result.mission.source,
+                    "waypoints": int(len(result.mission.waypoints)),
+                    "acceptance_radius_m": float(result.mission.acceptance_radius_m)},
+        "current": current,
+        "current_estimate": "true current" if estimate is result.current
+        else (estimate.describe() if callable(getattr(estimate, "describe", None))
+              else type(estimate).__name__),
+        "controller_settings": _settings_dict(result.controller_settings),
+        "simulation_settings": _settings_dict(result.settings),
+        "control_period_s": float(result.dt),
+        "max_time_s": float(result.max_time_s),
+    }
+
+
+def _settings_dict(settings) -> dict:
+    return dataclasses.asdict(settings) if dataclasses.is_dataclass(settings) else {}

@@ -14,7 +14,7 @@ import numpy as np
 import yaml
 from numba import njit
 
-from .errors import (
+from .inputs import (
     MAX_MISSION_FILE_BYTES,
     InputError,
     as_finite_float,
@@ -50,14 +50,21 @@ class Mission:
     acceptance_radius_m : float
         Course-transition distance (m); the paper uses 2 m.
     lookahead_m : float
-        LOS lookahead distance ``Delta_h = Delta_v`` (m); the paper uses 2 m.
+        LOS lookahead distance ``Delta_h = Delta_v`` (m) the mission is to be flown with; the
+        paper uses 2 m. The controller's setting is the one that runs
+        (:attr:`auvpf.controllers.ControllerSettings.lookahead_m`):
+        :meth:`~auvpf.controllers.ControllerSettings.for_mission` takes it from here, and
+        :func:`auvpf.simulation.simulate` refuses a controller whose lookahead differs.
     name : str
+    source : str
+        Where the mission came from: a file path, ``"built-in"`` or ``""`` (the API).
     """
 
     waypoints: np.ndarray
     acceptance_radius_m: float = 2.0
     lookahead_m: float = 2.0
     name: str = field(default="mission", compare=False)
+    source: str = field(default="", compare=False)
 
     def __post_init__(self):
         try:
@@ -260,7 +267,7 @@ def make_mission(waypoints, source: str = "mission", name: str = "mission",
     if not name.strip() or len(name) > MAX_NAME_LENGTH:
         raise InputError(source, "name", f"expected 1 to {MAX_NAME_LENGTH} characters, got "
                                          f"{describe(name)} ({len(name)} characters)")
-    return Mission(wp, name=name, **settings)
+    return Mission(wp, name=name, source=source, **settings)
 
 
 def _mission_from_csv(text: str, source: str) -> Mission:
@@ -300,7 +307,7 @@ def load_mission(path: Path | str) -> Mission:
     """Load a mission file: YAML (``waypoints: [[x, y, z], ...]``) or CSV (``x,y,z`` header).
 
     A file ending in ``.csv`` is read as CSV, any other as YAML. The file must be UTF-8 text
-    of at most :data:`auvpf.errors.MAX_MISSION_FILE_BYTES`; YAML duplicate keys are an error.
+    of at most :data:`auvpf.inputs.MAX_MISSION_FILE_BYTES`; YAML duplicate keys are an error.
 
     Raises
     ------
@@ -322,7 +329,7 @@ def lawnmower() -> Mission:
     """The paper's lawnmower-type mission (8 waypoints, Sec. IV-B)."""
     return Mission(np.array([(0, 0, 0), (30, 0, 10), (30, 10, 7), (0, 10, 1), (0, 20, 2),
                              (30, 20, 6), (30, 30, 5), (0, 30, 3)], dtype=float),
-                   name="lawnmower")
+                   name="lawnmower", source="built-in")
 
 
 def inspection() -> Mission:
@@ -333,7 +340,7 @@ def inspection() -> Mission:
     i = np.arange(13, dtype=float)
     ang = math.pi * (2.0 * i + 9.0) / 6.0
     wp = np.column_stack((7.0 * np.cos(ang) + 7.0, 7.0 * np.sin(ang) + 7.0, 2.0 * i))
-    return Mission(wp, name="inspection")
+    return Mission(wp, name="inspection", source="built-in")
 
 
 BUILTIN_MISSIONS = {"lawnmower": lawnmower, "inspection": inspection}

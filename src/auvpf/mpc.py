@@ -13,9 +13,10 @@ How each MPC is solved (one quadratic program per plane and control step):
    current state) are affine in U.
 4. The cost of eq. 10 / 11, ``sum_{k=1}^{N} lambda (speed_k - speed_s)^2 + (angle_k -
    angle_s)^2``, plus the small regularisation ``rho * sum_j |U_j|^2`` (N^-2), is a strictly
-   convex QP with box bounds ``-T_max <= U <= T_max``. It is solved by :func:`box_qp`, a
-   compiled projected-Newton kernel (default), or by DAQP (dual active set,
-   ``MPCSettings(qp_solver="daqp")``); both give the same solution to 1e-8 (tested).
+   convex QP with box bounds ``-T_max <= U <= T_max`` (:func:`auvpf.qp.tracking_qp`). It is
+   solved by :func:`auvpf.qp.box_qp`, a compiled projected-Newton kernel (default), or by
+   DAQP (dual active set, ``MPCSettings(qp_solver="daqp")``); both give the same solution to
+   1e-8 (``tests/test_qp.py``, ``tests/test_mpc.py``).
 
 Steps 1-4 run as one compiled call per plane and step.
 
@@ -32,13 +33,22 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
-import daqp
 import numpy as np
 from numba import njit
 
-from .vehicle import Vehicle, ssa
+from .fossen import ssa
+from .qp import (
+    BOX_QP_MAX_ITER,
+    BOX_QP_TOL,
+    QP_SOLVERS,
+    QPStats,
+    box_qp,
+    solve_box_qp,
+    tracking_qp,
+)
+from .vehicle import Vehicle
 
 
 @dataclass(frozen=True)
@@ -69,339 +79,54 @@ class MPCSettings:
     qp_solver: str = "native"
 
 
-@dataclass
-class QPStats:
-    """Per-solve statistics reported by the solver (last solve)."""
-
-    exitflag: int = 0
-    iterations: int = 0
-    solves: int = 0
-    failures: int = 0
-
-
-@njit(cache=True)
-def _mm(A, B):
-    """``A @ B`` by loops: for these 2-20 sized matrices ~10x faster than a BLAS call."""
-    n, k = A.shape
-    m = B.shape[1]
-    C = np.zeros((n, m))
-    for i in range(n):
-        for p in range(k):
-            a = A[i, p]
-            if a != 0.0:
-                for j in range(m):
-                    C[i, j] += a * B[p, j]
-    return C
-
-
-@njit(cache=True)
-def _mv(A, x):
-    """``A @ x`` by loops (see :func:`_mm`)."""
-    n, k = A.shape
-    y = np.zeros(n)
-    for i in range(n):
-        acc = 0.0
-        for p in range(k):
-            acc += A[i, p] * x[p]
-        y[i] = acc
-    return y
-
-
-@njit(cache=True)
-def _dot(x, y):
-    """``x @ y`` by a loop (see :func:`_mm`)."""
-    acc = 0.0
-    for i in range(x.shape[0]):
-        acc += x[i] * y[i]
-    return acc
-
-
-@njit(cache=True)
-def _discretise(A: np.ndarray, dt: float):
-    """``Phi = exp(A dt)`` and ``Psi = int_0^dt exp(A s) ds`` by 4th-order Taylor series."""
-    n = A.shape[0]
-    Ad = A * dt
-    Ad2 = _mm(Ad, Ad)
-    Ad3 = _mm(Ad2, Ad)
-    eye = np.eye(n)
-    phi = eye + Ad + Ad2 / 2.0 + Ad3 / 6.0 + _mm(Ad3, Ad) / 24.0
-    psi = dt * (eye + Ad / 2.0 + Ad2 / 6.0 + Ad3 / 24.0)
-    return phi, psi
-
-
-def condense(phi: np.ndarray, gamma: np.ndarray, drift: np.ndarray, x0: np.ndarray,
-             outputs, horizon: int):
-    """Prediction matrices of ``x(k+1) = Phi x(k) + Gamma u(k) + drift``.
-
-    Returns ``(S, y_free)`` with the stacked outputs ``Y = [y(1); ...; y(N)] = S U + y_free``,
-    ``y(k) = x(k)[outputs]`` (``outputs``: sequence of state indices).
-    """
-    return _condense(np.ascontiguousarray(phi, dtype=float),
-                     np.ascontiguousarray(gamma, dtype=float),
-                     np.asarray(drift, dtype=float), np.asarray(x0, dtype=float),
-                     np.asarray(outputs, dtype=np.int64), int(horizon))
-
-
-@njit(cache=True)
-def _condense(phi, gamma, drift, x0, outputs, horizon):
-    """Compiled body of :func:`condense`."""
-    nx, nu = gamma.shape
-    ny = outputs.shape[0]
-    S = np.zeros((horizon * ny, horizon * nu))
-    y_free = np.empty(horizon * ny)
-    blocks = np.empty((horizon, ny, nu))
-    p = gamma.copy()
-    x = x0.copy()
-    for k in range(horizon):
-        for i in range(ny):
-            blocks[k, i, :] = p[outputs[i], :]  # C Phi^k Gamma
-            y_free[k * ny + i] = 0.0
-        p = _mm(phi, p)
-        x = _mv(phi, x) + drift
-        for i in range(ny):
-            y_free[k * ny + i] = x[outputs[i]]
-    for k in range(horizon):
-        for j in range(k + 1):
-            S[k * ny:(k + 1) * ny, j * nu:(j + 1) * nu] = blocks[k - j]
-    return S, y_free
-
-
-@njit(cache=True)
-def tracking_qp(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight):
-    """Condensed QP ``min 0.5 U'HU + f'U`` of a tracking cost (eqs. 10-11).
-
-    Cost ``sum_{k=1}^{N} sum_i weights[i] (x(k)[outputs[i]] - refs[i])^2 + rho |U|^2`` for the
-    affine model ``x_dot = f0 + A (x - x0) + B u`` discretised with ``dt``; equal to
-    ``H = 2 (S' Q S + rho I)``, ``f = 2 S' Q (y_free - ref)`` with ``S, y_free`` from
-    :func:`condense`, but assembled from the ``N`` Markov blocks ``P_i = C Phi^i Gamma``
-    without forming ``S``: block ``(j, j + d)`` of ``S' Q S`` is
-    ``sum_{i=d}^{N-1-j} P_i' Q P_{i-d}``, a running sum over ``j`` (O(N^2) small blocks
-    instead of O(N^3) products; ``tests/test_mpc.py`` compares both).
-    """
-    phi, psi = _discretise(A, dt)
-    gamma = _mm(psi, B)
-    drift = _mv(psi, f0 - _mv(A, x0))
-    nx, nu = gamma.shape
-    ny = outputs.shape[0]
-    N = horizon
-    P = np.empty((N, ny, nu))  # Markov blocks C Phi^i Gamma
-    e = np.empty((N, ny))  # free-response error y_free(k+1) - ref
-    p = gamma.copy()
-    p_next = np.empty_like(p)
-    x = x0.copy()
-    x_next = np.empty_like(x)
-    for k in range(N):
-        for i in range(ny):
-            for c in range(nu):
-                P[k, i, c] = p[outputs[i], c]
-        for r in range(nx):  # p <- Phi p, x <- Phi x + drift, in place
-            acc_x = drift[r]
-            for q in range(nx):
-                acc_x += phi[r, q] * x[q]
-            x_next[r] = acc_x
-            for c in range(nu):
-                acc = 0.0
-                for q in range(nx):
-                    acc += phi[r, q] * p[q, c]
-                p_next[r, c] = acc
-        p, p_next = p_next, p
-        x, x_next = x_next, x
-        for i in range(ny):
-            e[k, i] = x[outputs[i]] - refs[i]
-    m = N * nu
-    H = np.zeros((m, m))
-    for d in range(N):
-        blk = np.zeros((nu, nu))
-        for j in range(N - 1 - d, -1, -1):
-            i_hi = N - 1 - j  # new term i = N-1-j of the running sum
-            for a in range(nu):
-                for b in range(nu):
-                    acc = 0.0
-                    for o in range(ny):
-                        acc += P[i_hi, o, a] * weights[o] * P[i_hi - d, o, b]
-                    blk[a, b] += acc
-            # block (j, j+d) holds P_{k-j}' Q P_{k-j-d}: rows of U_j, columns of U_{j+d}
-            for a in range(nu):
-                for b in range(nu):
-                    H[j * nu + a, (j + d) * nu + b] = 2.0 * blk[a, b]
-                    H[(j + d) * nu + b, j * nu + a] = 2.0 * blk[a, b]
-    for a in range(m):
-        H[a, a] += 2.0 * input_weight
-    f = np.zeros(m)
-    for j in range(N):
-        for a in range(nu):
-            acc = 0.0
-            for k in range(j, N):
-                for o in range(ny):
-                    acc += P[k - j, o, a] * weights[o] * e[k, o]
-            f[j * nu + a] = 2.0 * acc
-    return H, f
-
-
-@njit(cache=True)
-def box_qp(H, f, lower, upper, max_iter, tol, x_init):
-    """Projected-Newton solver of ``min 0.5 x'Hx + f'x`` s.t. ``lower <= x <= upper``.
-
-    The small hand-written kernel of the hot path (Bertsekas' projected Newton method, as in
-    Tassa et al.'s ``boxQP``): at each iteration the variables at a bound whose gradient points
-    out of the box are clamped, a Newton step is taken on the free ones (Cholesky of the free
-    block of H) and an Armijo search along the projected path keeps the iterate in the box.
-    For these 20-variable, strictly convex problems it converges in 1-5 iterations; called
-    from compiled code it takes about a tenth of DAQP's time including DAQP's Python call
-    (``make bench``). ``tests/test_mpc.py`` checks it against DAQP on random and MPC problems.
-
-    ``x_init`` (projected into the box) is the starting point; the MPCs pass their previous
-    plan shifted by one step, which usually has the optimal active set already.
-
-    Returns
-    -------
-    x : numpy.ndarray
-    status : int
-        1 converged, 0 iteration limit, -1 not positive definite / non-finite.
-    iterations : int
-    """
-    n = f.shape[0]
-    x = np.zeros(n)
-    for i in range(n):
-        xi = x_init[i] if math.isfinite(x_init[i]) else 0.0
-        x[i] = min(max(xi, lower[i]), upper[i])
-    Hx = _mv(H, x)
-    grad = Hx + f
-    value = 0.5 * _dot(x, Hx) + _dot(f, x)
-    free = np.ones(n, dtype=np.bool_)
-    idx = np.empty(n, dtype=np.int64)
-    Hf = np.empty((n, n))
-    gf = np.empty(n)
-    L = np.zeros((n, n))
-    y = np.empty(n)
-    d = np.empty(n)
-    dx = np.zeros(n)
-    xc = np.empty(n)
-    Hxc = np.empty(n)
-    for it in range(max_iter):
-        nfree = 0
-        for i in range(n):
-            at_lo = x[i] <= lower[i] and grad[i] > 0.0
-            at_hi = x[i] >= upper[i] and grad[i] < 0.0
-            free[i] = not (at_lo or at_hi)
-            if free[i]:
-                nfree += 1
-        if nfree == 0:
-            return x, 1, it
-        k = 0
-        gnorm = 0.0
-        for i in range(n):
-            if free[i]:
-                idx[k] = i
-                gnorm += grad[i] * grad[i]
-                k += 1
-        if gnorm < tol * tol:
-            return x, 1, it
-        for a in range(nfree):
-            gf[a] = grad[idx[a]]
-            for b in range(nfree):
-                Hf[a, b] = H[idx[a], idx[b]]
-        # Cholesky Hf = L L' (lower triangle of the first nfree rows and columns)
-        for a in range(nfree):
-            acc = Hf[a, a]
-            for c in range(a):
-                acc -= L[a, c] * L[a, c]
-            if not acc > 0.0:
-                return x, -1, it
-            L[a, a] = math.sqrt(acc)
-            for b in range(a + 1, nfree):
-                acc2 = Hf[b, a]
-                for c in range(a):
-                    acc2 -= L[b, c] * L[a, c]
-                L[b, a] = acc2 / L[a, a]
-        for a in range(nfree):
-            acc = -gf[a]
-            for c in range(a):
-                acc -= L[a, c] * y[c]
-            y[a] = acc / L[a, a]
-        for a in range(nfree - 1, -1, -1):
-            acc = y[a]
-            for c in range(a + 1, nfree):
-                acc -= L[c, a] * d[c]
-            d[a] = acc / L[a, a]
-        dx[:] = 0.0
-        for a in range(nfree):
-            dx[idx[a]] = d[a]
-        slope = _dot(dx, grad)
-        step = 1.0
-        accepted = False
-        vc = value
-        for _ in range(30):
-            for i in range(n):
-                xc[i] = min(max(x[i] + step * dx[i], lower[i]), upper[i])
-            for i in range(n):
-                acc = 0.0
-                for j in range(n):
-                    acc += H[i, j] * xc[j]
-                Hxc[i] = acc
-            vc = 0.5 * _dot(xc, Hxc) + _dot(f, xc)
-            if vc - value <= 0.1 * step * slope or vc < value - 1e-300:
-                accepted = True
-                break
-            step *= 0.5
-        if not accepted:
-            return x, 1, it
-        improvement = value - vc
-        x[:] = xc
-        value = vc
-        for i in range(n):
-            grad[i] = Hxc[i] + f[i]
-        if improvement <= 1e-14 * (1.0 + abs(value)):
-            return x, 1, it + 1
-    return x, 0, max_iter
-
-
-def solve_box_qp(H: np.ndarray, f: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                 solver: str = "native") -> tuple[np.ndarray, int, int]:
-    """``min 0.5 x'Hx + f'x`` s.t. ``lower <= x <= upper``.
-
-    Parameters
-    ----------
-    solver : {"native", "daqp"}
-        ``"native"``: :func:`box_qp`; ``"daqp"``: the DAQP dual active-set solver.
-
-    Returns
-    -------
-    x, status, iterations
-        ``status`` 1 means optimal (DAQP's exitflag for ``"daqp"``).
-    """
-    H = np.ascontiguousarray(H, dtype=float)
-    f = np.ascontiguousarray(f, dtype=float)
-    lower = np.ascontiguousarray(lower, dtype=float)
-    upper = np.ascontiguousarray(upper, dtype=float)
-    if solver == "daqp":
-        A = np.zeros((0, len(f)))
-        x, _fval, exitflag, info = daqp.solve(H, f, A, upper, lower)
-        return np.asarray(x, dtype=float), int(exitflag), int(info["iterations"])
-    if solver != "native":
-        raise ValueError(f"unknown QP solver {solver!r}; expected 'native' or 'daqp'")
-    x, status, iterations = box_qp(H, f, lower, upper, 50, 1e-10, np.zeros(len(f)))
-    return x, int(status), int(iterations)
-
-
 # ---------------------------------------------------------------------- plane models
-def horizontal_params(v: Vehicle) -> np.ndarray:
-    """``[m11, m22, m66, X_u, Y_v, N_r, W - B, l_2]`` for :func:`horizontal_model`."""
-    return np.array([v.m - v.X_udot, v.m - v.Y_vdot, v.I_z - v.N_rdot, v.X_u, v.Y_v, v.N_r,
-                     v.W - v.B, v.l_2])
+class HorizontalParams(NamedTuple):
+    """What the compiled horizontal-plane model takes of a :class:`Vehicle` (SI units)."""
+
+    m11: float  #: m - X_udot (kg)
+    m22: float  #: m - Y_vdot (kg)
+    m66: float  #: I_z - N_rdot (kg m^2)
+    X_u: float  #: surge damping (N s/m)
+    Y_v: float  #: sway damping (N s/m)
+    N_r: float  #: yaw damping (N m s/rad)
+    W_minus_B: float  #: net weight (N)
+    l_2: float  #: horizontal thrusters' arm (m)
 
 
-def vertical_params(v: Vehicle) -> np.ndarray:
-    """``[m11, m33, m55, m z_g, Z_w, M_q, W - B, z_g W - z_b B, x_g W - x_b B, l_1]``."""
-    return np.array([v.m - v.X_udot, v.m - v.Z_wdot, v.I_y - v.M_qdot, v.m * v.z_g, v.Z_w,
-                     v.M_q, v.W - v.B, v.restoring_moment_arm, v.x_g * v.W - v.x_b * v.B,
-                     v.l_1])
+class VerticalParams(NamedTuple):
+    """What the compiled vertical-plane model takes of a :class:`Vehicle` (SI units)."""
+
+    m11: float  #: m - X_udot (kg)
+    m33: float  #: m - Z_wdot (kg)
+    m55: float  #: I_y - M_qdot (kg m^2)
+    m_z_g: float  #: m z_g (kg m)
+    Z_w: float  #: heave damping (N s/m)
+    M_q: float  #: pitch damping (N m s/rad)
+    W_minus_B: float  #: net weight (N)
+    restoring_z: float  #: z_g W - z_b B (N m)
+    restoring_x: float  #: x_g W - x_b B (N m)
+    l_1: float  #: vertical thrusters' arm (m)
+
+
+def horizontal_params(v: Vehicle) -> HorizontalParams:
+    """The :class:`HorizontalParams` of a vehicle."""
+    return HorizontalParams(float(v.m - v.X_udot), float(v.m - v.Y_vdot),
+                            float(v.I_z - v.N_rdot), float(v.X_u), float(v.Y_v), float(v.N_r),
+                            float(v.W - v.B), float(v.l_2))
+
+
+def vertical_params(v: Vehicle) -> VerticalParams:
+    """The :class:`VerticalParams` of a vehicle."""
+    return VerticalParams(float(v.m - v.X_udot), float(v.m - v.Z_wdot), float(v.I_y - v.M_qdot),
+                          float(v.m * v.z_g), float(v.Z_w), float(v.M_q), float(v.W - v.B),
+                          float(v.restoring_moment_arm), float(v.x_g * v.W - v.x_b * v.B),
+                          float(v.l_1))
 
 
 @njit(cache=True)
 def _horizontal_model(hp, x, theta):
-    m11, m22, m66, X_u, Y_v, N_r, WmB, l2 = hp[0], hp[1], hp[2], hp[3], hp[4], hp[5], hp[6], \
-        hp[7]
+    m11, m22, m66 = hp.m11, hp.m22, hp.m66
+    X_u, Y_v, N_r, WmB, l2 = hp.X_u, hp.Y_v, hp.N_r, hp.W_minus_B, hp.l_2
     u, vv, r = x[0], x[1], x[2]
     sec = 1.0 / math.cos(theta)
     f0 = np.empty(4)
@@ -443,8 +168,9 @@ def horizontal_model(v: Vehicle, x: np.ndarray, theta: float = 0.0):
 
 @njit(cache=True)
 def _vertical_model(vp, x, u_r):
-    m11, m33, m55, mzg, Z_w, M_q, WmB = vp[0], vp[1], vp[2], vp[3], vp[4], vp[5], vp[6]
-    bg_z, bg_x, l1 = vp[7], vp[8], vp[9]
+    m11, m33, m55, mzg = vp.m11, vp.m33, vp.m55, vp.m_z_g
+    Z_w, M_q, WmB, l1 = vp.Z_w, vp.M_q, vp.W_minus_B, vp.l_1
+    bg_z, bg_x = vp.restoring_z, vp.restoring_x
     w, q, th = x[0], x[1], x[2]
     sth, cth = math.sin(th), math.cos(th)
     f0 = np.empty(3)
@@ -479,41 +205,64 @@ def vertical_model(v: Vehicle, x: np.ndarray, u_r: float):
     return _vertical_model(vertical_params(v), np.asarray(x, dtype=float), float(u_r))
 
 
+# ---------------------------------------------------------------------- one plane's QP
 @njit(cache=True)
-def _horizontal_first_move(hp, x0, theta, speed_ref, angle_ref, horizon, dt, speed_weight,
-                           input_weight, t_max, u_init):
-    """Eq. 10 at one state: model, condensed QP and :func:`box_qp` in one compiled call."""
-    f0, A, B = _horizontal_model(hp, x0, theta)
-    return _plane_first_move(f0, A, B, x0, 0, 3, speed_ref, angle_ref, horizon, dt,
-                             speed_weight, input_weight, t_max, u_init)
-
-
-@njit(cache=True)
-def _vertical_first_move(vp, x0, u_r, speed_ref, angle_ref, horizon, dt, speed_weight,
-                         input_weight, t_max, u_init):
-    """Eq. 11 at one state: model, condensed QP and :func:`box_qp` in one compiled call."""
-    f0, A, B = _vertical_model(vp, x0, u_r)
-    return _plane_first_move(f0, A, B, x0, 0, 2, speed_ref, angle_ref, horizon, dt,
-                             speed_weight, input_weight, t_max, u_init)
-
-
-@njit(cache=True)
-def _plane_first_move(f0, A, B, x0, speed_index, angle_index, speed_ref, angle_ref, horizon,
-                      dt, speed_weight, input_weight, t_max, u_init):
+def _plane_qp(f0, A, B, x0, speed_index, angle_index, speed_ref, angle_ref, horizon, dt,
+              speed_weight, input_weight):
+    """The condensed QP of eq. 10 or 11 for the affine model ``(f0, A, B)`` about ``x0``."""
     outputs = np.array([speed_index, angle_index])
     weights = np.array([speed_weight, 1.0])
     refs = np.array([speed_ref, angle_ref])
-    H, f = tracking_qp(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight)
-    bound = np.full(2 * horizon, t_max)
-    U, status, iterations = box_qp(H, f, -bound, bound, 50, 1e-10, u_init)
+    return tracking_qp(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight)
+
+
+@njit(cache=True)
+def _shift_plan(U, status, warm):
+    """Status ``-1`` if the plan is not finite; else write the next warm start (the plan
+    shifted by one step) into ``warm`` in place and return ``status``."""
     m = U.shape[0]
     for i in range(m):
         if not math.isfinite(U[i]):
-            return U, -1, iterations
-    # next warm start: the plan shifted by one step, written into u_init in place
+            return -1
     for i in range(m - 2):
-        u_init[i] = U[i + 2]
-    return U, status, iterations
+        warm[i] = U[i + 2]
+    return status
+
+
+@njit(cache=True)
+def _plane_plan(f0, A, B, x0, speed_index, angle_index, speed_ref, angle_ref, horizon, dt,
+                speed_weight, input_weight, t_max, warm):
+    """Model to plan in one compiled call: the QP, :func:`auvpf.qp.box_qp` warm-started from
+    ``warm``, and the next warm start. Returns ``(U, status, iterations)``."""
+    H, f = _plane_qp(f0, A, B, x0, speed_index, angle_index, speed_ref, angle_ref, horizon, dt,
+                     speed_weight, input_weight)
+    bound = np.full(2 * horizon, t_max)
+    U, status, iterations = box_qp(H, f, -bound, bound, BOX_QP_MAX_ITER, BOX_QP_TOL, warm)
+    return U, _shift_plan(U, status, warm), iterations
+
+
+@njit(cache=True)
+def horizontal_plan(hp, x0, theta, speed_ref, angle_ref, horizon, dt, speed_weight,
+                    input_weight, t_max, warm):
+    """Eq. 10 at the measured horizontal state ``x0 = [u_r, v_r, r, psi]`` (compiled).
+
+    Returns ``(U, status, iterations)``: the plan ``[T1(0), T2(0), ..., T2(N-1)]`` (N).
+    """
+    f0, A, B = _horizontal_model(hp, x0, theta)
+    return _plane_plan(f0, A, B, x0, 0, 3, speed_ref, angle_ref, horizon, dt, speed_weight,
+                       input_weight, t_max, warm)
+
+
+@njit(cache=True)
+def vertical_plan(vp, x0, u_r, speed_ref, angle_ref, horizon, dt, speed_weight, input_weight,
+                  t_max, warm):
+    """Eq. 11 at the measured vertical state ``x0 = [w_r, q, theta]`` (compiled).
+
+    Returns ``(U, status, iterations)``: the plan ``[T3(0), T4(0), ..., T4(N-1)]`` (N).
+    """
+    f0, A, B = _vertical_model(vp, x0, u_r)
+    return _plane_plan(f0, A, B, x0, 0, 2, speed_ref, angle_ref, horizon, dt, speed_weight,
+                       input_weight, t_max, warm)
 
 
 # ---------------------------------------------------------------------- the controllers
@@ -521,34 +270,76 @@ def _plane_first_move(f0, A, B, x0, speed_index, angle_index, speed_ref, angle_r
 class PlaneMPC:
     """Linear time-varying MPC of one plane (shared machinery of eqs. 10 and 11).
 
-    Outputs tracked: a speed (weight ``lambda``) and an angle (weight 1). ``solver`` picks
-    the QP solver: ``"native"`` (compiled :func:`box_qp`, default) or ``"daqp"``.
+    Outputs tracked: a speed (weight ``lambda``) and an angle (weight 1). The class attributes
+    name the plane's state, its held parameter, its setpoints and its thrusters as the columns
+    of the simulation log, so that a plane's problem can be read from a log by the MPC object.
     """
 
     vehicle: Vehicle
     settings: MPCSettings = field(default_factory=MPCSettings)
     stats: QPStats = field(default_factory=QPStats)
 
+    state_names: ClassVar[tuple[str, ...]] = ()  #: the plane's state x0 (log columns)
+    parameter_name: ClassVar[str] = ""  #: the measured quantity held over the horizon
+    setpoint_names: ClassVar[tuple[str, str]] = ("", "")  #: speed and angle setpoints
+    thrust_names: ClassVar[tuple[str, str]] = ("", "")  #: the two thrusters
     speed_index: ClassVar[int] = 0  #: index of the tracked speed in the plane's state
     angle_index: ClassVar[int] = 0  #: index of the tracked angle in the plane's state
 
     def __post_init__(self):
-        self._params = self._vehicle_params(self.vehicle)
+        if self.settings.qp_solver not in QP_SOLVERS:
+            from .inputs import InputError
+
+            raise InputError("MPCSettings", "qp_solver", f"expected one of {QP_SOLVERS}, got "
+                                                         f"{self.settings.qp_solver!r}")
+        self.params = self._vehicle_params(self.vehicle)
         self.reset()
 
     def reset(self) -> None:
         """Forget the previous plan (the QP's warm start)."""
-        self._warm = np.zeros(2 * self.settings.horizon)
-
+        self.warm_start = np.zeros(2 * self.settings.horizon)
 
     @staticmethod
-    def _vehicle_params(vehicle: Vehicle) -> np.ndarray:
+    def _vehicle_params(vehicle: Vehicle):
         raise NotImplementedError
 
-    def _weight(self) -> float:
+    @property
+    def speed_weight(self) -> float:
+        """``lambda_h`` or ``lambda_v``."""
         raise NotImplementedError
 
-    def _check(self, U, status, iterations):
+    def model(self, x0: np.ndarray, parameter: float):
+        """``(f0, A, B)``: the plane's model linearised at ``x0`` (see the module docstring)."""
+        raise NotImplementedError
+
+    def _compiled_plan(self, x0, parameter, speed_ref, angle_ref):
+        raise NotImplementedError
+
+    def plan(self, x0: np.ndarray, parameter: float, speed_ref: float, angle_ref: float
+             ) -> np.ndarray:
+        """The optimal thrust plan ``U`` (2N,) from the plane state ``x0`` (the one solve path).
+
+        ``angle_ref`` is used as given (unwrap it to within pi of the measured angle first).
+        The previous plan, shifted, is the warm start; the statistics go to :attr:`stats`.
+
+        Raises
+        ------
+        FloatingPointError
+            The QP solver failed (the warm start is reset).
+        """
+        s = self.settings
+        x0 = np.asarray(x0, dtype=float)
+        if s.qp_solver == "native":
+            U, status, iterations = self._compiled_plan(x0, float(parameter), float(speed_ref),
+                                                        float(angle_ref))
+        else:
+            f0, A, B = self.model(x0, parameter)
+            H, f = _plane_qp(f0, A, B, x0, self.speed_index, self.angle_index,
+                             float(speed_ref), float(angle_ref), s.horizon, s.dt,
+                             self.speed_weight, s.input_weight)
+            bound = np.full(2 * s.horizon, self.vehicle.T_max)
+            U, status, iterations = solve_box_qp(H, f, -bound, bound, s.qp_solver)
+            status = _shift_plan(U, status, self.warm_start)
         stats = self.stats
         stats.solves += 1
         stats.exitflag, stats.iterations = status, iterations
@@ -558,69 +349,74 @@ class PlaneMPC:
             raise FloatingPointError(f"QP solver failed (status {status})")
         return U
 
-    def solve_linearised(self, f0, A, B, x0, speed_ref, angle_ref):
-        """Build and solve the condensed QP; returns the first move ``(2,)`` and the plan."""
-        s = self.settings
-        outputs = np.array([self.speed_index, self.angle_index])
-        weights = np.array([self._weight(), 1.0])
-        H, f = tracking_qp(f0, A, B, np.asarray(x0, dtype=float), outputs, weights,
-                           np.array([speed_ref, angle_ref], dtype=float), s.horizon, s.dt,
-                           s.input_weight)
-        bound = np.full(2 * s.horizon, self.vehicle.T_max)
-        U = self._check(*solve_box_qp(H, f, -bound, bound, s.qp_solver))
-        return U[0:2].copy(), U
-
 
 class HorizontalMPC(PlaneMPC):
     """Eq. (10): thrusts ``T1, T2`` tracking ``u_r,s`` (weight ``lambda_h``) and ``psi_s``."""
 
+    state_names = ("u_r", "v_r", "r", "psi")
+    parameter_name = "theta"
+    setpoint_names = ("u_r_s", "psi_s")
+    thrust_names = ("T1", "T2")
     speed_index = 0
     angle_index = 3
 
     _vehicle_params = staticmethod(horizontal_params)
 
-    def _weight(self) -> float:
+    @property
+    def speed_weight(self) -> float:
+        """``lambda_h`` of eq. 10."""
         return self.settings.surge_weight
+
+    def model(self, x0, parameter):
+        """:func:`horizontal_model` at ``x0 = [u_r, v_r, r, psi]`` with pitch ``parameter``."""
+        return _horizontal_model(self.params, np.asarray(x0, dtype=float), float(parameter))
+
+    def _compiled_plan(self, x0, parameter, speed_ref, angle_ref):
+        s = self.settings
+        return horizontal_plan(self.params, x0, parameter, speed_ref, angle_ref, s.horizon,
+                               s.dt, s.surge_weight, s.input_weight, self.vehicle.T_max,
+                               self.warm_start)
 
     def solve(self, u_r: float, v_r: float, r: float, psi: float, theta: float,
               u_r_setpoint: float, psi_setpoint: float) -> np.ndarray:
         """First move ``[T1, T2]`` (N) for the measured horizontal state.
 
         Parameters are the measured relative surge and sway (m/s), yaw rate (rad/s), yaw and
-        pitch (rad), and the setpoints (m/s, rad).
+        pitch (rad), and the setpoints (m/s, rad). The yaw setpoint is unwrapped to within pi
+        of ``psi``.
         """
-        s = self.settings
-        x0 = np.array([u_r, v_r, r, psi], dtype=float)
-        psi_ref = psi + ssa(psi_setpoint - psi)
-        if s.qp_solver != "native":
-            f0, A, B = _horizontal_model(self._params, x0, float(theta))
-            return self.solve_linearised(f0, A, B, x0, u_r_setpoint, psi_ref)[0]
-        U, status, iterations = _horizontal_first_move(
-            self._params, x0, float(theta), float(u_r_setpoint), float(psi_ref), s.horizon,
-            s.dt, s.surge_weight, s.input_weight, self.vehicle.T_max, self._warm)
-        return self._check(U, status, iterations)[0:2]
+        psi_ref = psi + ssa(float(psi_setpoint) - psi)
+        return self.plan([u_r, v_r, r, psi], theta, u_r_setpoint, psi_ref)[0:2].copy()
 
 
 class VerticalMPC(PlaneMPC):
     """Eq. (11): thrusts ``T3, T4`` tracking ``w_r,s`` (weight ``lambda_v``) and ``theta_s``."""
 
+    state_names = ("w_r", "q", "theta")
+    parameter_name = "u_r"
+    setpoint_names = ("w_r_s", "theta_s")
+    thrust_names = ("T3", "T4")
     speed_index = 0
     angle_index = 2
 
     _vehicle_params = staticmethod(vertical_params)
 
-    def _weight(self) -> float:
+    @property
+    def speed_weight(self) -> float:
+        """``lambda_v`` of eq. 11."""
         return self.settings.heave_weight
+
+    def model(self, x0, parameter):
+        """:func:`vertical_model` at ``x0 = [w_r, q, theta]`` with surge ``parameter``."""
+        return _vertical_model(self.params, np.asarray(x0, dtype=float), float(parameter))
+
+    def _compiled_plan(self, x0, parameter, speed_ref, angle_ref):
+        s = self.settings
+        return vertical_plan(self.params, x0, parameter, speed_ref, angle_ref, s.horizon, s.dt,
+                             s.heave_weight, s.input_weight, self.vehicle.T_max,
+                             self.warm_start)
 
     def solve(self, u_r: float, w_r: float, q: float, theta: float,
               w_r_setpoint: float, theta_setpoint: float) -> np.ndarray:
         """First move ``[T3, T4]`` (N) for the measured vertical state (m/s, rad/s, rad)."""
-        s = self.settings
-        x0 = np.array([w_r, q, theta], dtype=float)
-        if s.qp_solver != "native":
-            f0, A, B = _vertical_model(self._params, x0, float(u_r))
-            return self.solve_linearised(f0, A, B, x0, w_r_setpoint, theta_setpoint)[0]
-        U, status, iterations = _vertical_first_move(
-            self._params, x0, float(u_r), float(w_r_setpoint), float(theta_setpoint),
-            s.horizon, s.dt, s.heave_weight, s.input_weight, self.vehicle.T_max, self._warm)
-        return self._check(U, status, iterations)[0:2]
+        return self.plan([w_r, q, theta], u_r, w_r_setpoint, theta_setpoint)[0:2].copy()

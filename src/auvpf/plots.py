@@ -15,7 +15,7 @@ anticlockwise).
 
 The ``results`` and ``summaries`` mappings are keyed by the legend label (e.g.
 ``"Proposed"``, ``"LOS"``); the simulation's method names ``"proposed"`` and ``"los"`` are
-shown as ``"Proposed"`` and ``"LOS"`` (:data:`METHOD_LABELS`), other keys as they are. Their
+shown as ``"Proposed"`` and ``"LOS"`` (:func:`auvpf.controllers.method_label`), other keys as they are. Their
 insertion order fixes the colour of each method, the same in every figure. Files are saved
 with :func:`auvpf.io.save_figure_atomic` (temporary file, then :func:`os.replace`).
 """
@@ -32,6 +32,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
+from .controllers import method_label
+from .fossen import ssa
 from .io import save_figure_atomic
 
 if TYPE_CHECKING:
@@ -46,9 +48,6 @@ DOF_ORDER = ("surge", "heave", "pitch", "yaw")
 
 #: Colour-blind-safe colours (Okabe-Ito), assigned to methods in insertion order.
 METHOD_COLORS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9")
-
-#: Display names of the simulation's method names (``SimulationResult.method``).
-METHOD_LABELS = {"proposed": "Proposed", "los": "LOS"}
 
 _PATH_COLOR = "0.25"
 _FONT_LABEL = 10
@@ -67,7 +66,7 @@ def _method_color(index: int) -> str:
 
 def _display(label) -> str:
     """Legend text of a results/summaries key: ``"proposed"`` -> ``"Proposed"`` etc."""
-    return METHOD_LABELS.get(str(label), str(label))
+    return method_label(label)
 
 
 def _new_figure(width_in: float, height_in: float) -> Figure:
@@ -77,11 +76,6 @@ def _new_figure(width_in: float, height_in: float) -> Figure:
 
 def _style_axes(ax) -> None:
     ax.tick_params(labelsize=_FONT_TICK)
-
-
-def _wrap_angle(angle):
-    """Smallest signed angle, in ``[-pi, pi)`` (rad)."""
-    return (np.asarray(angle, dtype=float) + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def _positions(log: np.ndarray) -> np.ndarray:
@@ -430,7 +424,7 @@ def time_series_figure(result: SimulationResult, *, title: str | None = None) ->
     log = result.log
     t = np.asarray(log["t"], dtype=float)
     psi = np.unwrap(np.asarray(log["psi"], dtype=float)) if len(log) else np.empty(0)
-    psi_s = psi + _wrap_angle(np.asarray(log["psi_s"], dtype=float) - psi)
+    psi_s = psi + ssa(np.asarray(log["psi_s"], dtype=float) - psi)
     fig = _new_figure(9.0, 6.6)
     axes = fig.subplots(3, 2, sharex=True)
 

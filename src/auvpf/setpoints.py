@@ -24,7 +24,7 @@ undefined for slow speeds) cannot trap it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -45,19 +45,38 @@ SEARCH_GRID_SPEED, SEARCH_GRID_PITCH, SEARCH_ITERATIONS = 24, 25, 200
 # Each equation is one compiled scalar kernel (``_name``); the public function of the same name
 # takes a Vehicle and broadcasts over arrays. The kernels run inside the setpoint search, about
 # a thousand times per control step.
-def steady_params(v: Vehicle) -> np.ndarray:
-    """``[X_u, Z_w, W - B, m11 - m33, z_g W - z_b B, x_g W - x_b B, l_1, alpha, T_max]``."""
-    return v.steady_params
+class SteadyStateParams(NamedTuple):
+    """What the compiled kernels of eqs. 5-9 and 13 take of a :class:`Vehicle` (SI units)."""
+
+    X_u: float  #: surge damping (N s/m)
+    Z_w: float  #: heave damping (N s/m)
+    W_minus_B: float  #: net weight W - B (N)
+    m11_minus_m33: float  #: Munk-moment coefficient (m - X_udot) - (m - Z_wdot) (kg)
+    restoring_z: float  #: z_g W - z_b B (N m), pitch restoring moment per sin(theta)
+    restoring_x: float  #: x_g W - x_b B (N m), pitch restoring moment per cos(theta)
+    l_1: float  #: vertical thrusters' arm (m)
+    alpha: float  #: power conversion ratio of eq. 3 (W/N^2)
+    T_max: float  #: thrust limit (N)
+    u_max: float  #: top surge speed 2 T_max / X_u (m/s), :attr:`Vehicle.max_surge_speed`
+    v_max: float  #: upper end of the eq. 9 speed search (m/s), :func:`speed_limit`
+
+
+def steady_state_params(v: Vehicle) -> SteadyStateParams:
+    """The :class:`SteadyStateParams` of a vehicle."""
+    return SteadyStateParams(
+        float(v.X_u), float(v.Z_w), float(v.W - v.B), float(v.Z_wdot - v.X_udot),
+        float(v.restoring_moment_arm), float(v.x_g * v.W - v.x_b * v.B), float(v.l_1),
+        float(v.alpha), float(v.T_max), float(v.max_surge_speed), float(speed_limit(v)))
 
 
 @njit(cache=True)
 def _steady_state_thrusts(sp, u_r, w_r, theta):
     sth, cth = math.sin(theta), math.cos(theta)
-    surge = sp[0] * u_r + sp[2] * sth
-    heave = sp[1] * w_r - sp[2] * cth
-    pitch = sp[4] * sth + sp[5] * cth + sp[3] * u_r * w_r
+    surge = sp.X_u * u_r + sp.W_minus_B * sth
+    heave = sp.Z_w * w_r - sp.W_minus_B * cth
+    pitch = sp.restoring_z * sth + sp.restoring_x * cth + sp.m11_minus_m33 * u_r * w_r
     t12 = 0.5 * surge
-    return t12, t12, 0.5 * heave + pitch / (2.0 * sp[6]), 0.5 * heave - pitch / (2.0 * sp[6])
+    return t12, t12, 0.5 * heave + pitch / (2.0 * sp.l_1), 0.5 * heave - pitch / (2.0 * sp.l_1)
 
 
 def steady_state_thrusts(v: Vehicle, u_r, w_r, theta):
@@ -69,18 +88,31 @@ def steady_state_thrusts(v: Vehicle, u_r, w_r, theta):
 
     Arguments broadcast (scalars or arrays, m/s and rad).
     """
-    return _broadcast(_steady_state_thrusts, steady_params(v), u_r, w_r, theta)
+    return _broadcast(_steady_state_thrusts, steady_state_params(v), u_r, w_r, theta)
 
 
 @njit(cache=True)
 def _steady_state_power(sp, u_r, w_r, theta):
     t1, t2, t3, t4 = _steady_state_thrusts(sp, u_r, w_r, theta)
-    return sp[7] * (t1 * t1 + t2 * t2 + t3 * t3 + t4 * t4)
+    return _total_power(sp, t1, t2, t3, t4)
+
+
+@njit(cache=True)
+def _total_power(sp, t1, t2, t3, t4):
+    """Eq. (7) from thrusts: ``P^t = alpha (T1^2 + T2^2 + T3^2 + T4^2)`` (W)."""
+    return sp.alpha * (t1 * t1 + t2 * t2 + t3 * t3 + t4 * t4)
+
+
+@njit(cache=True)
+def _within_limits(sp, t1, t2, t3, t4):
+    """Every steady thrust within ``+-T_max`` (``T1 = T2`` in steady state)."""
+    t_max = sp.T_max
+    return abs(t1) <= t_max and abs(t2) <= t_max and abs(t3) <= t_max and abs(t4) <= t_max
 
 
 def steady_state_power(v: Vehicle, u_r, w_r, theta):
     """Eq. (7), ``P^t = sum_i h_p(T_a^i)`` (W) at the steady-state thrusts of eq. (6)."""
-    return _broadcast(_steady_state_power, steady_params(v), u_r, w_r, theta)
+    return _broadcast(_steady_state_power, steady_state_params(v), u_r, w_r, theta)
 
 
 @njit(cache=True)
@@ -120,7 +152,7 @@ def energy_estimate(v: Vehicle, u_r, w_r, theta, current_speed: float, psi_cd: f
 
     NaN where eq. 8 is undefined, ``inf`` where ``U_h <= 0`` (the waypoint is never reached).
     """
-    return _broadcast(_energy_estimate, steady_params(v), u_r, w_r, theta, current_speed,
+    return _broadcast(_energy_estimate, steady_state_params(v), u_r, w_r, theta, current_speed,
                       psi_cd, d_xy)
 
 
@@ -138,8 +170,7 @@ def _broadcast(kernel, params, *args):
 
 
 # ---------------------------------------------------------------------- eq. 9
-@dataclass(frozen=True)
-class SteadySetpoints:
+class SteadySetpoints(NamedTuple):
     """Result of the setpoint optimisation (eq. 9 or eq. 13).
 
     Attributes
@@ -203,11 +234,9 @@ def _eq9_objective(sp, v_uw, theta, slope, current_speed, psi_cd):
     u_r = cth * v_uw - sth * z_dot
     w_r = sth * v_uw + cth * z_dot
     t1, t2, t3, t4 = _steady_state_thrusts(sp, u_r, w_r, theta)
-    t_max = sp[8]
-    if abs(t1) > t_max or abs(t3) > t_max or abs(t4) > t_max:
+    if not _within_limits(sp, t1, t2, t3, t4):
         return math.inf, u_r, w_r, u_h
-    power = sp[7] * (t1 * t1 + t2 * t2 + t3 * t3 + t4 * t4)
-    return power / u_h, u_r, w_r, u_h
+    return _total_power(sp, t1, t2, t3, t4) / u_h, u_r, w_r, u_h
 
 
 @njit(cache=True)
@@ -316,15 +345,15 @@ def optimal_setpoints(v: Vehicle, d_xy: float, d_z: float, current_speed: float,
         pitch (``feasible=False``).
     """
     guess = (math.nan, math.nan) if initial_guess is None else initial_guess
-    return SteadySetpoints(*_optimal_setpoints(
-        steady_params(v), float(d_xy), float(d_z), float(current_speed), float(psi_cd),
-        float(pitch_limit), float(guess[0]), float(guess[1]), speed_limit(v)))
+    return _optimal_setpoints(
+        steady_state_params(v), float(d_xy), float(d_z), float(current_speed), float(psi_cd),
+        float(pitch_limit), float(guess[0]), float(guess[1]))
 
 
 @njit(cache=True)
-def _optimal_setpoints(sp, d_xy, d_z, current_speed, psi_cd, pitch_limit, guess_v, guess_theta,
-                       v_hi):
-    """Compiled body of :func:`optimal_setpoints`: the fields of :class:`SteadySetpoints`."""
+def _optimal_setpoints(sp, d_xy, d_z, current_speed, psi_cd, pitch_limit, guess_v, guess_theta):
+    """Compiled body of :func:`optimal_setpoints`."""
+    v_hi = sp.v_max
     d_xy_eff = max(d_xy, MIN_HORIZONTAL_DISTANCE)
     v_lo = _speed_domain(current_speed, psi_cd)
     scale = 1.0
@@ -339,27 +368,25 @@ def _optimal_setpoints(sp, d_xy, d_z, current_speed, psi_cd, pitch_limit, guess_
                                           SEARCH_GRID_PITCH, SEARCH_ITERATIONS)
         if math.isfinite(bc):
             _, u_r, w_r, u_h = _eq9_objective(sp, bv, bth, slope, current_speed, psi_cd)
-            return u_r, w_r, bth, bv, u_h, bc * d_xy, scale == 1.0, scale
+            return SteadySetpoints(u_r, w_r, bth, bv, u_h, bc * d_xy, scale == 1.0, scale)
         scale *= 0.5
     return _best_effort(sp, current_speed, psi_cd)
 
 
 @njit(cache=True)
 def _best_effort(sp, current_speed, psi_cd):
-    """Full surge, no heave, level: the fields of :class:`SteadySetpoints` (flagged)."""
-    u_max = 2.0 * sp[8] / sp[0]
+    """Full surge, no heave, level: a :class:`SteadySetpoints` flagged infeasible."""
+    u_max = sp.u_max
     u_h = _speed_towards_waypoint(u_max, current_speed, psi_cd)
     if math.isnan(u_h):
         u_h = -math.inf
-    return u_max, 0.0, 0.0, u_max, u_h, math.inf, False, 0.0
+    return SteadySetpoints(u_max, 0.0, 0.0, u_max, u_h, math.inf, False, 0.0)
 
 
 @njit(cache=True)
 def _eq13_objective(sp, u_r, w_r, theta, current_speed, psi_cd):
     """``E / d_xy`` (J/m) of eq. 13 at ``u_r``; ``inf`` if infeasible (thrust limits, 9c)."""
-    t1, t2, t3, t4 = _steady_state_thrusts(sp, u_r, w_r, theta)
-    t_max = sp[8]
-    if abs(t1) > t_max or abs(t3) > t_max or abs(t4) > t_max:
+    if not _within_limits(sp, *_steady_state_thrusts(sp, u_r, w_r, theta)):
         return math.inf
     e = _energy_estimate(sp, u_r, w_r, theta, current_speed, psi_cd, 1.0)
     return math.inf if math.isnan(e) else e
@@ -407,18 +434,18 @@ def optimal_surge_setpoint(v: Vehicle, w_r: float, theta: float, d_xy: float,
     X_u]`` followed by golden-section refinement inside the bracket of the best grid point;
     steady thrusts must be within ``+-T_max``.
     """
-    return SteadySetpoints(*_optimal_surge_setpoint(
-        steady_params(v), float(w_r), float(theta), float(d_xy), float(current_speed),
-        float(psi_cd)))
+    return _optimal_surge_setpoint(
+        steady_state_params(v), float(w_r), float(theta), float(d_xy), float(current_speed),
+        float(psi_cd))
 
 
 @njit(cache=True)
 def _optimal_surge_setpoint(sp, w_r, theta, d_xy, current_speed, psi_cd):
-    """Compiled body of :func:`optimal_surge_setpoint`: the fields of :class:`SteadySetpoints`."""
-    u_hi = 2.0 * sp[8] / sp[0]
+    """Compiled body of :func:`optimal_surge_setpoint`."""
+    u_hi = sp.u_max
     u_best, c_best = _surge_search(sp, w_r, theta, current_speed, psi_cd, u_hi, 48, 40)
     if not math.isfinite(c_best):
         return _best_effort(sp, current_speed, psi_cd)
     v_uw = math.cos(theta) * u_best + math.sin(theta) * w_r
     u_h = _speed_towards_waypoint(v_uw, current_speed, psi_cd)
-    return u_best, w_r, theta, v_uw, u_h, c_best * d_xy, True, 1.0
+    return SteadySetpoints(u_best, w_r, theta, v_uw, u_h, c_best * d_xy, True, 1.0)

@@ -1,36 +1,72 @@
 """Closed loop: plant (eq. 1 with saturated thrusters), controller, waypoint switching.
 
 The loop is ``out = controller.step(x, current_estimate, segment); x = plant_step(x, out)``.
-Thrusts are held over each control period (zero-order hold); the plant integrates eq. 1 with
-classical RK4 in ``substeps`` sub-steps per period, because the roll mode of DROP-Sphere is
-stiff (``K_p / (I_x - K_pdot)`` ~ 45 1/s, above RK4's stability limit at 0.1 s). The
-convergence test in ``tests/test_simulation.py`` shows that halving the sub-step changes a
+Thrusts are held over each control period (zero-order hold); the control period is the
+controller's (:attr:`auvpf.controllers.PathFollowingController.dt`, the MPCs' discretisation
+step), so the two cannot disagree. The plant integrates eq. 1 with classical RK4
+(:func:`auvpf.fossen.rk4`) in ``substeps`` sub-steps per period, because the roll mode of
+DROP-Sphere is stiff (``K_p / (I_x - K_pdot)`` ~ 45 1/s, above RK4's stability limit at 0.1 s).
+The convergence test in ``tests/test_simulation.py`` shows that halving the sub-step changes a
 mission's energy by far less than 0.5 %.
 
-The log is a NumPy structured array with named columns (:data:`LOG_COLUMNS`), filled from a
-buffer preallocated for the maximum mission time and named once at the end.
+Outcomes (:attr:`SimulationResult.termination`):
+
+* ``completed``: every waypoint was reached within the acceptance radius;
+* ``missed_waypoints``: the path was flown to its end, but at least one waypoint was passed
+  without coming within its radius (:func:`auvpf.missions.advance_target`);
+* ``timeout``: the time limit ran out first;
+* ``diverged``: the plant's state became non-finite or implausibly fast.
+
+Only ``completed`` sets :attr:`SimulationResult.completed`.
+
+The log is a NumPy structured array with named columns (:data:`LOG_COLUMNS`, units in
+:data:`LOG_UNITS`), filled from named per-group buffers preallocated for the time limit.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
 
-from .controllers import PathFollowingController, Segment
+from .controllers import ControllerSettings, PathFollowingController, Segment
 from .currents import CurrentField
+from .fossen import rk4, sat
+from .inputs import InputError, as_finite_float
 from .missions import Mission, advance_target
-from .vehicle import Vehicle, rk4_plant_step, saturate, state_derivative
+from .vehicle import Vehicle, integrate_plant, plant_derivative
 
-#: Columns of the simulation log (SI units: s, m, rad, m/s, rad/s, N).
-LOG_COLUMNS = (
-    "t", "x", "y", "z", "phi", "theta", "psi", "u_r", "v_r", "w_r", "p", "q", "r",
-    "T1", "T2", "T3", "T4", "u_r_s", "w_r_s", "theta_s", "psi_s", "target", "feasible")
+if TYPE_CHECKING:
+    import pandas
 
+#: The state vector's components, in order (``x = [eta, nu_r]``).
+STATE_COLUMNS = ("x", "y", "z", "phi", "theta", "psi", "u_r", "v_r", "w_r", "p", "q", "r")
+#: The delivered thrusts.
+THRUST_COLUMNS = ("T1", "T2", "T3", "T4")
+#: The stage-1 setpoints.
+SETPOINT_COLUMNS = ("u_r_s", "w_r_s", "theta_s", "psi_s")
+#: Columns of the simulation log.
+LOG_COLUMNS = ("t", *STATE_COLUMNS, *THRUST_COLUMNS, *SETPOINT_COLUMNS, "target", "feasible")
+#: SI unit of each log column (``""``: a count or a flag).
+LOG_UNITS = {
+    "t": "s", "x": "m", "y": "m", "z": "m", "phi": "rad", "theta": "rad", "psi": "rad",
+    "u_r": "m/s", "v_r": "m/s", "w_r": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s",
+    "T1": "N", "T2": "N", "T3": "N", "T4": "N", "u_r_s": "m/s", "w_r_s": "m/s",
+    "theta_s": "rad", "psi_s": "rad", "target": "", "feasible": ""}
 LOG_DTYPE = np.dtype([(c, np.int32 if c == "target" else (np.bool_ if c == "feasible"
                        else np.float64)) for c in LOG_COLUMNS])
+#: Bytes of log per control step (what a time limit costs in memory).
+LOG_BYTES_PER_STEP = LOG_DTYPE.itemsize + 8 * len(LOG_COLUMNS)
+#: Largest log a run may allocate (bytes): the time limit is refused above it.
+MAX_LOG_BYTES = 2 * 2**30
+#: What :func:`simulate` uses of a controller (a wrapper around one needs the same).
+CONTROLLER_PROTOCOL = ("step", "reset", "name", "dt", "settings", "solver_fallbacks",
+                       "infeasible_setpoints")
+#: Outcomes of a run.
+TERMINATIONS = ("completed", "missed_waypoints", "timeout", "diverged")
 
 
 @dataclass(frozen=True)
@@ -39,48 +75,108 @@ class SimulationSettings:
 
     Attributes
     ----------
-    dt : float
-        Control period (s).
     substeps : int
-        RK4 sub-steps of the plant per control period.
+        RK4 sub-steps of the plant per control period (the period is the controller's).
     max_time_s : float or None
-        Stop (``completed = False``) after this time (s). ``None``: the path length at
+        Stop (``termination = "timeout"``) after this time (s). ``None``: the path length at
         0.05 m/s plus 600 s (:func:`default_max_time`).
     advance_when_passed : bool
-        Give a waypoint up (counted in ``missed_waypoints``) when the vehicle passes the plane
-        through it normal to its segment without coming within the acceptance radius; see
-        :func:`auvpf.missions.advance_target`. In the paper's runs every waypoint is reached
-        first, so this changes none of them. ``False``: the paper's 2 m rule alone (a vehicle
-        that overshoots may orbit until the time limit).
+        Give a waypoint up (counted in ``missed_waypoints``; the run is then not completed)
+        when the vehicle passes the plane through it normal to its segment without coming
+        within the acceptance radius; see :func:`auvpf.missions.advance_target`. ``False``:
+        the paper's 2 m rule alone (a vehicle that overshoots may orbit until the time limit).
     """
 
-    dt: float = 0.1
     substeps: int = 4
     max_time_s: float | None = None
     advance_when_passed: bool = True
 
+    def __post_init__(self):
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int | np.integer) \
+                or not 1 <= self.substeps <= 1000:
+            raise InputError("SimulationSettings", "substeps",
+                             f"expected a whole number from 1 to 1000, got {self.substeps!r}")
+        if self.max_time_s is not None:
+            value = as_finite_float(self.max_time_s, "SimulationSettings", "max_time_s")
+            if value <= 0.0:
+                raise InputError("SimulationSettings", "max_time_s",
+                                 f"expected a time > 0 (s), got {self.max_time_s!r}")
+
 
 @dataclass
 class SimulationResult:
-    """A closed-loop run: the log, whether all waypoints were reached, and run counters."""
+    """A closed-loop run: the log, the outcome, and what it was run with.
+
+    Attributes
+    ----------
+    log : numpy.ndarray
+        Structured array, one row per control step, columns :data:`LOG_COLUMNS`.
+    mission, vehicle, method, current, current_estimate
+        What was run: the plant's vehicle, the method name, the true current field and the
+        one the controller was told.
+    completed : bool
+        Every waypoint reached within the acceptance radius.
+    termination : str
+        One of :data:`TERMINATIONS`.
+    waypoints_reached, missed_waypoints : int
+        Of the ``mission.n_segments`` waypoints to reach (``WP_1 .. WP_Nw``).
+    travel_time_s : float
+        Time at which the path was finished (s); NaN if it was not.
+    """
 
     log: np.ndarray
     mission: Mission
     vehicle: Vehicle
     method: str
+    current: CurrentField
+    current_estimate: CurrentField
     completed: bool
-    waypoints_reached: int
-    travel_time_s: float
     termination: str
+    waypoints_reached: int
+    missed_waypoints: int
+    travel_time_s: float
     solver_fallbacks: int
     infeasible_setpoints: int
     dt: float
-    missed_waypoints: int = 0
+    settings: SimulationSettings = field(default_factory=SimulationSettings)
+    controller_settings: ControllerSettings = field(default_factory=ControllerSettings)
+    max_time_s: float = math.nan
 
     @property
     def steps(self) -> int:
         """Number of control steps logged."""
         return len(self.log)
+
+    @property
+    def waypoints_total(self) -> int:
+        """Waypoints to reach: ``WP_1 .. WP_Nw`` (the start ``WP_0`` is not counted)."""
+        return self.mission.n_segments
+
+    def summary(self) -> dict:
+        """The run's summary, as ``summary.json`` holds it (:func:`auvpf.metrics.summarize`)."""
+        from .metrics import summarize
+
+        return summarize(self)
+
+    def to_pandas(self) -> pandas.DataFrame:
+        """The log as a :class:`pandas.DataFrame` (units in ``df.attrs["units"]``)."""
+        import pandas as pd
+
+        df = pd.DataFrame({name: self.log[name] for name in LOG_COLUMNS})
+        df.attrs["units"] = dict(LOG_UNITS)
+        return df
+
+    def plot(self, path=None, **kwargs):
+        """The trajectory figure of this run (:func:`auvpf.plots.trajectory_figure`).
+
+        Saved to ``path`` when given (PNG, PDF ... by extension); returns the figure.
+        """
+        from .plots import save_figure, trajectory_figure
+
+        fig = trajectory_figure({self.method: self}, self.mission, **kwargs)
+        if path is not None:
+            save_figure(fig, path)
+        return fig
 
 
 def plant_step(vehicle: Vehicle, x: np.ndarray, thrusts: np.ndarray, current: CurrentField,
@@ -89,30 +185,28 @@ def plant_step(vehicle: Vehicle, x: np.ndarray, thrusts: np.ndarray, current: Cu
 
     The thrusts are saturated to ``+-T_max`` here, inside the plant: the commanded and the
     delivered thrust are kept apart. A field that declares ``is_constant = True`` runs the
-    compiled kernel :func:`auvpf.vehicle.rk4_plant_step`; any other field is asked for the
-    current at every RK4 stage.
+    compiled integrator; any other field is asked for the current at every RK4 stage.
     """
-    return _integrate(vehicle, x, saturate(vehicle, thrusts), current, t, dt, substeps)
+    return _integrate(vehicle, np.asarray(x, dtype=float),
+                      sat(np.asarray(thrusts, dtype=float), vehicle.T_max), current, t, dt,
+                      substeps)
 
 
 def _integrate(vehicle: Vehicle, x: np.ndarray, delivered: np.ndarray, current: CurrentField,
                t: float, dt: float, substeps: int) -> np.ndarray:
     """:func:`plant_step` with thrusts already saturated (the closed loop saturates once)."""
+    arrays = vehicle.plant_arrays
     if getattr(current, "is_constant", False):
-        return rk4_plant_step(*vehicle.plant_arrays, x, delivered,
-                              np.asarray(current.velocity(x[0:3], t), dtype=float), dt, substeps)
+        ned = np.asarray(current.velocity(x[0:3], t), dtype=float)
+        return integrate_plant(x, (arrays, delivered, ned), dt, substeps)
+
+    def f(ts, xs, _args):
+        ned = np.asarray(current.velocity(xs[0:3], ts), dtype=float)
+        return plant_derivative(ts, xs, (arrays, delivered, ned))
+
     h = dt / substeps
     for i in range(substeps):
-        ti = t + i * h
-
-        def f(xs, ts):
-            return state_derivative(vehicle, xs, delivered, current.velocity(xs[0:3], ts))
-
-        k1 = f(x, ti)
-        k2 = f(x + 0.5 * h * k1, ti + 0.5 * h)
-        k3 = f(x + 0.5 * h * k2, ti + 0.5 * h)
-        k4 = f(x + h * k3, ti + h)
-        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        x = rk4.py_func(f, t + i * h, x, h, None)
     return x
 
 
@@ -138,6 +232,26 @@ def default_max_time(mission: Mission) -> float:
     return mission.path_length / 0.05 + 600.0
 
 
+def check_time_limit(max_time_s: float, dt: float, source: str = "max_time_s") -> int:
+    """Steps of a run with this time limit; refuse one whose log would not fit in memory.
+
+    Raises
+    ------
+    InputError
+        The log of ``max_time_s / dt`` steps (:data:`LOG_BYTES_PER_STEP` each) exceeds
+        :data:`MAX_LOG_BYTES`.
+    """
+    steps = int(math.ceil(max_time_s / dt))
+    if steps * LOG_BYTES_PER_STEP > MAX_LOG_BYTES:
+        limit = MAX_LOG_BYTES / LOG_BYTES_PER_STEP * dt
+        raise InputError(source, "", f"a time limit of {max_time_s:.6g} s needs a log of "
+                                     f"{steps * LOG_BYTES_PER_STEP / 2**30:.3g} GiB "
+                                     f"({steps} steps of {dt:g} s); the most is "
+                                     f"{MAX_LOG_BYTES / 2**30:g} GiB, a limit of "
+                                     f"{limit:.6g} s")
+    return steps
+
+
 def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingController,
              current: CurrentField, current_estimate: CurrentField | None = None,
              settings: SimulationSettings | None = None) -> SimulationResult:
@@ -149,7 +263,7 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
         The plant's parameters (may differ from the controller's model).
     mission : Mission
     controller : PathFollowingController
-        Reset at the start of the run.
+        Reset at the start of the run; its control period is the loop's.
     current : CurrentField
         The true current the plant is subject to.
     current_estimate : CurrentField or None
@@ -159,20 +273,31 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
     Returns
     -------
     SimulationResult
+
+    Raises
+    ------
+    InputError
+        An argument of the wrong kind, or a time limit whose log would not fit in memory.
     """
-    settings = settings or SimulationSettings()
+    settings = SimulationSettings() if settings is None else settings
+    _check_arguments(vehicle, mission, controller, current, current_estimate, settings)
     estimate = current if current_estimate is None else current_estimate
-    dt = settings.dt
+    dt = controller.dt
     max_time = settings.max_time_s if settings.max_time_s is not None \
         else default_max_time(mission)
-    max_steps = int(math.ceil(max_time / dt))
-    buf = np.zeros((max_steps, len(LOG_COLUMNS)))  # filled row by row, named at the end
+    max_steps = check_time_limit(max_time, dt, "SimulationSettings.max_time_s")
+    times = np.empty(max_steps)
+    states = np.empty((max_steps, len(STATE_COLUMNS)))
+    thrust_log = np.empty((max_steps, len(THRUST_COLUMNS)))
+    setpoint_log = np.empty((max_steps, len(SETPOINT_COLUMNS)))
+    targets = np.empty(max_steps, dtype=np.int32)
+    feasible = np.empty(max_steps, dtype=np.bool_)
     controller.reset()
 
     wps = mission.waypoints
     radius = mission.acceptance_radius_m
-    segments = [Segment(wps[i - 1], wps[i]) for i in range(1, len(wps))]
     target = 1
+    segment = Segment(wps[0], wps[1])
     x = initial_state(mission)
     t = 0.0
     termination = "timeout"
@@ -180,36 +305,74 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
     travel_time = math.nan
     reached = missed = 0
     while n < max_steps:
-        target, r_new, m_new = advance_target(x[0:3], wps, target, radius,
-                                              settings.advance_when_passed)
+        new_target, r_new, m_new = advance_target(x[0:3], wps, target, radius,
+                                                  settings.advance_when_passed)
         reached += r_new
         missed += m_new
-        if target >= len(wps):
-            termination = "completed"
+        if new_target >= len(wps):
+            termination = "completed" if missed == 0 else "missed_waypoints"
             travel_time = t
             break
-        out = controller.step(x, estimate.velocity(x[0:3], t), segments[target - 1])
-        thrusts = saturate(vehicle, out.thrusts)
+        if new_target != target:
+            target = new_target
+            segment = Segment(wps[target - 1], wps[target])
+        out = controller.step(x, estimate.velocity(x[0:3], t), segment)
+        delivered = sat(np.asarray(out.thrusts, dtype=float), vehicle.T_max)
         sp = out.setpoints
-        row = buf[n]
-        row[0] = t
-        row[1:13] = x
-        row[13:17] = thrusts
-        row[17], row[18], row[19], row[20] = sp.u_r, sp.w_r, sp.theta, sp.psi
-        row[21] = target
-        row[22] = sp.feasible
-        x = _integrate(vehicle, x, thrusts, current, t, dt, settings.substeps)
+        times[n] = t
+        states[n] = x
+        thrust_log[n] = delivered
+        setpoint_log[n] = (sp.u_r, sp.w_r, sp.theta, sp.psi)
+        targets[n] = target
+        feasible[n] = sp.feasible
+        x = _integrate(vehicle, x, delivered, current, t, dt, settings.substeps)
         n += 1
         t = round(n * dt, 9)
         if _diverged(x):
             termination = "diverged"
             break
     log = np.zeros(n, dtype=LOG_DTYPE)
-    for i, name in enumerate(LOG_COLUMNS):
-        log[name] = buf[:n, i]
+    log["t"] = times[:n]
+    for group, names in ((states, STATE_COLUMNS), (thrust_log, THRUST_COLUMNS),
+                         (setpoint_log, SETPOINT_COLUMNS)):
+        for i, name in enumerate(names):
+            log[name] = group[:n, i]
+    log["target"] = targets[:n]
+    log["feasible"] = feasible[:n]
     return SimulationResult(
-        log=log, mission=mission, vehicle=vehicle, method=controller.name,
-        completed=termination == "completed", waypoints_reached=reached,
-        travel_time_s=travel_time, termination=termination,
-        solver_fallbacks=controller.solver_fallbacks,
-        infeasible_setpoints=controller.infeasible_setpoints, dt=dt, missed_waypoints=missed)
+        log=log, mission=mission, vehicle=vehicle, method=controller.name, current=current,
+        current_estimate=estimate, completed=termination == "completed",
+        termination=termination, waypoints_reached=reached, missed_waypoints=missed,
+        travel_time_s=travel_time, solver_fallbacks=controller.solver_fallbacks,
+        infeasible_setpoints=controller.infeasible_setpoints, dt=dt, settings=settings,
+        controller_settings=controller.settings, max_time_s=float(max_time))
+
+
+def _check_arguments(vehicle, mission, controller, current, current_estimate, settings):
+    """:func:`simulate`'s arguments are of the documented kinds (one :class:`InputError`)."""
+    checks = (("vehicle", vehicle, Vehicle), ("mission", mission, Mission),
+              ("settings", settings, SimulationSettings))
+    for name, value, kind in checks:
+        if not isinstance(value, kind):
+            raise InputError("simulate", name, f"expected a {kind.__name__}, got "
+                                               f"{type(value).__name__}")
+    if not isinstance(controller, PathFollowingController):
+        missing = [a for a in CONTROLLER_PROTOCOL if not hasattr(controller, a)]
+        if missing:
+            raise InputError("simulate", "controller",
+                             f"expected a PathFollowingController (or an object with "
+                             f"{', '.join(CONTROLLER_PROTOCOL)}), got "
+                             f"{type(controller).__name__} without {', '.join(missing)}")
+    for name, value in (("current", current), ("current_estimate", current_estimate)):
+        if value is not None and not callable(getattr(value, "velocity", None)):
+            raise InputError("simulate", name, f"expected a current field with "
+                                               f"velocity(position, t), got "
+                                               f"{type(value).__name__}")
+    if current is None:
+        raise InputError("simulate", "current", "expected a current field, got None")
+    if mission.lookahead_m != controller.settings.lookahead_m:
+        raise InputError("simulate", "mission.lookahead_m",
+                         f"the mission is to be flown with a lookahead of "
+                         f"{mission.lookahead_m:g} m but the controller uses "
+                         f"{controller.settings.lookahead_m:g} m; build the controller with "
+                         f"ControllerSettings().for_mission(mission)")

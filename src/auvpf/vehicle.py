@@ -21,12 +21,14 @@ from dataclasses import dataclass, field, fields
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
-import yaml
 from numba import njit
 
-from .errors import (
+from .fossen import Rzyx, Smtrx, Tzyx, gvect, rk4
+
+from .inputs import (
     MAX_VEHICLE_FILE_BYTES,
     InputError,
     as_finite_float,
@@ -108,20 +110,15 @@ class Vehicle:
         return thrust_allocation_matrix(self)
 
     @cached_property
-    def plant_arrays(self) -> tuple:
-        """``(M, M^-1, D, W, B, r_g, r_b, B_alloc)``: what the compiled plant kernels take."""
-        return (self.mass_matrix, self.mass_matrix_inv, self.damping_matrix, float(self.W),
-                float(self.B), self.r_g, self.r_b, self.allocation_matrix)
+    def plant_arrays(self) -> PlantArrays:
+        """What the compiled plant kernels take (:class:`PlantArrays`)."""
+        return plant_arrays(self)
 
-    @cached_property
-    def steady_params(self) -> np.ndarray:
-        """Parameters of the compiled steady-state kernels of :mod:`auvpf.setpoints`.
-
-        ``[X_u, Z_w, W - B, m11 - m33, z_g W - z_b B, x_g W - x_b B, l_1, alpha, T_max]``.
-        """
-        return np.array([self.X_u, self.Z_w, self.W - self.B, self.Z_wdot - self.X_udot,
-                         self.restoring_moment_arm, self.x_g * self.W - self.x_b * self.B,
-                         self.l_1, self.alpha, self.T_max])
+    @property
+    def max_surge_speed(self) -> float:
+        """Top steady relative surge speed ``2 T_max / X_u`` (m/s), both horizontal thrusters
+        at ``T_max`` on a level course."""
+        return 2.0 * self.T_max / self.X_u
 
     @property
     def r_g(self) -> np.ndarray:
@@ -175,15 +172,8 @@ def _validate(values: dict[str, float], source: str) -> None:
                 values["I_z"] - values["N_rdot"])
     if min(inertias) <= 0.0:
         raise InputError(source, "I_x", "total inertias must be positive")
+    M = mass_matrix(Vehicle(**values))
     m, (xg, yg, zg) = values["m"], (values["x_g"], values["y_g"], values["z_g"])
-    s_g = np.array([[0.0, -zg, yg], [zg, 0.0, -xg], [-yg, xg, 0.0]])
-    M = np.zeros((6, 6))
-    M[0:3, 0:3] = m * np.eye(3)
-    M[0:3, 3:6] = -m * s_g
-    M[3:6, 0:3] = m * s_g
-    M[3:6, 3:6] = np.diag([values["I_x"], values["I_y"], values["I_z"]])
-    M -= np.diag([values[k] for k in ("X_udot", "Y_vdot", "Z_wdot", "K_pdot", "M_qdot",
-                                      "N_rdot")])
     smallest = float(np.linalg.eigvalsh(0.5 * (M + M.T))[0])
     if not smallest > 1e-12 * float(np.max(np.abs(M))):
         raise InputError(source, "I_x, I_y, I_z",
@@ -267,7 +257,7 @@ def load_vehicle(path: Path | str) -> Vehicle:
 
     The file is a mapping ``{symbol: value}`` (or the package's ``parameters:`` layout). An
     empty file (or one with only comments) is the default vehicle. UTF-8 text of at most
-    :data:`auvpf.errors.MAX_VEHICLE_FILE_BYTES`; duplicate keys are an error.
+    :data:`auvpf.inputs.MAX_VEHICLE_FILE_BYTES`; duplicate keys are an error.
 
     Raises
     ------
@@ -289,88 +279,19 @@ def load_vehicle(path: Path | str) -> Vehicle:
     return vehicle_from_mapping(data, source=source, defaults=default_vehicle())
 
 
-def vehicle_parameter_table() -> list[dict[str, str]]:
-    """Rows ``{symbol, value, unit, source}`` of the default vehicle's data file."""
-    text = resources.files("auvpf").joinpath("data/drop_sphere.yaml").read_text("utf-8")
-    data = yaml.safe_load(text)
-    return [{"symbol": k, "value": str(v["value"]), "unit": v["unit"], "source": v["source"]}
-            for k, v in data["parameters"].items()]
-
-
-# ---------------------------------------------------------------------- kinematics (Fossen)
-# The functions below are compiled with numba (they run inside the plant's RK4 loop, ~16 times
-# per control step); they take and return plain arrays, so they are also called from Python.
-@njit(cache=True)
-def Smtrx(a: np.ndarray) -> np.ndarray:  # noqa: N802 (Fossen's name)
-    """Skew-symmetric matrix ``S(a)`` with ``S(a) b = a x b`` (Fossen eq. 2.10)."""
-    S = np.zeros((3, 3))
-    S[0, 1], S[0, 2] = -a[2], a[1]
-    S[1, 0], S[1, 2] = a[2], -a[0]
-    S[2, 0], S[2, 1] = -a[1], a[0]
-    return S
-
-
-@njit(cache=True)
-def Rzyx(phi: float, theta: float, psi: float) -> np.ndarray:  # noqa: N802
-    """Rotation matrix from {b} to {n}, zyx convention (Fossen eq. 2.18)."""
-    cphi, sphi = math.cos(phi), math.sin(phi)
-    cth, sth = math.cos(theta), math.sin(theta)
-    cpsi, spsi = math.cos(psi), math.sin(psi)
-    R = np.empty((3, 3))
-    R[0, 0] = cpsi * cth
-    R[0, 1] = -spsi * cphi + cpsi * sth * sphi
-    R[0, 2] = spsi * sphi + cpsi * cphi * sth
-    R[1, 0] = spsi * cth
-    R[1, 1] = cpsi * cphi + sphi * sth * spsi
-    R[1, 2] = -cpsi * sphi + sth * spsi * cphi
-    R[2, 0] = -sth
-    R[2, 1] = cth * sphi
-    R[2, 2] = cth * cphi
-    return R
-
-
-@njit(cache=True)
-def Tzyx(phi: float, theta: float) -> np.ndarray:  # noqa: N802
-    """Euler-angle rate transformation, ``Theta_dot = T(Theta) omega`` (Fossen eq. 2.28).
-
-    Singular at ``theta = +-90 deg`` (returns non-finite entries there).
-    """
-    cphi, sphi = math.cos(phi), math.sin(phi)
-    cth, tth = math.cos(theta), math.tan(theta)
-    T = np.zeros((3, 3))
-    T[0, 0], T[0, 1], T[0, 2] = 1.0, sphi * tth, cphi * tth
-    T[1, 1], T[1, 2] = cphi, -sphi
-    T[2, 1], T[2, 2] = sphi / cth, cphi / cth
-    return T
-
-
-def eulerang(eta: np.ndarray) -> np.ndarray:
-    """6-DOF transformation ``J(eta) = diag(R, T)`` of eq. 1a (Fossen eq. 2.40)."""
-    J = np.zeros((6, 6))
-    J[0:3, 0:3] = Rzyx(eta[3], eta[4], eta[5])
-    J[3:6, 3:6] = Tzyx(eta[3], eta[4])
-    return J
-
-
-def ssa(angle):
-    """Smallest signed angle: ``angle`` wrapped to [-pi, pi) (rad)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
-# ---------------------------------------------------------------------- kinetics (Fossen)
+# ---------------------------------------------------------------------- kinetics (eq. 1b)
 def rigid_body_mass_matrix(v: Vehicle) -> np.ndarray:
-    """Rigid-body mass matrix ``M_RB`` about the body origin (Fossen eq. 3.44)."""
-    r_g = np.array([v.x_g, v.y_g, v.z_g])
+    """Rigid-body mass matrix ``M_RB`` about the body origin (Fossen eq. 3.44), 6x6."""
     M = np.zeros((6, 6))
     M[0:3, 0:3] = v.m * np.eye(3)
-    M[0:3, 3:6] = -v.m * Smtrx(r_g)
-    M[3:6, 0:3] = v.m * Smtrx(r_g)
+    M[0:3, 3:6] = -v.m * Smtrx(v.r_g)
+    M[3:6, 0:3] = v.m * Smtrx(v.r_g)
     M[3:6, 3:6] = np.diag([v.I_x, v.I_y, v.I_z])
     return M
 
 
 def added_mass_matrix(v: Vehicle) -> np.ndarray:
-    """Diagonal added-mass matrix ``M_A = -diag(X_udot, ..., N_rdot)``."""
+    """Diagonal added-mass matrix ``M_A = -diag(X_udot, ..., N_rdot)`` (kg, kg m^2)."""
     return -np.diag([v.X_udot, v.Y_vdot, v.Z_wdot, v.K_pdot, v.M_qdot, v.N_rdot])
 
 
@@ -379,60 +300,9 @@ def mass_matrix(v: Vehicle) -> np.ndarray:
     return rigid_body_mass_matrix(v) + added_mass_matrix(v)
 
 
-@njit(cache=True)
-def m2c(M: np.ndarray, nu: np.ndarray) -> np.ndarray:
-    """Coriolis-centripetal matrix ``C(nu)`` from a mass matrix (Fossen eq. 3.46).
-
-    Applied to ``M = M_RB + M_A`` it gives ``C_RB(nu_r) + C_A(nu_r)``, the term
-    ``f_c(nu_r) = C(nu_r) nu_r`` of eq. 1b.
-    """
-    Ms = 0.5 * (M + M.T)
-    dt_dnu1 = np.zeros(3)
-    dt_dnu2 = np.zeros(3)
-    for i in range(3):
-        for j in range(6):
-            dt_dnu1[i] += Ms[i, j] * nu[j]
-            dt_dnu2[i] += Ms[i + 3, j] * nu[j]
-    S1 = Smtrx(dt_dnu1)
-    C = np.zeros((6, 6))
-    C[0:3, 3:6] = -S1
-    C[3:6, 0:3] = -S1
-    C[3:6, 3:6] = -Smtrx(dt_dnu2)
-    return C
-
-
 def damping_matrix(v: Vehicle) -> np.ndarray:
     """Linear diagonal damping ``f_h = diag(X_u, Y_v, Z_w, K_p, M_q, N_r)`` of eq. 1b."""
     return np.diag([v.X_u, v.Y_v, v.Z_w, v.K_p, v.M_q, v.N_r])
-
-
-@njit(cache=True)
-def _gvect(W: float, B: float, r_g: np.ndarray, r_b: np.ndarray, phi: float,
-           theta: float) -> np.ndarray:
-    """Compiled body of :func:`gvect`."""
-    sth, cth = math.sin(theta), math.cos(theta)
-    sphi, cphi = math.sin(phi), math.cos(phi)
-    xg, yg, zg = r_g[0], r_g[1], r_g[2]
-    xb, yb, zb = r_b[0], r_b[1], r_b[2]
-    g = np.empty(6)
-    g[0] = (W - B) * sth
-    g[1] = -(W - B) * cth * sphi
-    g[2] = -(W - B) * cth * cphi
-    g[3] = -(yg * W - yb * B) * cth * cphi + (zg * W - zb * B) * cth * sphi
-    g[4] = (zg * W - zb * B) * sth + (xg * W - xb * B) * cth * cphi
-    g[5] = -(xg * W - xb * B) * cth * sphi - (yg * W - yb * B) * sth
-    return g
-
-
-def gvect(v: Vehicle, eta: np.ndarray) -> np.ndarray:
-    """Restoring forces and moments ``g(eta)`` (``f_g`` of eq. 1b; Fossen eq. 4.6).
-
-    Returns
-    -------
-    numpy.ndarray
-        ``[X, Y, Z, K, M, N]`` in N and N m, on the left-hand side of eq. 1b.
-    """
-    return _gvect(v.W, v.B, v.r_g, v.r_b, float(eta[3]), float(eta[4]))
 
 
 def thrust_allocation_matrix(v: Vehicle) -> np.ndarray:
@@ -455,44 +325,52 @@ def thruster_power(v: Vehicle, thrusts) -> np.ndarray:
     return v.alpha * thrusts * thrusts
 
 
-def saturate(v: Vehicle, thrusts) -> np.ndarray:
-    """Thrusts clipped to ``[-T_max, T_max]`` (N): what the thrusters actually deliver."""
-    return _saturate(np.asarray(thrusts, dtype=float), v.T_max)
+class PlantArrays(NamedTuple):
+    """What the compiled plant kernels take of a :class:`Vehicle` (SI units)."""
+
+    M: np.ndarray  #: total mass matrix M_RB + M_A (6, 6)
+    M_inv: np.ndarray  #: its inverse (6, 6)
+    D: np.ndarray  #: linear damping (6, 6)
+    W: float  #: weight (N)
+    B: float  #: buoyancy (N)
+    r_g: np.ndarray  #: centre of gravity in {b} (m)
+    r_b: np.ndarray  #: centre of buoyancy in {b} (m)
+    alloc: np.ndarray  #: thruster allocation of eq. 2 (6, 4)
+    T_max: float  #: thrust limit of each thruster (N)
+
+
+def plant_arrays(v: Vehicle) -> PlantArrays:
+    """The :class:`PlantArrays` of ``v`` (also cached as :attr:`Vehicle.plant_arrays`)."""
+    M = mass_matrix(v)
+    return PlantArrays(M, np.linalg.inv(M), damping_matrix(v), float(v.W), float(v.B), v.r_g,
+                       v.r_b, thrust_allocation_matrix(v), float(v.T_max))
 
 
 @njit(cache=True)
-def _saturate(thrusts, t_max):
-    """Compiled body of :func:`saturate` (``np.clip`` costs ~10 us on 4 numbers)."""
-    out = np.empty_like(thrusts)
-    for i in range(thrusts.shape[0]):
-        out[i] = min(max(thrusts[i], -t_max), t_max)
-    return out
-
-
-@njit(cache=True)
-def _relative_acceleration(M, M_inv, D, W, B, r_g, r_b, eta, nu_r, tau):
-    """Compiled body of :func:`relative_acceleration`.
+def _relative_acceleration(p, eta, nu_r, tau):
+    """Compiled body of :func:`relative_acceleration` (``p`` a :class:`PlantArrays`).
 
     Written with scalar loops (no temporaries, no BLAS calls for 6x6 products), which makes
     it about 10x faster than the matrix form; ``tests/test_vehicle.py`` checks it against
     ``m2c``, ``gvect`` and a dense solve. ``C(nu) nu = [nu2 x d1, nu1 x d1 + nu2 x d2]`` with
     ``[d1; d2] = sym(M) nu`` (Fossen eq. 3.46).
     """
+    M, M_inv, D = p.M, p.M_inv, p.D
     d = np.zeros(6)
     for i in range(6):
         acc = 0.0
         for j in range(6):
             acc += 0.5 * (M[i, j] + M[j, i]) * nu_r[j]
         d[i] = acc
-    u, v, w, p, q, r = nu_r[0], nu_r[1], nu_r[2], nu_r[3], nu_r[4], nu_r[5]
+    u, v, w, p_, q, r = nu_r[0], nu_r[1], nu_r[2], nu_r[3], nu_r[4], nu_r[5]
     cn = np.empty(6)
     cn[0] = q * d[2] - r * d[1]
-    cn[1] = r * d[0] - p * d[2]
-    cn[2] = p * d[1] - q * d[0]
+    cn[1] = r * d[0] - p_ * d[2]
+    cn[2] = p_ * d[1] - q * d[0]
     cn[3] = v * d[2] - w * d[1] + q * d[5] - r * d[4]
-    cn[4] = w * d[0] - u * d[2] + r * d[3] - p * d[5]
-    cn[5] = u * d[1] - v * d[0] + p * d[4] - q * d[3]
-    g = _gvect(W, B, r_g, r_b, eta[3], eta[4])
+    cn[4] = w * d[0] - u * d[2] + r * d[3] - p_ * d[5]
+    cn[5] = u * d[1] - v * d[0] + p_ * d[4] - q * d[3]
+    g = gvect(p.W, p.B, eta[4], eta[3], p.r_g, p.r_b)
     rhs = np.empty(6)
     for i in range(6):
         acc = tau[i] - cn[i] - g[i]
@@ -511,13 +389,18 @@ def _relative_acceleration(M, M_inv, D, W, B, r_g, r_b, eta, nu_r, tau):
 def relative_acceleration(v: Vehicle, eta: np.ndarray, nu_r: np.ndarray,
                           tau: np.ndarray) -> np.ndarray:
     """Eq. 1b solved for ``nu_r_dot = m_t^-1 (tau - C(nu_r) nu_r - D nu_r - g(eta))``."""
-    return _relative_acceleration(*v.plant_arrays[:7], np.asarray(eta, dtype=float),
+    return _relative_acceleration(v.plant_arrays, np.asarray(eta, dtype=float),
                                   np.asarray(nu_r, dtype=float), np.asarray(tau, dtype=float))
 
 
 @njit(cache=True)
-def _state_derivative(M, M_inv, D, W, B, r_g, r_b, alloc, x, thrusts, current_ned):
-    """Compiled body of :func:`state_derivative` (eq. 1)."""
+def plant_derivative(t, x, args):
+    """Eq. 1 as ``x_dot = f(t, x, args)`` for :func:`auvpf.fossen.rk4`.
+
+    ``args = (PlantArrays, delivered thrusts (4,) in N, current (3,) in m/s NED)``; ``t`` (s)
+    is not used (the thrusts and the current are held over the step).
+    """
+    p, thrusts, current_ned = args
     eta = x[0:6]
     nu_r = x[6:12]
     R = Rzyx(eta[3], eta[4], eta[5])
@@ -525,13 +408,13 @@ def _state_derivative(M, M_inv, D, W, B, r_g, r_b, alloc, x, thrusts, current_ne
     tau = np.zeros(6)
     for i in range(6):
         for j in range(4):
-            tau[i] += alloc[i, j] * thrusts[j]
+            tau[i] += p.alloc[i, j] * thrusts[j]
     out = np.empty(12)
     for i in range(3):
         out[i] = (R[i, 0] * nu_r[0] + R[i, 1] * nu_r[1] + R[i, 2] * nu_r[2]
                   + current_ned[i])
         out[i + 3] = T[i, 0] * nu_r[3] + T[i, 1] * nu_r[4] + T[i, 2] * nu_r[5]
-    out[6:12] = _relative_acceleration(M, M_inv, D, W, B, r_g, r_b, eta, nu_r, tau)
+    out[6:12] = _relative_acceleration(p, eta, nu_r, tau)
     return out
 
 
@@ -554,28 +437,20 @@ def state_derivative(v: Vehicle, x: np.ndarray, thrusts: np.ndarray,
     numpy.ndarray
         ``[eta_dot, nu_r_dot]``: eq. 1a ``eta_dot = J(eta) nu_r + V_c`` and eq. 1b.
     """
-    return _state_derivative(*v.plant_arrays, np.asarray(x, dtype=float),
-                             np.asarray(thrusts, dtype=float),
-                             np.asarray(current_ned, dtype=float))
+    return plant_derivative(0.0, np.asarray(x, dtype=float),
+                            (v.plant_arrays, np.asarray(thrusts, dtype=float),
+                             np.asarray(current_ned, dtype=float)))
 
 
 @njit(cache=True)
-def rk4_plant_step(M, M_inv, D, W, B, r_g, r_b, alloc, x, thrusts, current_ned, dt, substeps):
-    """Integrate eq. 1 over ``dt`` (s) with thrusts and current held, RK4 in ``substeps``.
+def integrate_plant(x, args, dt, substeps):
+    """Integrate eq. 1 (:func:`plant_derivative`) over ``dt`` (s) in ``substeps`` RK4 steps.
 
-    Arguments after ``alloc`` as in :func:`state_derivative`; the first eight are
-    :attr:`Vehicle.plant_arrays`.
+    ``args`` as in :func:`plant_derivative`: thrusts and current held over ``dt``.
     """
     h = dt / substeps
-    for _ in range(substeps):
-        k1 = _state_derivative(M, M_inv, D, W, B, r_g, r_b, alloc, x, thrusts, current_ned)
-        k2 = _state_derivative(M, M_inv, D, W, B, r_g, r_b, alloc, x + 0.5 * h * k1, thrusts,
-                               current_ned)
-        k3 = _state_derivative(M, M_inv, D, W, B, r_g, r_b, alloc, x + 0.5 * h * k2, thrusts,
-                               current_ned)
-        k4 = _state_derivative(M, M_inv, D, W, B, r_g, r_b, alloc, x + h * k3, thrusts,
-                               current_ned)
-        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    for i in range(substeps):
+        x = rk4(plant_derivative, i * h, x, h, args)
     return x
 
 
