@@ -19,9 +19,9 @@ import math
 import numpy as np
 import pytest
 
+from auvpf.fossen import Rzyx, Smtrx, Tzyx, eulerang, gvect, m2c, sat, ssa
 from auvpf.inputs import InputError
 from auvpf.setpoints import steady_state_thrusts
-from auvpf.fossen import Rzyx, Smtrx, Tzyx, eulerang, gvect, m2c, sat, ssa
 from auvpf.vehicle import (
     damping_matrix,
     default_vehicle,

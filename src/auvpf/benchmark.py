@@ -75,10 +75,10 @@ import numpy as np
 
 from .controllers import PathFollowingController, Segment, make_controller
 from .currents import ConstantCurrent
+from .fossen import ssa
 from .io import write_json_atomic
 from .metrics import summarize
 from .missions import get_mission
-from .fossen import ssa
 from .mpc import (
     HorizontalMPC,
     MPCSettings,

@@ -36,7 +36,7 @@ from typing import ClassVar, Literal, NamedTuple
 import numpy as np
 from numba import njit
 
-from .inputs import InputError
+from .fossen import Rzyx, sat, ssa
 from .guidance import (
     attack_angle,
     crab_angle,
@@ -48,7 +48,7 @@ from .guidance import (
     vertical_cross_track_error,
     vertical_path_angle,
 )
-from .fossen import Rzyx, sat, ssa
+from .inputs import InputError
 from .mpc import HorizontalMPC, MPCSettings, VerticalMPC, horizontal_plan, vertical_plan
 from .setpoints import (
     PITCH_LIMIT,

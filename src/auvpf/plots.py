@@ -22,7 +22,6 @@ with :func:`auvpf.io.save_figure_atomic` (temporary file, then :func:`os.replace
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING

@@ -15,7 +15,6 @@ T4 at ``x = +l_1``; the paper calls T3 "fore". The relabelling changes no energy
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from functools import cached_property
@@ -27,7 +26,6 @@ import numpy as np
 from numba import njit
 
 from .fossen import Rzyx, Smtrx, Tzyx, gvect, rk4
-
 from .inputs import (
     MAX_VEHICLE_FILE_BYTES,
     InputError,
