@@ -24,7 +24,7 @@ import pytest
 from auvpf import cli
 from auvpf import experiments as ex
 from auvpf.missions import Mission
-from auvpf.simulation import LOG_COLUMNS, SimulationResult, SimulationSettings
+from auvpf.simulation import LOG_COLUMNS, LOG_CSV_NAMES, SimulationResult, SimulationSettings
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -125,7 +125,8 @@ def _check_run_outputs(out, method, max_steps=None):
     assert sum(summary["energy_by_dof_J"].values()) == pytest.approx(summary["energy_J"])
     with open(out / "trajectory.csv", newline="") as fh:
         rows = list(csv.reader(fh))
-    assert tuple(rows[0]) == LOG_COLUMNS
+    assert tuple(rows[0]) == tuple(LOG_CSV_NAMES[c] for c in LOG_COLUMNS)  # units in the header
+    assert rows[0][:3] == ["t_s", "x_m", "y_m"] and "u_r_mps" in rows[0] and "T1_N" in rows[0]
     assert len(rows) - 1 == summary["steps"]
     assert all(len(r) == len(LOG_COLUMNS) for r in rows)
     assert float(rows[1][0]) == 0.0 and float(rows[2][0]) == pytest.approx(0.1)
@@ -140,14 +141,16 @@ def test_run_end_to_end(tmp_path, mission_file, plots, capsys):
     rc = cli.main(["run", "--mission", str(mission_file), "--method", "los",
                    "--current", "-0.02,0.01", "--out", str(out), "--max-time", "2"])
     captured = capsys.readouterr()
-    assert rc == 0, captured.err
+    assert rc == 3, captured.err  # ended by the time limit: not completed, outputs written
     summary = _check_run_outputs(out, "los", max_steps=20)
     assert summary["completed"] is False and summary["travel_time_s"] is None
     assert summary["termination"] == "timeout" and summary["steps"] == 20
     # a value starting with "-" is taken as the option's value, not as an option
     assert (summary["current_x_mps"], summary["current_y_mps"]) == (-0.02, 0.01)
     assert "tiny / los" in captured.out and "energy" in captured.out
-    assert captured.err == ""
+    assert "NOT completed (timeout)" in captured.out
+    assert captured.err.startswith("error: the run did not complete: the time limit of 2 s")
+    assert captured.err.count("\n") == 1
     # only the output folder, no staging leftovers
     assert _listing(tmp_path) == ["out", "out/run", "out/run/summary.json",
                                   "out/run/trajectory.csv", "out/run/trajectory.png",
@@ -175,7 +178,7 @@ def test_python_m_auvpf_run(tmp_path, mission_file, subprocess_env):
         [sys.executable, "-m", "auvpf", "run", "--mission", str(mission_file), "--method",
          "proposed", "--current", "0.03,0.02", "--out", str(out), "--max-time", "1.5"],
         capture_output=True, text=True, env=subprocess_env, timeout=300)
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 3, proc.stderr  # the time limit ends it: exit 3
     summary = _check_run_outputs(out, "proposed", max_steps=15)
     assert summary["steps"] == 15
     assert "Traceback" not in proc.stderr
@@ -187,7 +190,7 @@ def test_run_replaces_previous_outputs(tmp_path, mission_file, plots):
     (out / "summary.json").write_text("stale")
     (out / "keep.txt").write_text("mine")
     assert cli.main(["run", "--mission", str(mission_file), "--method", "los",
-                     "--out", str(out), "--max-time", "0.5"]) == 0
+                     "--out", str(out), "--max-time", "0.5"]) == 3
     assert json.loads((out / "summary.json").read_text())["steps"] == 5
     assert (out / "keep.txt").read_text() == "mine"
 

@@ -19,6 +19,8 @@ from auvpf.setpoints import optimal_setpoints
 from auvpf.simulation import SimulationSettings, simulate
 from auvpf.vehicle import default_vehicle
 
+pytestmark = pytest.mark.slow  # closed-loop runs of whole missions
+
 V = default_vehicle()
 
 
@@ -206,8 +208,9 @@ def test_diverging_plant_stops_with_an_error_and_a_written_log(tmp_path, capsys)
     code = main(["run", "--mission", str(mission), "--method", "proposed", "--vehicle",
                  str(vehicle), "--current", "0.05,0.05", "--out", str(out)])
     err = capsys.readouterr().err
-    assert code == 1
-    assert err.startswith("error: the plant diverged") and err.count("\n") == 1
+    assert code == 3  # ended without completing: outputs written, exit 3
+    assert err.startswith("error: the run did not complete: the plant diverged")
+    assert err.count("\n") == 1
     import json
 
     summary = json.loads((out / "summary.json").read_text())

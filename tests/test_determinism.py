@@ -46,8 +46,9 @@ def _outputs(out):
 @pytest.mark.parametrize("method", ["proposed", "los"])
 def test_run_is_bit_identical_across_runs(tmp_path, mission_file, method, capsys):
     first, second = tmp_path / "a", tmp_path / "b"
-    assert cli.main(_run_argv(mission_file, method, first)) == 0
-    assert cli.main(_run_argv(mission_file, method, second)) == 0
+    # 0 completed, 3 ended by the 15 s limit (the slow proposed method): both write outputs
+    assert cli.main(_run_argv(mission_file, method, first)) in (0, 3)
+    assert cli.main(_run_argv(mission_file, method, second)) in (0, 3)
     capsys.readouterr()
     a, b = _outputs(first), _outputs(second)
     assert a == b
@@ -59,7 +60,7 @@ def test_run_is_bit_identical_across_runs(tmp_path, mission_file, method, capsys
         proc = subprocess.run([sys.executable, "-m", "auvpf", *_run_argv(mission_file, method,
                                                                          third)],
                               capture_output=True, text=True, env=env, timeout=300)
-        assert proc.returncode == 0, proc.stderr
+        assert proc.returncode in (0, 3), proc.stderr
         assert _outputs(third) == a
 
 
@@ -98,7 +99,7 @@ def test_table1_is_identical_across_jobs(tmp_path, small_table1, mission_file, c
         current = f"{case.current_xy[0]!r},{case.current_xy[1]!r}"
         assert cli.main(["run", "--mission", str(mission_file), "--method", case.method,
                          "--current", current, "--out", str(out),
-                         "--max-time", MAX_TIME]) == 0
+                         "--max-time", MAX_TIME]) in (0, 3)
         summary = json.loads((out / "summary.json").read_text())
         for key in ("energy_J", "cross_track_m", "steps", "energy_by_dof_J", "termination"):
             assert summary[key] == to_jsonable(row[key]), (case, key)

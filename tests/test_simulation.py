@@ -29,6 +29,7 @@ def _short_mission():
     return make_mission([[0, 0, 0], [8, 0, 2], [8, 6, 1], [0, 6, 3]], name="short")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["proposed", "los"])
 @pytest.mark.parametrize("current", [(0.0, 0.0), (0.0417, 0.0963), (0.0841, -0.1718)])
 def test_short_mission_visits_every_waypoint(method, current):
@@ -61,6 +62,7 @@ def test_steady_thrusts_hold_the_integrated_plant():
     np.testing.assert_allclose(x[3:6], [0, theta, 0], atol=1e-9)
 
 
+@pytest.mark.slow
 def test_halving_the_plant_step_changes_mission_energy_by_less_than_half_a_percent():
     # The roll mode is stiff (~45 1/s); 4 RK4 sub-steps per 0.1 s is the default.
     mission = inspection()
@@ -83,6 +85,7 @@ def _inspection_summaries():
             for m in ("proposed", "los")}
 
 
+@pytest.mark.slow
 def test_inspection_mission_matches_stored_reference():
     """Regression: inspection mission at [0.0417, 0.0963] m/s, both methods.
 
@@ -99,6 +102,7 @@ def test_inspection_mission_matches_stored_reference():
         assert got[method]["waypoints_reached"] == 12
 
 
+@pytest.mark.slow
 def test_same_inputs_give_identical_summaries():
     mission = _short_mission()
     cur = ConstantCurrent(0.03, -0.05)

@@ -15,6 +15,8 @@ import pytest
 
 from auvpf.experiments import run_table1
 
+pytestmark = pytest.mark.slow  # closed-loop runs of whole missions
+
 REFERENCE = Path(__file__).parent / "data" / "reference_table1.csv"
 RTOL = 0.005
 

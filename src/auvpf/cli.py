@@ -35,6 +35,8 @@ from .inputs import InputError, check_path_text
 #: Longest simulated time (s) of one run, given by ``--max-time`` or derived from the path
 #: length; the simulation log is allocated for it (about 170 bytes per 0.1 s step).
 MAX_SIMULATED_TIME_S = 1e5
+#: Exit code of a run that ended without completing its mission (outputs written).
+EXIT_INCOMPLETE = 3
 #: Exit codes of a run ended by SIGINT and by SIGTERM.
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 
@@ -259,7 +261,7 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     from .currents import parse_current
     from .io import OutputSet
     from .metrics import summarize
-    from .simulation import LOG_COLUMNS, SimulationSettings, simulate
+    from .simulation import LOG_CSV_NAMES, SimulationSettings, log_with_units, simulate
     from .vehicle import default_vehicle, load_vehicle
 
     # validate everything first; nothing is created before this block is through
@@ -280,15 +282,29 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
 
     with OutputSet(out_dir) as out:
         out.write_json("summary.json", summary)
-        out.write_csv("trajectory.csv", result.log, LOG_COLUMNS)
+        out.write_csv("trajectory.csv", log_with_units(result.log), LOG_CSV_NAMES.values())
         plot_trajectory({args.method: result}, mission, out.path("trajectory.png"))
     stdout.write(format_run_summary(summary, out_dir))
-    if result.termination == "diverged":
-        t_end = float(result.log["t"][-1]) + result.dt if result.steps else 0.0
-        sys.stderr.write(f"error: the plant diverged at t = {t_end:.1f} s (non-finite state or "
-                         f"a speed above 50 m/s); the log up to then is in {out_dir}\n")
-        return 1
+    if not result.completed:
+        sys.stderr.write(f"error: {incomplete_reason(result)}; the outputs are in {out_dir}\n")
+        return EXIT_INCOMPLETE
     return 0
+
+
+def incomplete_reason(result) -> str:
+    """Why a run did not complete, in one line (for stderr)."""
+    t_end = float(result.log["t"][-1]) + result.dt if result.steps else 0.0
+    total = result.waypoints_total
+    if result.termination == "diverged":
+        return (f"the run did not complete: the plant diverged at t = {t_end:.1f} s "
+                f"(non-finite state or a speed above 50 m/s)")
+    if result.termination == "missed_waypoints":
+        return (f"the run did not complete: {result.missed_waypoints} of {total} waypoints "
+                f"were passed without coming within {result.mission.acceptance_radius_m:g} m")
+    if result.termination == "timeout":
+        return (f"the run did not complete: the time limit of {result.max_time_s:g} s ran out "
+                f"with {result.waypoints_reached} of {total} waypoints reached")
+    return f"the run did not complete: {result.termination}"
 
 
 def format_run_summary(summary: dict, out_dir: Path | str) -> str:
@@ -299,10 +315,13 @@ def format_run_summary(summary: dict, out_dir: Path | str) -> str:
 
     dof = summary.get("energy_by_dof_J", {})
     dof_text = ", ".join(f"{k} {v:.1f}" for k, v in dof.items())
-    status = "completed" if summary["completed"] else f"not completed ({summary['termination']})"
+    status = "completed" if summary["completed"] else f"NOT completed ({summary['termination']})"
+    missed = summary.get("missed_waypoints", 0)
+    missed_text = f", {missed} missed" if missed else ""
     return (f"{summary['mission']} / {summary['method']} under current "
             f"[{summary['current_x_mps']:g}, {summary['current_y_mps']:g}] m/s: {status}, "
-            f"{summary['waypoints_reached']}/{summary['waypoints_total']} waypoints\n"
+            f"{summary['waypoints_reached']} of {summary['waypoints_total']} waypoints reached"
+            f"{missed_text} (WP_1..WP_{summary['waypoints_total']}; WP_0 is the start)\n"
             f"  energy        {num(summary['energy_J'], '.1f')} J  ({dof_text})\n"
             f"  travel time   {num(summary['travel_time_s'], '.1f')} s\n"
             f"  cross-track   {num(summary['cross_track_m'], '.4f')} m (3D, mean)\n"

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import ClassVar, Literal, NamedTuple
+from typing import ClassVar, Literal
 
 import numpy as np
 from numba import njit
@@ -50,6 +50,7 @@ from .guidance import (
 )
 from .inputs import InputError
 from .mpc import HorizontalMPC, MPCSettings, VerticalMPC, horizontal_plan, vertical_plan
+from .records import record
 from .setpoints import (
     PITCH_LIMIT,
     SteadySetpoints,
@@ -132,32 +133,35 @@ class ControllerSettings:
 
 
 # ---------------------------------------------------------------------- compiled step
-class KernelConfig(NamedTuple):
-    """The settings as the compiled step reads them (from :class:`ControllerSettings`)."""
+#: The settings as the compiled step reads them (from :class:`ControllerSettings`): a
+#: one-element record (:mod:`auvpf.records`), read as ``cfg[0].lookahead``.
+CONFIG_DTYPE = np.dtype([
+    ("lookahead", "f8"),  # Delta_h = Delta_v (m)
+    ("measured_sideslip", "?"),  # the paper's measured beta in eq. 4 (else the filtered crab)
+    ("pitch_limit", "f8"),  # eq. 9 pitch range (rad)
+    ("attack_angle_limit", "f8"),  # |alpha| bound of eq. 12 (rad)
+    ("crab_time_constant", "f8"),  # crab filter (s)
+    ("los_pitch_limit", "f8"),  # eq. 12 pitch setpoint bound (rad)
+    ("horizon", "i8"),  # N
+    ("dt", "f8"),  # control period (s)
+    ("surge_weight", "f8"),  # lambda_h
+    ("heave_weight", "f8"),  # lambda_v
+    ("input_weight", "f8"),  # rho (N^-2)
+    ("T_max", "f8"),  # thrust limit (N)
+])
 
-    lookahead: float  #: Delta_h = Delta_v (m)
-    measured_sideslip: bool  #: the paper's measured beta in eq. 4 (else the filtered crab)
-    pitch_limit: float  #: eq. 9 pitch range (rad)
-    attack_angle_limit: float  #: |alpha| bound of eq. 12 (rad)
-    crab_time_constant: float  #: crab filter (s)
-    los_pitch_limit: float  #: eq. 12 pitch setpoint bound (rad)
-    horizon: int  #: N
-    dt: float  #: control period (s)
-    surge_weight: float  #: lambda_h
-    heave_weight: float  #: lambda_v
-    input_weight: float  #: rho (N^-2)
-    T_max: float  #: thrust limit (N)
 
-
-def kernel_config(settings: ControllerSettings, vehicle: Vehicle) -> KernelConfig:
-    """The :class:`KernelConfig` of a controller's settings and vehicle."""
+def kernel_config(settings: ControllerSettings, vehicle: Vehicle) -> np.ndarray:
+    """The :data:`CONFIG_DTYPE` record of a controller's settings and vehicle."""
     m = settings.mpc
-    return KernelConfig(
-        float(settings.lookahead_m), settings.sideslip == "measured",
-        float(settings.pitch_limit), float(settings.attack_angle_limit),
-        float(settings.crab_time_constant_s), float(settings.los_pitch_limit), int(m.horizon),
-        float(m.dt), float(m.surge_weight), float(m.heave_weight), float(m.input_weight),
-        float(vehicle.T_max))
+    return record(
+        CONFIG_DTYPE, lookahead=settings.lookahead_m,
+        measured_sideslip=settings.sideslip == "measured", pitch_limit=settings.pitch_limit,
+        attack_angle_limit=settings.attack_angle_limit,
+        crab_time_constant=settings.crab_time_constant_s,
+        los_pitch_limit=settings.los_pitch_limit, horizon=m.horizon, dt=m.dt,
+        surge_weight=m.surge_weight, heave_weight=m.heave_weight, input_weight=m.input_weight,
+        T_max=vehicle.T_max)
 
 
 #: The controller's memory between steps: one record, updated in place by the compiled step.
@@ -208,7 +212,7 @@ def _steady_proposed(sp, cfg, mem, state, current_ned, seg_end):
     if m.has_steady and m.steady_feasible and m.steady_target_x == seg_end[0] \
             and m.steady_target_y == seg_end[1] and m.steady_target_z == seg_end[2]:
         gv, gt = m.steady_v_uw, m.steady_theta
-    res = _optimal_setpoints(sp, d_xy, d_z, u_c, psi_cd, cfg.pitch_limit, gv, gt)
+    res = _optimal_setpoints(sp, d_xy, d_z, u_c, psi_cd, cfg[0].pitch_limit, gv, gt)
     m.has_steady = True
     m.steady_target_x, m.steady_target_y, m.steady_target_z = seg_end[0], seg_end[1], seg_end[2]
     m.steady_v_uw, m.steady_theta = res.v_uw, res.theta
@@ -222,10 +226,10 @@ def _steady_los(sp, cfg, state, current_ned, seg_start, seg_end):
     gamma_v = vertical_path_angle(seg_start, seg_end)
     z_e = vertical_cross_track_error(state, seg_start, gamma_v)
     ground = _ground_velocity_body(state, current_ned)
-    limit = cfg.attack_angle_limit
+    limit = cfg[0].attack_angle_limit
     alpha = 0.0 if ground[0] <= 0.01 else min(max(attack_angle(ground), -limit), limit)
-    theta_s = los_pitch_setpoint(gamma_v, z_e, cfg.lookahead, alpha)
-    theta_s = min(max(theta_s, -cfg.los_pitch_limit), cfg.los_pitch_limit)
+    theta_s = los_pitch_setpoint(gamma_v, z_e, cfg[0].lookahead, alpha)
+    theta_s = min(max(theta_s, -cfg[0].los_pitch_limit), cfg[0].los_pitch_limit)
     d_xy, _d_z, u_c, psi_cd = _current_geometry(state, seg_end, current_ned)
     return _optimal_surge_setpoint(sp, 0.0, theta_s, d_xy, u_c, psi_cd)
 
@@ -236,17 +240,17 @@ def _yaw_setpoint(cfg, mem, state, current_ned, seg_start, seg_end, relative_spe
     m = mem[0]
     gamma_h = horizontal_path_angle(seg_start, seg_end)
     y_e = horizontal_cross_track_error(state, seg_start, gamma_h)
-    if cfg.measured_sideslip:
+    if cfg[0].measured_sideslip:
         beta = sideslip_angle(_ground_velocity_body(state, current_ned), state[4])
     else:
         beta = crab_angle(current_ned, gamma_h, relative_speed)
-        tau = cfg.crab_time_constant
+        tau = cfg[0].crab_time_constant
         if m.has_crab and tau > 0.0:
-            gain = min(1.0, cfg.dt / tau)
+            gain = min(1.0, cfg[0].dt / tau)
             beta = m.crab + gain * (beta - m.crab)
         m.has_crab = True
         m.crab = beta
-    return los_yaw_setpoint(gamma_h, y_e, cfg.lookahead, beta)
+    return los_yaw_setpoint(gamma_h, y_e, cfg[0].lookahead, beta)
 
 
 @njit(cache=True)
@@ -307,22 +311,22 @@ def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_n
     psi = state[5]
     psi_ref = psi + ssa(psi_s - psi)
     xh = np.array([state[6], state[7], state[11], psi])
-    U, status, _it = horizontal_plan(hp, xh, state[4], u_s, psi_ref, cfg.horizon, cfg.dt,
-                                     cfg.surge_weight, cfg.input_weight, cfg.T_max, warm_h)
+    U, status, _it = horizontal_plan(hp, xh, state[4], u_s, psi_ref, cfg[0].horizon, cfg[0].dt,
+                                     cfg[0].surge_weight, cfg[0].input_weight, cfg[0].T_max, warm_h)
     if status >= 1:
         thrusts[0], thrusts[1] = U[0], U[1]
     else:
         fallbacks += 1
         warm_h[:] = 0.0
     xv = np.array([state[8], state[10], state[4]])
-    U, status, _it = vertical_plan(vp, xv, state[6], w_s, th_s, cfg.horizon, cfg.dt,
-                                   cfg.heave_weight, cfg.input_weight, cfg.T_max, warm_v)
+    U, status, _it = vertical_plan(vp, xv, state[6], w_s, th_s, cfg[0].horizon, cfg[0].dt,
+                                   cfg[0].heave_weight, cfg[0].input_weight, cfg[0].T_max, warm_v)
     if status >= 1:
         thrusts[2], thrusts[3] = U[0], U[1]
     else:
         fallbacks += 1
         warm_v[:] = 0.0
-    thrusts = sat(thrusts, cfg.T_max)
+    thrusts = sat(thrusts, cfg[0].T_max)
     m.T1, m.T2, m.T3, m.T4 = thrusts[0], thrusts[1], thrusts[2], thrusts[3]
     return thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks
 

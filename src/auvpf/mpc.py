@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import ClassVar, NamedTuple
+from typing import ClassVar
 
 import numpy as np
 from numba import njit
@@ -48,6 +48,7 @@ from .qp import (
     solve_box_qp,
     tracking_qp,
 )
+from .records import record
 from .vehicle import Vehicle
 
 
@@ -80,53 +81,52 @@ class MPCSettings:
 
 
 # ---------------------------------------------------------------------- plane models
-class HorizontalParams(NamedTuple):
-    """What the compiled horizontal-plane model takes of a :class:`Vehicle` (SI units)."""
-
-    m11: float  #: m - X_udot (kg)
-    m22: float  #: m - Y_vdot (kg)
-    m66: float  #: I_z - N_rdot (kg m^2)
-    X_u: float  #: surge damping (N s/m)
-    Y_v: float  #: sway damping (N s/m)
-    N_r: float  #: yaw damping (N m s/rad)
-    W_minus_B: float  #: net weight (N)
-    l_2: float  #: horizontal thrusters' arm (m)
-
-
-class VerticalParams(NamedTuple):
-    """What the compiled vertical-plane model takes of a :class:`Vehicle` (SI units)."""
-
-    m11: float  #: m - X_udot (kg)
-    m33: float  #: m - Z_wdot (kg)
-    m55: float  #: I_y - M_qdot (kg m^2)
-    m_z_g: float  #: m z_g (kg m)
-    Z_w: float  #: heave damping (N s/m)
-    M_q: float  #: pitch damping (N m s/rad)
-    W_minus_B: float  #: net weight (N)
-    restoring_z: float  #: z_g W - z_b B (N m)
-    restoring_x: float  #: x_g W - x_b B (N m)
-    l_1: float  #: vertical thrusters' arm (m)
+#: What the compiled horizontal-plane model takes of a :class:`Vehicle` (SI units): a
+#: one-element record (:mod:`auvpf.records`).
+HORIZONTAL_DTYPE = np.dtype([
+    ("m11", "f8"),  # m - X_udot (kg)
+    ("m22", "f8"),  # m - Y_vdot (kg)
+    ("m66", "f8"),  # I_z - N_rdot (kg m^2)
+    ("X_u", "f8"), ("Y_v", "f8"),  # surge and sway damping (N s/m)
+    ("N_r", "f8"),  # yaw damping (N m s/rad)
+    ("W_minus_B", "f8"),  # net weight (N)
+    ("l_2", "f8"),  # horizontal thrusters' arm (m)
+])
+#: What the compiled vertical-plane model takes of a :class:`Vehicle` (SI units).
+VERTICAL_DTYPE = np.dtype([
+    ("m11", "f8"),  # m - X_udot (kg)
+    ("m33", "f8"),  # m - Z_wdot (kg)
+    ("m55", "f8"),  # I_y - M_qdot (kg m^2)
+    ("m_z_g", "f8"),  # m z_g (kg m)
+    ("Z_w", "f8"),  # heave damping (N s/m)
+    ("M_q", "f8"),  # pitch damping (N m s/rad)
+    ("W_minus_B", "f8"),  # net weight (N)
+    ("restoring_z", "f8"),  # z_g W - z_b B (N m)
+    ("restoring_x", "f8"),  # x_g W - x_b B (N m)
+    ("l_1", "f8"),  # vertical thrusters' arm (m)
+])
 
 
-def horizontal_params(v: Vehicle) -> HorizontalParams:
-    """The :class:`HorizontalParams` of a vehicle."""
-    return HorizontalParams(float(v.m - v.X_udot), float(v.m - v.Y_vdot),
-                            float(v.I_z - v.N_rdot), float(v.X_u), float(v.Y_v), float(v.N_r),
-                            float(v.W - v.B), float(v.l_2))
+def horizontal_params(v: Vehicle) -> np.ndarray:
+    """The :data:`HORIZONTAL_DTYPE` record of a vehicle."""
+    return record(HORIZONTAL_DTYPE, m11=v.m - v.X_udot, m22=v.m - v.Y_vdot,
+                  m66=v.I_z - v.N_rdot, X_u=v.X_u, Y_v=v.Y_v, N_r=v.N_r, W_minus_B=v.W - v.B,
+                  l_2=v.l_2)
 
 
-def vertical_params(v: Vehicle) -> VerticalParams:
-    """The :class:`VerticalParams` of a vehicle."""
-    return VerticalParams(float(v.m - v.X_udot), float(v.m - v.Z_wdot), float(v.I_y - v.M_qdot),
-                          float(v.m * v.z_g), float(v.Z_w), float(v.M_q), float(v.W - v.B),
-                          float(v.restoring_moment_arm), float(v.x_g * v.W - v.x_b * v.B),
-                          float(v.l_1))
+def vertical_params(v: Vehicle) -> np.ndarray:
+    """The :data:`VERTICAL_DTYPE` record of a vehicle."""
+    return record(VERTICAL_DTYPE, m11=v.m - v.X_udot, m33=v.m - v.Z_wdot,
+                  m55=v.I_y - v.M_qdot, m_z_g=v.m * v.z_g, Z_w=v.Z_w, M_q=v.M_q,
+                  W_minus_B=v.W - v.B, restoring_z=v.restoring_moment_arm,
+                  restoring_x=v.x_g * v.W - v.x_b * v.B, l_1=v.l_1)
 
 
 @njit(cache=True)
 def _horizontal_model(hp, x, theta):
-    m11, m22, m66 = hp.m11, hp.m22, hp.m66
-    X_u, Y_v, N_r, WmB, l2 = hp.X_u, hp.Y_v, hp.N_r, hp.W_minus_B, hp.l_2
+    p = hp[0]
+    m11, m22, m66 = p.m11, p.m22, p.m66
+    X_u, Y_v, N_r, WmB, l2 = p.X_u, p.Y_v, p.N_r, p.W_minus_B, p.l_2
     u, vv, r = x[0], x[1], x[2]
     sec = 1.0 / math.cos(theta)
     f0 = np.empty(4)
@@ -168,9 +168,10 @@ def horizontal_model(v: Vehicle, x: np.ndarray, theta: float = 0.0):
 
 @njit(cache=True)
 def _vertical_model(vp, x, u_r):
-    m11, m33, m55, mzg = vp.m11, vp.m33, vp.m55, vp.m_z_g
-    Z_w, M_q, WmB, l1 = vp.Z_w, vp.M_q, vp.W_minus_B, vp.l_1
-    bg_z, bg_x = vp.restoring_z, vp.restoring_x
+    p = vp[0]
+    m11, m33, m55, mzg = p.m11, p.m33, p.m55, p.m_z_g
+    Z_w, M_q, WmB, l1 = p.Z_w, p.M_q, p.W_minus_B, p.l_1
+    bg_z, bg_x = p.restoring_z, p.restoring_x
     w, q, th = x[0], x[1], x[2]
     sth, cth = math.sin(th), math.cos(th)
     f0 = np.empty(3)

@@ -29,6 +29,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from .records import record
 from .vehicle import Vehicle
 
 #: Default pitch range of the setpoint search (rad), see :func:`optimal_setpoints`.
@@ -45,38 +46,41 @@ SEARCH_GRID_SPEED, SEARCH_GRID_PITCH, SEARCH_ITERATIONS = 24, 25, 200
 # Each equation is one compiled scalar kernel (``_name``); the public function of the same name
 # takes a Vehicle and broadcasts over arrays. The kernels run inside the setpoint search, about
 # a thousand times per control step.
-class SteadyStateParams(NamedTuple):
-    """What the compiled kernels of eqs. 5-9 and 13 take of a :class:`Vehicle` (SI units)."""
+#: What the compiled kernels of eqs. 5-9 and 13 take of a :class:`Vehicle` (SI units); a
+#: one-element record (:mod:`auvpf.records`), read as ``sp[0].X_u`` in the kernels.
+STEADY_STATE_DTYPE = np.dtype([
+    ("X_u", "f8"),  # surge damping (N s/m)
+    ("Z_w", "f8"),  # heave damping (N s/m)
+    ("W_minus_B", "f8"),  # net weight W - B (N)
+    ("m11_minus_m33", "f8"),  # Munk-moment coefficient (m - X_udot) - (m - Z_wdot) (kg)
+    ("restoring_z", "f8"),  # z_g W - z_b B (N m), pitch restoring moment per sin(theta)
+    ("restoring_x", "f8"),  # x_g W - x_b B (N m), pitch restoring moment per cos(theta)
+    ("l_1", "f8"),  # vertical thrusters' arm (m)
+    ("alpha", "f8"),  # power conversion ratio of eq. 3 (W/N^2)
+    ("T_max", "f8"),  # thrust limit (N)
+    ("u_max", "f8"),  # top surge speed 2 T_max / X_u (m/s), Vehicle.max_surge_speed
+    ("v_max", "f8"),  # upper end of the eq. 9 speed search (m/s), speed_limit()
+])
 
-    X_u: float  #: surge damping (N s/m)
-    Z_w: float  #: heave damping (N s/m)
-    W_minus_B: float  #: net weight W - B (N)
-    m11_minus_m33: float  #: Munk-moment coefficient (m - X_udot) - (m - Z_wdot) (kg)
-    restoring_z: float  #: z_g W - z_b B (N m), pitch restoring moment per sin(theta)
-    restoring_x: float  #: x_g W - x_b B (N m), pitch restoring moment per cos(theta)
-    l_1: float  #: vertical thrusters' arm (m)
-    alpha: float  #: power conversion ratio of eq. 3 (W/N^2)
-    T_max: float  #: thrust limit (N)
-    u_max: float  #: top surge speed 2 T_max / X_u (m/s), :attr:`Vehicle.max_surge_speed`
-    v_max: float  #: upper end of the eq. 9 speed search (m/s), :func:`speed_limit`
 
-
-def steady_state_params(v: Vehicle) -> SteadyStateParams:
-    """The :class:`SteadyStateParams` of a vehicle."""
-    return SteadyStateParams(
-        float(v.X_u), float(v.Z_w), float(v.W - v.B), float(v.Z_wdot - v.X_udot),
-        float(v.restoring_moment_arm), float(v.x_g * v.W - v.x_b * v.B), float(v.l_1),
-        float(v.alpha), float(v.T_max), float(v.max_surge_speed), float(speed_limit(v)))
+def steady_state_params(v: Vehicle) -> np.ndarray:
+    """The :data:`STEADY_STATE_DTYPE` record of a vehicle."""
+    return record(
+        STEADY_STATE_DTYPE, X_u=v.X_u, Z_w=v.Z_w, W_minus_B=v.W - v.B,
+        m11_minus_m33=v.Z_wdot - v.X_udot, restoring_z=v.restoring_moment_arm,
+        restoring_x=v.x_g * v.W - v.x_b * v.B, l_1=v.l_1, alpha=v.alpha, T_max=v.T_max,
+        u_max=v.max_surge_speed, v_max=speed_limit(v))
 
 
 @njit(cache=True)
 def _steady_state_thrusts(sp, u_r, w_r, theta):
+    p = sp[0]
     sth, cth = math.sin(theta), math.cos(theta)
-    surge = sp.X_u * u_r + sp.W_minus_B * sth
-    heave = sp.Z_w * w_r - sp.W_minus_B * cth
-    pitch = sp.restoring_z * sth + sp.restoring_x * cth + sp.m11_minus_m33 * u_r * w_r
+    surge = p.X_u * u_r + p.W_minus_B * sth
+    heave = p.Z_w * w_r - p.W_minus_B * cth
+    pitch = p.restoring_z * sth + p.restoring_x * cth + p.m11_minus_m33 * u_r * w_r
     t12 = 0.5 * surge
-    return t12, t12, 0.5 * heave + pitch / (2.0 * sp.l_1), 0.5 * heave - pitch / (2.0 * sp.l_1)
+    return t12, t12, 0.5 * heave + pitch / (2.0 * p.l_1), 0.5 * heave - pitch / (2.0 * p.l_1)
 
 
 def steady_state_thrusts(v: Vehicle, u_r, w_r, theta):
@@ -100,13 +104,13 @@ def _steady_state_power(sp, u_r, w_r, theta):
 @njit(cache=True)
 def _total_power(sp, t1, t2, t3, t4):
     """Eq. (7) from thrusts: ``P^t = alpha (T1^2 + T2^2 + T3^2 + T4^2)`` (W)."""
-    return sp.alpha * (t1 * t1 + t2 * t2 + t3 * t3 + t4 * t4)
+    return sp[0].alpha * (t1 * t1 + t2 * t2 + t3 * t3 + t4 * t4)
 
 
 @njit(cache=True)
 def _within_limits(sp, t1, t2, t3, t4):
     """Every steady thrust within ``+-T_max`` (``T1 = T2`` in steady state)."""
-    t_max = sp.T_max
+    t_max = sp[0].T_max
     return abs(t1) <= t_max and abs(t2) <= t_max and abs(t3) <= t_max and abs(t4) <= t_max
 
 
@@ -353,7 +357,7 @@ def optimal_setpoints(v: Vehicle, d_xy: float, d_z: float, current_speed: float,
 @njit(cache=True)
 def _optimal_setpoints(sp, d_xy, d_z, current_speed, psi_cd, pitch_limit, guess_v, guess_theta):
     """Compiled body of :func:`optimal_setpoints`."""
-    v_hi = sp.v_max
+    v_hi = sp[0].v_max
     d_xy_eff = max(d_xy, MIN_HORIZONTAL_DISTANCE)
     v_lo = _speed_domain(current_speed, psi_cd)
     scale = 1.0
@@ -376,7 +380,7 @@ def _optimal_setpoints(sp, d_xy, d_z, current_speed, psi_cd, pitch_limit, guess_
 @njit(cache=True)
 def _best_effort(sp, current_speed, psi_cd):
     """Full surge, no heave, level: a :class:`SteadySetpoints` flagged infeasible."""
-    u_max = sp.u_max
+    u_max = sp[0].u_max
     u_h = _speed_towards_waypoint(u_max, current_speed, psi_cd)
     if math.isnan(u_h):
         u_h = -math.inf
@@ -442,7 +446,7 @@ def optimal_surge_setpoint(v: Vehicle, w_r: float, theta: float, d_xy: float,
 @njit(cache=True)
 def _optimal_surge_setpoint(sp, w_r, theta, d_xy, current_speed, psi_cd):
     """Compiled body of :func:`optimal_surge_setpoint`."""
-    u_hi = sp.u_max
+    u_hi = sp[0].u_max
     u_best, c_best = _surge_search(sp, w_r, theta, current_speed, psi_cd, u_hi, 48, 40)
     if not math.isfinite(c_best):
         return _best_effort(sp, current_speed, psi_cd)

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 from numba import njit
@@ -56,6 +56,11 @@ LOG_UNITS = {
     "u_r": "m/s", "v_r": "m/s", "w_r": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s",
     "T1": "N", "T2": "N", "T3": "N", "T4": "N", "u_r_s": "m/s", "w_r_s": "m/s",
     "theta_s": "rad", "psi_s": "rad", "target": "", "feasible": ""}
+#: Suffix of each unit in the CSV header (``u_r`` -> ``u_r_mps``).
+UNIT_SUFFIXES = {"s": "_s", "m": "_m", "rad": "_rad", "m/s": "_mps", "rad/s": "_radps",
+                 "N": "_N", "": ""}
+#: The CSV header name of each log column: the name with its unit (``T1_N``, ``psi_rad``).
+LOG_CSV_NAMES = {c: c + UNIT_SUFFIXES[LOG_UNITS[c]] for c in LOG_COLUMNS}
 LOG_DTYPE = np.dtype([(c, np.int32 if c == "target" else (np.bool_ if c == "feasible"
                        else np.float64)) for c in LOG_COLUMNS])
 #: Bytes of log per control step (what a time limit costs in memory).
@@ -67,6 +72,20 @@ CONTROLLER_PROTOCOL = ("step", "reset", "name", "dt", "settings", "solver_fallba
                        "infeasible_setpoints")
 #: Outcomes of a run.
 TERMINATIONS = ("completed", "missed_waypoints", "timeout", "diverged")
+
+
+def log_with_units(log: np.ndarray) -> np.ndarray:
+    """The log with its columns renamed to :data:`LOG_CSV_NAMES` (for ``trajectory.csv``)."""
+    return log.view(np.dtype([(LOG_CSV_NAMES[c], log.dtype[c]) for c in log.dtype.names]))
+
+
+@runtime_checkable
+class Navigation(Protocol):
+    """What the controller is told of the vehicle's state (a navigation-error model)."""
+
+    def measure(self, t: float, x: np.ndarray) -> np.ndarray:
+        """The measured state (12,) at time ``t`` (s) given the true state ``x``."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -198,7 +217,7 @@ def _integrate(vehicle: Vehicle, x: np.ndarray, delivered: np.ndarray, current: 
     arrays = vehicle.plant_arrays
     if getattr(current, "is_constant", False):
         ned = np.asarray(current.velocity(x[0:3], t), dtype=float)
-        return integrate_plant(x, (arrays, delivered, ned), dt, substeps)
+        return integrate_plant(x, arrays, delivered, ned, dt, substeps)
 
     def f(ts, xs, _args):
         ned = np.asarray(current.velocity(xs[0:3], ts), dtype=float)
@@ -254,7 +273,8 @@ def check_time_limit(max_time_s: float, dt: float, source: str = "max_time_s") -
 
 def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingController,
              current: CurrentField, current_estimate: CurrentField | None = None,
-             settings: SimulationSettings | None = None) -> SimulationResult:
+             settings: SimulationSettings | None = None,
+             navigation: Navigation | None = None) -> SimulationResult:
     """Run a mission in closed loop.
 
     Parameters
@@ -268,7 +288,13 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
         The true current the plant is subject to.
     current_estimate : CurrentField or None
         What the controller is told; ``None`` means the true current (the paper's setting).
+        It is asked at the true position.
     settings : SimulationSettings or None
+    navigation : Navigation or None
+        What the controller is told of the state: ``navigation.measure(t, x)`` returns the
+        measured state (12,) from the true one (navigation error). ``None``: the true state
+        (the paper's perfect knowledge). Waypoint switching, the log and the metrics use the
+        true state.
 
     Returns
     -------
@@ -281,6 +307,11 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
     """
     settings = SimulationSettings() if settings is None else settings
     _check_arguments(vehicle, mission, controller, current, current_estimate, settings)
+    if navigation is not None and not callable(getattr(navigation, "measure", None)):
+        raise InputError("simulate", "navigation", f"expected an object with measure(t, x), "
+                                                   f"got {type(navigation).__name__}")
+    if navigation is not None and callable(getattr(navigation, "reset", None)):
+        navigation.reset()
     estimate = current if current_estimate is None else current_estimate
     dt = controller.dt
     max_time = settings.max_time_s if settings.max_time_s is not None \
@@ -316,7 +347,8 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
         if new_target != target:
             target = new_target
             segment = Segment(wps[target - 1], wps[target])
-        out = controller.step(x, estimate.velocity(x[0:3], t), segment)
+        measured = x if navigation is None else navigation.measure(t, x)
+        out = controller.step(measured, estimate.velocity(x[0:3], t), segment)
         delivered = sat(np.asarray(out.thrusts, dtype=float), vehicle.T_max)
         sp = out.setpoints
         times[n] = t

@@ -20,7 +20,6 @@ from dataclasses import dataclass, field, fields
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -35,6 +34,7 @@ from .inputs import (
     load_yaml_text,
     read_input_text,
 )
+from .records import record
 
 #: Parameters that must be strictly positive.
 POSITIVE_PARAMETERS = frozenset(
@@ -108,8 +108,8 @@ class Vehicle:
         return thrust_allocation_matrix(self)
 
     @cached_property
-    def plant_arrays(self) -> PlantArrays:
-        """What the compiled plant kernels take (:class:`PlantArrays`)."""
+    def plant_arrays(self) -> np.ndarray:
+        """What the compiled plant kernels take (a :data:`PLANT_DTYPE` record)."""
         return plant_arrays(self)
 
     @property
@@ -323,37 +323,37 @@ def thruster_power(v: Vehicle, thrusts) -> np.ndarray:
     return v.alpha * thrusts * thrusts
 
 
-class PlantArrays(NamedTuple):
-    """What the compiled plant kernels take of a :class:`Vehicle` (SI units)."""
+#: What the compiled plant kernels take of a :class:`Vehicle` (SI units): a one-element record
+#: (:mod:`auvpf.records`), read as ``p[0].M`` in the kernels.
+PLANT_DTYPE = np.dtype([
+    ("M", "f8", (6, 6)),  # total mass matrix M_RB + M_A
+    ("M_inv", "f8", (6, 6)),  # its inverse
+    ("D", "f8", (6, 6)),  # linear damping
+    ("W", "f8"), ("B", "f8"),  # weight and buoyancy (N)
+    ("r_g", "f8", (3,)), ("r_b", "f8", (3,)),  # centres of gravity and buoyancy in {b} (m)
+    ("alloc", "f8", (6, 4)),  # thruster allocation of eq. 2
+    ("T_max", "f8"),  # thrust limit of each thruster (N)
+])
 
-    M: np.ndarray  #: total mass matrix M_RB + M_A (6, 6)
-    M_inv: np.ndarray  #: its inverse (6, 6)
-    D: np.ndarray  #: linear damping (6, 6)
-    W: float  #: weight (N)
-    B: float  #: buoyancy (N)
-    r_g: np.ndarray  #: centre of gravity in {b} (m)
-    r_b: np.ndarray  #: centre of buoyancy in {b} (m)
-    alloc: np.ndarray  #: thruster allocation of eq. 2 (6, 4)
-    T_max: float  #: thrust limit of each thruster (N)
 
-
-def plant_arrays(v: Vehicle) -> PlantArrays:
-    """The :class:`PlantArrays` of ``v`` (also cached as :attr:`Vehicle.plant_arrays`)."""
+def plant_arrays(v: Vehicle) -> np.ndarray:
+    """The :data:`PLANT_DTYPE` record of ``v`` (also cached as :attr:`Vehicle.plant_arrays`)."""
     M = mass_matrix(v)
-    return PlantArrays(M, np.linalg.inv(M), damping_matrix(v), float(v.W), float(v.B), v.r_g,
-                       v.r_b, thrust_allocation_matrix(v), float(v.T_max))
+    return record(PLANT_DTYPE, M=M, M_inv=np.linalg.inv(M), D=damping_matrix(v), W=v.W, B=v.B,
+                  r_g=v.r_g, r_b=v.r_b, alloc=thrust_allocation_matrix(v), T_max=v.T_max)
 
 
 @njit(cache=True)
 def _relative_acceleration(p, eta, nu_r, tau):
-    """Compiled body of :func:`relative_acceleration` (``p`` a :class:`PlantArrays`).
+    """Compiled body of :func:`relative_acceleration` (``p`` a :data:`PLANT_DTYPE` record).
 
     Written with scalar loops (no temporaries, no BLAS calls for 6x6 products), which makes
     it about 10x faster than the matrix form; ``tests/test_vehicle.py`` checks it against
     ``m2c``, ``gvect`` and a dense solve. ``C(nu) nu = [nu2 x d1, nu1 x d1 + nu2 x d2]`` with
     ``[d1; d2] = sym(M) nu`` (Fossen eq. 3.46).
     """
-    M, M_inv, D = p.M, p.M_inv, p.D
+    rec = p[0]
+    M, M_inv, D = rec.M, rec.M_inv, rec.D
     d = np.zeros(6)
     for i in range(6):
         acc = 0.0
@@ -368,7 +368,7 @@ def _relative_acceleration(p, eta, nu_r, tau):
     cn[3] = v * d[2] - w * d[1] + q * d[5] - r * d[4]
     cn[4] = w * d[0] - u * d[2] + r * d[3] - p_ * d[5]
     cn[5] = u * d[1] - v * d[0] + p_ * d[4] - q * d[3]
-    g = gvect(p.W, p.B, eta[4], eta[3], p.r_g, p.r_b)
+    g = gvect(rec.W, rec.B, eta[4], eta[3], rec.r_g, rec.r_b)
     rhs = np.empty(6)
     for i in range(6):
         acc = tau[i] - cn[i] - g[i]
@@ -395,10 +395,11 @@ def relative_acceleration(v: Vehicle, eta: np.ndarray, nu_r: np.ndarray,
 def plant_derivative(t, x, args):
     """Eq. 1 as ``x_dot = f(t, x, args)`` for :func:`auvpf.fossen.rk4`.
 
-    ``args = (PlantArrays, delivered thrusts (4,) in N, current (3,) in m/s NED)``; ``t`` (s)
+    ``args = (plant record, delivered thrusts (4,) in N, current (3,) in m/s NED)``; ``t`` (s)
     is not used (the thrusts and the current are held over the step).
     """
     p, thrusts, current_ned = args
+    alloc = p[0].alloc
     eta = x[0:6]
     nu_r = x[6:12]
     R = Rzyx(eta[3], eta[4], eta[5])
@@ -406,7 +407,7 @@ def plant_derivative(t, x, args):
     tau = np.zeros(6)
     for i in range(6):
         for j in range(4):
-            tau[i] += p.alloc[i, j] * thrusts[j]
+            tau[i] += alloc[i, j] * thrusts[j]
     out = np.empty(12)
     for i in range(3):
         out[i] = (R[i, 0] * nu_r[0] + R[i, 1] * nu_r[1] + R[i, 2] * nu_r[2]
@@ -441,11 +442,13 @@ def state_derivative(v: Vehicle, x: np.ndarray, thrusts: np.ndarray,
 
 
 @njit(cache=True)
-def integrate_plant(x, args, dt, substeps):
+def integrate_plant(x, plant, thrusts, current_ned, dt, substeps):
     """Integrate eq. 1 (:func:`plant_derivative`) over ``dt`` (s) in ``substeps`` RK4 steps.
 
-    ``args`` as in :func:`plant_derivative`: thrusts and current held over ``dt``.
+    ``plant`` is the :data:`PLANT_DTYPE` record; the delivered ``thrusts`` (N) and the current
+    (m/s, NED) are held over ``dt``.
     """
+    args = (plant, thrusts, current_ned)
     h = dt / substeps
     for i in range(substeps):
         x = rk4(plant_derivative, i * h, x, h, args)
