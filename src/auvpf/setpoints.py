@@ -47,7 +47,7 @@ SEARCH_GRID_SPEED, SEARCH_GRID_PITCH, SEARCH_ITERATIONS = 24, 25, 200
 # takes a Vehicle and broadcasts over arrays. The kernels run inside the setpoint search, about
 # a thousand times per control step.
 #: What the compiled kernels of eqs. 5-9 and 13 take of a :class:`Vehicle` (SI units); a
-#: one-element record (:mod:`auvpf.records`), read as ``sp[0].X_u`` in the kernels.
+#: one-element record (:mod:`auvpf.records`), read as ``sp.X_u`` in the kernels.
 STEADY_STATE_DTYPE = np.dtype([
     ("X_u", "f8"),  # surge damping (N s/m)
     ("Z_w", "f8"),  # heave damping (N s/m)
@@ -74,7 +74,7 @@ def steady_state_params(v: Vehicle) -> np.ndarray:
 
 @njit(cache=True)
 def _steady_state_thrusts(sp, u_r, w_r, theta):
-    p = sp[0]
+    p = sp
     sth, cth = math.sin(theta), math.cos(theta)
     surge = p.X_u * u_r + p.W_minus_B * sth
     heave = p.Z_w * w_r - p.W_minus_B * cth
@@ -104,13 +104,13 @@ def _steady_state_power(sp, u_r, w_r, theta):
 @njit(cache=True)
 def _total_power(sp, t1, t2, t3, t4):
     """Eq. (7) from thrusts: ``P^t = alpha (T1^2 + T2^2 + T3^2 + T4^2)`` (W)."""
-    return sp[0].alpha * (t1 * t1 + t2 * t2 + t3 * t3 + t4 * t4)
+    return sp.alpha * (t1 * t1 + t2 * t2 + t3 * t3 + t4 * t4)
 
 
 @njit(cache=True)
 def _within_limits(sp, t1, t2, t3, t4):
     """Every steady thrust within ``+-T_max`` (``T1 = T2`` in steady state)."""
-    t_max = sp[0].T_max
+    t_max = sp.T_max
     return abs(t1) <= t_max and abs(t2) <= t_max and abs(t3) <= t_max and abs(t4) <= t_max
 
 
@@ -162,7 +162,7 @@ def energy_estimate(v: Vehicle, u_r, w_r, theta, current_speed: float, psi_cd: f
 
 def _broadcast(kernel, params, *args):
     """Call a scalar kernel on scalars, or element-wise on broadcast arrays."""
-    head = () if params is None else (params,)
+    head = () if params is None else (params[0],)
     if all(np.ndim(a) == 0 for a in args):
         return kernel(*head, *(float(a) for a in args))
     arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in args))
@@ -355,9 +355,11 @@ def optimal_setpoints(v: Vehicle, d_xy: float, d_z: float, current_speed: float,
 
 
 @njit(cache=True)
-def _optimal_setpoints(sp, d_xy, d_z, current_speed, psi_cd, pitch_limit, guess_v, guess_theta):
-    """Compiled body of :func:`optimal_setpoints`."""
-    v_hi = sp[0].v_max
+def _optimal_setpoints(params, d_xy, d_z, current_speed, psi_cd, pitch_limit, guess_v,
+                       guess_theta):
+    """Compiled body of :func:`optimal_setpoints` (``params``: the one-element record)."""
+    sp = params[0]
+    v_hi = sp.v_max
     d_xy_eff = max(d_xy, MIN_HORIZONTAL_DISTANCE)
     v_lo = _speed_domain(current_speed, psi_cd)
     scale = 1.0
@@ -380,7 +382,7 @@ def _optimal_setpoints(sp, d_xy, d_z, current_speed, psi_cd, pitch_limit, guess_
 @njit(cache=True)
 def _best_effort(sp, current_speed, psi_cd):
     """Full surge, no heave, level: a :class:`SteadySetpoints` flagged infeasible."""
-    u_max = sp[0].u_max
+    u_max = sp.u_max
     u_h = _speed_towards_waypoint(u_max, current_speed, psi_cd)
     if math.isnan(u_h):
         u_h = -math.inf
@@ -444,9 +446,10 @@ def optimal_surge_setpoint(v: Vehicle, w_r: float, theta: float, d_xy: float,
 
 
 @njit(cache=True)
-def _optimal_surge_setpoint(sp, w_r, theta, d_xy, current_speed, psi_cd):
-    """Compiled body of :func:`optimal_surge_setpoint`."""
-    u_hi = sp[0].u_max
+def _optimal_surge_setpoint(params, w_r, theta, d_xy, current_speed, psi_cd):
+    """Compiled body of :func:`optimal_surge_setpoint` (``params``: the one-element record)."""
+    sp = params[0]
+    u_hi = sp.u_max
     u_best, c_best = _surge_search(sp, w_r, theta, current_speed, psi_cd, u_hi, 48, 40)
     if not math.isfinite(c_best):
         return _best_effort(sp, current_speed, psi_cd)
