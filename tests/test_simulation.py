@@ -140,6 +140,12 @@ class _FieldLike:
         self.calls += 1
         return self._v.copy()
 
+    def gradient(self, position, t):
+        return np.zeros((3, 3))
+
+    def time_derivative(self, position, t):
+        return np.zeros(3)
+
 
 def test_general_current_fields_use_the_same_plant():
     # The compiled constant-current integrator and the generic per-stage path agree.

@@ -37,7 +37,7 @@ from .currents import CurrentField
 from .fossen import rk4, sat
 from .inputs import InputError, as_finite_float
 from .missions import Mission, advance_target
-from .vehicle import Vehicle, integrate_plant, plant_derivative
+from .vehicle import Vehicle, integrate_plant, plant_derivative_varying
 
 if TYPE_CHECKING:
     import pandas
@@ -204,7 +204,10 @@ def plant_step(vehicle: Vehicle, x: np.ndarray, thrusts: np.ndarray, current: Cu
 
     The thrusts are saturated to ``+-T_max`` here, inside the plant: the commanded and the
     delivered thrust are kept apart. A field that declares ``is_constant = True`` runs the
-    compiled integrator; any other field is asked for the current at every RK4 stage.
+    compiled integrator of eq. 1 (:func:`auvpf.vehicle.plant_derivative`); any other field is
+    asked for its velocity, gradient and time derivative at every RK4 stage, and the plant
+    adds the current's acceleration along the path
+    (:func:`auvpf.vehicle.plant_derivative_varying`).
     """
     return _integrate(vehicle, np.asarray(x, dtype=float),
                       sat(np.asarray(thrusts, dtype=float), vehicle.T_max), current, t, dt,
@@ -220,8 +223,11 @@ def _integrate(vehicle: Vehicle, x: np.ndarray, delivered: np.ndarray, current: 
         return integrate_plant(x, arrays, delivered, ned, dt, substeps)
 
     def f(ts, xs, _args):
-        ned = np.asarray(current.velocity(xs[0:3], ts), dtype=float)
-        return plant_derivative(ts, xs, (arrays, delivered, ned))
+        pos = xs[0:3]
+        return plant_derivative_varying(ts, xs, (
+            arrays, delivered, np.asarray(current.velocity(pos, ts), dtype=float),
+            np.asarray(current.gradient(pos, ts), dtype=float),
+            np.asarray(current.time_derivative(pos, ts), dtype=float)))
 
     h = dt / substeps
     for i in range(substeps):
@@ -400,6 +406,13 @@ def _check_arguments(vehicle, mission, controller, current, current_estimate, se
             raise InputError("simulate", name, f"expected a current field with "
                                                f"velocity(position, t), got "
                                                f"{type(value).__name__}")
+    if current is not None and not getattr(current, "is_constant", False):
+        for method in ("gradient", "time_derivative"):
+            if not callable(getattr(current, method, None)):
+                raise InputError("simulate", "current", f"a current that varies needs "
+                                                        f"{method}(position, t) for the plant "
+                                                        f"(the current's acceleration); "
+                                                        f"{type(current).__name__} has none")
     if current is None:
         raise InputError("simulate", "current", "expected a current field, got None")
     if mission.lookahead_m != controller.settings.lookahead_m:

@@ -333,6 +333,8 @@ PLANT_DTYPE = np.dtype([
     ("r_g", "f8", (3,)), ("r_b", "f8", (3,)),  # centres of gravity and buoyancy in {b} (m)
     ("alloc", "f8", (6, 4)),  # thruster allocation of eq. 2
     ("T_max", "f8"),  # thrust limit of each thruster (N)
+    ("M_RB_lin", "f8", (6, 3)),  # the first three columns of M_RB (kg, kg m)
+    ("m_f", "f8"),  # mass of the displaced water, m B / W (kg)
 ])
 
 
@@ -340,7 +342,8 @@ def plant_arrays(v: Vehicle) -> np.ndarray:
     """The :data:`PLANT_DTYPE` record of ``v`` (also cached as :attr:`Vehicle.plant_arrays`)."""
     M = mass_matrix(v)
     return record(PLANT_DTYPE, M=M, M_inv=np.linalg.inv(M), D=damping_matrix(v), W=v.W, B=v.B,
-                  r_g=v.r_g, r_b=v.r_b, alloc=thrust_allocation_matrix(v), T_max=v.T_max)
+                  r_g=v.r_g, r_b=v.r_b, alloc=thrust_allocation_matrix(v), T_max=v.T_max,
+                  M_RB_lin=rigid_body_mass_matrix(v)[:, 0:3], m_f=v.m * v.B / v.W)
 
 
 @njit(cache=True)
@@ -413,6 +416,71 @@ def plant_derivative(t, x, args):
         out[i] = (R[i, 0] * nu_r[0] + R[i, 1] * nu_r[1] + R[i, 2] * nu_r[2]
                   + current_ned[i])
         out[i + 3] = T[i, 0] * nu_r[3] + T[i, 1] * nu_r[4] + T[i, 2] * nu_r[5]
+    out[6:12] = _relative_acceleration(p, eta, nu_r, tau)
+    return out
+
+
+@njit(cache=True)
+def plant_derivative_varying(t, x, args):
+    """Eq. 1 extended to a current that varies in space and time, as ``x_dot = f(t, x, args)``.
+
+    ``args = (plant record, delivered thrusts (4,) in N, V_c (3,) in m/s, grad V_c (3, 3) in
+    1/s, dV_c/dt (3,) in m/s^2)``: the current, its spatial Jacobian ``dV_i/dx_j`` and its
+    partial time derivative at the vehicle's position and time ``t``, all in {n} (NED).
+
+    With ``nu = nu_r + nu_c``, ``nu_c = [R^T V_c; 0]`` (Fossen 2021, sec. 10.3; Thomasson and
+    Woolsey, IEEE J. Oceanic Eng. 38(2), 2013), the current's acceleration along the vehicle's
+    path is the material derivative
+
+        a_c = dV_c/dt + (grad V_c) p_dot,    p_dot = R v_r + V_c,
+
+    and the equations of motion in relative velocities gain two terms:
+
+        M nu_r_dot + C(nu_r) nu_r + D nu_r + g(eta)
+            = tau - M_RB [R^T a_c; 0] + [m_f R^T a_c; m_f r_b x R^T a_c]
+
+    * the rigid-body term ``M_RB [R^T a_c; 0]``: the rigid body's equations contain the linear
+      velocity only through ``v_dot + omega x v``, which splits exactly into the relative part
+      and ``R^T a_c``;
+    * the fluid-acceleration (Froude-Krylov) force of the pressure gradient that accelerates
+      the water, ``m_f a_c`` at the centre of buoyancy (``m_f`` the displaced mass). The
+      added-mass reaction is already ``M_A nu_r_dot`` (relative acceleration).
+
+    A neutrally buoyant body with CG = CB (``m = m_f``, ``r_g = r_b``) then keeps
+    ``nu_r = 0`` and moves with the water; for a constant current ``a_c = 0`` and this is
+    :func:`plant_derivative`. The fluid's own rotation (vorticity of a sheared current) is not
+    modelled: the irrotational fields (uniform, tidal, the cylinder flow) are exact.
+    """
+    p, thrusts, V_c, grad, dVdt = args
+    rec = p[0]
+    eta = x[0:6]
+    nu_r = x[6:12]
+    R = Rzyx(eta[3], eta[4], eta[5])
+    T = Tzyx(eta[3], eta[4])
+    out = np.empty(12)
+    p_dot = np.empty(3)
+    for i in range(3):
+        p_dot[i] = R[i, 0] * nu_r[0] + R[i, 1] * nu_r[1] + R[i, 2] * nu_r[2] + V_c[i]
+        out[i] = p_dot[i]
+        out[i + 3] = T[i, 0] * nu_r[3] + T[i, 1] * nu_r[4] + T[i, 2] * nu_r[5]
+    a_b = np.zeros(3)  # R^T a_c
+    for i in range(3):
+        a_i = dVdt[i] + grad[i, 0] * p_dot[0] + grad[i, 1] * p_dot[1] + grad[i, 2] * p_dot[2]
+        for j in range(3):
+            a_b[j] += R[i, j] * a_i
+    tau = np.zeros(6)
+    for i in range(6):
+        for j in range(4):
+            tau[i] += rec.alloc[i, j] * thrusts[j]
+        for j in range(3):
+            tau[i] -= rec.M_RB_lin[i, j] * a_b[j]
+    r_b, m_f = rec.r_b, rec.m_f
+    tau[0] += m_f * a_b[0]
+    tau[1] += m_f * a_b[1]
+    tau[2] += m_f * a_b[2]
+    tau[3] += m_f * (r_b[1] * a_b[2] - r_b[2] * a_b[1])
+    tau[4] += m_f * (r_b[2] * a_b[0] - r_b[0] * a_b[2])
+    tau[5] += m_f * (r_b[0] * a_b[1] - r_b[1] * a_b[0])
     out[6:12] = _relative_acceleration(p, eta, nu_r, tau)
     return out
 
