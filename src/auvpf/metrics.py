@@ -19,6 +19,11 @@ def propulsion_energy(log: np.ndarray, alpha: float, dt: float) -> float:
     return float(alpha * np.sum(t * t) * dt)
 
 
+def hotel_energy(hotel_load_W: float, steps: int, dt: float) -> float:
+    """Energy of the hotel load over the run (J): ``P_hotel`` times the logged time."""
+    return float(hotel_load_W * steps * dt)
+
+
 def energy_by_dof(log: np.ndarray, alpha: float, dt: float) -> dict[str, float]:
     """Energy per degree of freedom (J), as in the paper's Fig. 5.
 
@@ -72,6 +77,8 @@ def summarize(result: SimulationResult) -> dict:
     """The run's summary (what ``summary.json`` holds).
 
     ``energy_J`` is propulsion energy (eq. 3 integrated, comparable with the paper);
+    ``hotel_energy_J`` the plant vehicle's hotel load over the run and ``total_energy_J`` the
+    sum;
     ``waypoints_total`` counts the waypoints to reach, ``WP_1 .. WP_Nw`` (the start ``WP_0``
     is not one); ``travel_time_s`` is the time at which the path was finished (None if it was
     not); ``provenance`` says how the run was made.
@@ -87,6 +94,7 @@ def summarize(result: SimulationResult) -> dict:
         "missed_waypoints": int(result.missed_waypoints),
         "waypoints_total": int(result.waypoints_total),
         "energy_J": propulsion_energy(log, v.alpha, dt),
+        "hotel_energy_J": hotel_energy(v.hotel_load_W, len(log), dt),
         "travel_time_s": float(result.travel_time_s) if finished else None,
         "cross_track_m": cross_track_error_3d(log, result.mission.waypoints,
                                               result.mission.acceptance_radius_m),
@@ -95,6 +103,7 @@ def summarize(result: SimulationResult) -> dict:
         "solver_fallbacks": int(result.solver_fallbacks),
         "infeasible_setpoints": int(result.infeasible_setpoints),
     }
+    out["total_energy_J"] = out["energy_J"] + out["hotel_energy_J"]
     out.update(current_columns(result.current))
     out["provenance"] = provenance(result)
     return out
@@ -117,6 +126,9 @@ def provenance(result: SimulationResult) -> dict:
     return {
         "auvpf_version": __version__,
         "vehicle": {"name": result.vehicle.name, "parameters": result.vehicle.as_dict()},
+        "controller_vehicle": "the plant's vehicle" if result.controller_vehicle in
+        (None, result.vehicle) else {"name": result.controller_vehicle.name,
+                                     "parameters": result.controller_vehicle.as_dict()},
         "mission": {"name": result.mission.name, "source": result.mission.source,
                     "waypoints": int(len(result.mission.waypoints)),
                     "acceptance_radius_m": float(result.mission.acceptance_radius_m)},

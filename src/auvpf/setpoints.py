@@ -60,6 +60,7 @@ STEADY_STATE_DTYPE = np.dtype([
     ("T_max", "f8"),  # thrust limit (N)
     ("u_max", "f8"),  # top surge speed 2 T_max / X_u (m/s), Vehicle.max_surge_speed
     ("v_max", "f8"),  # upper end of the eq. 9 speed search (m/s), speed_limit()
+    ("hotel_load", "f8"),  # hotel load P_hotel (W), Vehicle.hotel_load_W
 ])
 
 
@@ -69,7 +70,7 @@ def steady_state_params(v: Vehicle) -> np.ndarray:
         STEADY_STATE_DTYPE, X_u=v.X_u, Z_w=v.Z_w, W_minus_B=v.W - v.B,
         m11_minus_m33=v.Z_wdot - v.X_udot, restoring_z=v.restoring_moment_arm,
         restoring_x=v.x_g * v.W - v.x_b * v.B, l_1=v.l_1, alpha=v.alpha, T_max=v.T_max,
-        u_max=v.max_surge_speed, v_max=speed_limit(v))
+        u_max=v.max_surge_speed, v_max=speed_limit(v), hotel_load=v.hotel_load_W)
 
 
 @njit(cache=True)
@@ -140,6 +141,12 @@ def speed_towards_waypoint(v_uw, current_speed: float, psi_cd: float):
 
 
 @njit(cache=True)
+def _energy(sp, power, u_h, d_xy):
+    """Eq. (8b) with the hotel load: ``E = (P^t + P_hotel) d_xy / U_h`` (J)."""
+    return (power + sp.hotel_load) * d_xy / u_h
+
+
+@njit(cache=True)
 def _energy_estimate(sp, u_r, w_r, theta, current_speed, psi_cd, d_xy):
     v_uw = math.cos(theta) * u_r + math.sin(theta) * w_r
     u_h = _speed_towards_waypoint(v_uw, current_speed, psi_cd)
@@ -147,14 +154,16 @@ def _energy_estimate(sp, u_r, w_r, theta, current_speed, psi_cd, d_xy):
         return math.nan
     if u_h <= 0.0:
         return math.inf
-    return _steady_state_power(sp, u_r, w_r, theta) * d_xy / u_h
+    return _energy(sp, _steady_state_power(sp, u_r, w_r, theta), u_h, d_xy)
 
 
 def energy_estimate(v: Vehicle, u_r, w_r, theta, current_speed: float, psi_cd: float,
                     d_xy: float):
-    """Eq. (8b), ``E = P^t d_xy / U_h`` (J), with ``V_uw = cos(theta) u_r + sin(theta) w_r``.
+    """Eq. (8b), ``E = (P^t + P_hotel) d_xy / U_h`` (J), ``V_uw = cos(theta) u_r + sin(theta) w_r``.
 
-    NaN where eq. 8 is undefined, ``inf`` where ``U_h <= 0`` (the waypoint is never reached).
+    ``P_hotel`` is the vehicle's hotel load (:attr:`Vehicle.hotel_load_W`; 0 in the paper,
+    which counts propulsion only). NaN where eq. 8 is undefined, ``inf`` where ``U_h <= 0``
+    (the waypoint is never reached).
     """
     return _broadcast(_energy_estimate, steady_state_params(v), u_r, w_r, theta, current_speed,
                       psi_cd, d_xy)
@@ -226,7 +235,8 @@ def speed_limit(v: Vehicle) -> float:
 
 @njit(cache=True)
 def _eq9_objective(sp, v_uw, theta, slope, current_speed, psi_cd):
-    """``(P^t / U_h, u_r, w_r, U_h)`` at ``(V_uw, theta)`` under 9b; cost ``inf`` if infeasible.
+    """``(E / d_xy, u_r, w_r, U_h)`` (eq. 8b per metre) at ``(V_uw, theta)`` under 9b; cost
+    ``inf`` if infeasible.
 
     Feasible: eq. 8 defined, ``U_h > 0`` (9c), every steady thrust within ``+-T_max``.
     """
@@ -240,7 +250,7 @@ def _eq9_objective(sp, v_uw, theta, slope, current_speed, psi_cd):
     t1, t2, t3, t4 = _steady_state_thrusts(sp, u_r, w_r, theta)
     if not _within_limits(sp, t1, t2, t3, t4):
         return math.inf, u_r, w_r, u_h
-    return _total_power(sp, t1, t2, t3, t4) / u_h, u_r, w_r, u_h
+    return _energy(sp, _total_power(sp, t1, t2, t3, t4), u_h, 1.0), u_r, w_r, u_h
 
 
 @njit(cache=True)

@@ -160,6 +160,7 @@ class SimulationResult:
     settings: SimulationSettings = field(default_factory=SimulationSettings)
     controller_settings: ControllerSettings = field(default_factory=ControllerSettings)
     max_time_s: float = math.nan
+    controller_vehicle: Vehicle | None = None  #: the vehicle the controller believes in
 
     @property
     def steps(self) -> int:
@@ -383,7 +384,8 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
         termination=termination, waypoints_reached=reached, missed_waypoints=missed,
         travel_time_s=travel_time, solver_fallbacks=controller.solver_fallbacks,
         infeasible_setpoints=controller.infeasible_setpoints, dt=dt, settings=settings,
-        controller_settings=controller.settings, max_time_s=float(max_time))
+        controller_settings=controller.settings, max_time_s=float(max_time),
+        controller_vehicle=getattr(controller, "vehicle", None))
 
 
 def _check_arguments(vehicle, mission, controller, current, current_estimate, settings):

@@ -84,6 +84,8 @@ class Vehicle:
     l_2: float  #: horizontal thrusters' distance from the centre line (m)
     T_max: float  #: thrust limit of each thruster, both directions (N)
     alpha: float  #: power conversion ratio of eq. 3, h_p = alpha T^2 (W/N^2)
+    #: hotel load: the power drawn by everything but the thrusters (W), >= 0; the paper's 0
+    hotel_load_W: float = 0.0
     name: str = field(default="vehicle", compare=False)
 
     # ------------------------------------------------------------------ derived matrices
@@ -163,6 +165,8 @@ def _validate(values: dict[str, float], source: str) -> None:
         if key in ADDED_MASS_PARAMETERS and value > 0.0:
             raise InputError(source, key, f"expected an added-mass derivative <= 0 (it enters "
                                           f"as m - {key}), got {value!r}")
+        if key == "hotel_load_W" and value < 0.0:
+            raise InputError(source, key, f"expected a power >= 0 (W), got {value!r}")
         if key in BODY_POSITION_PARAMETERS and abs(value) > MAX_BODY_OFFSET_M:
             raise InputError(source, key, f"expected a position within +-{MAX_BODY_OFFSET_M:g} m "
                                           f"of the body origin, got {value!r}")

@@ -36,3 +36,4 @@ parameters:
   l_2:     {value: 0.1694,   unit: m,         source: "lab code: horizontal thrusters T1 port, T2 starboard from centre line"}
   T_max:   {value: 7.86,     unit: N,         source: "lab code (MPC bounds), each thruster, both directions"}
   alpha:   {value: 0.4052,   unit: W/N^2,     source: "lab code (power model h_p(T) = alpha T^2 of its energy-optimal MPC)"}
+  hotel_load_W: {value: 0.0, unit: W,       source: "the paper counts propulsion only (computer, navigation, camera and lights are not modelled); set it for a real dive, typically 5-50 W"}
