@@ -9,7 +9,12 @@ removed on the spot when the failure is a Python exception.
 :class:`OutputSet` extends this to a *set* of files: every file of a run is staged in a hidden
 folder and the files are moved into the output folder only when all of them were produced, so
 a run that fails (bad input, a crash in the simulation, a missing figure) writes nothing, and
-not even the output folder is created.
+not even the output folder is created. An :class:`OSError` while the set is produced or
+published (a full disk, a folder that went read-only) becomes one :class:`OutputError` that
+names the output folder.
+
+:class:`OutputLock` keeps two processes from producing the same output folder at once, and
+:func:`probe_writable` tests a folder by creating and removing a file in it.
 
 Formats
 -------
@@ -22,7 +27,9 @@ Formats
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import hashlib
 import io
 import json
 import math
@@ -38,12 +45,21 @@ from types import TracebackType
 
 import numpy as np
 
+try:
+    import fcntl
+except ImportError:  # not POSIX (Windows): OutputLock does nothing
+    fcntl = None
+
 __all__ = [
+    "OutputBusyError",
     "OutputError",
+    "OutputLock",
     "OutputSet",
     "csv_text",
     "json_text",
     "nearest_existing_ancestor",
+    "os_error_text",
+    "probe_writable",
     "remove_stale_staging",
     "save_figure_atomic",
     "to_jsonable",
@@ -56,6 +72,29 @@ __all__ = [
 
 class OutputError(OSError):
     """An output file or folder could not be produced."""
+
+
+class OutputBusyError(OutputError):
+    """The output folder is locked by another process (see :class:`OutputLock`).
+
+    Attributes
+    ----------
+    directory : pathlib.Path
+        The output folder.
+    pid : int or None
+        The process holding the lock, if it could be read from the lock file.
+    """
+
+    def __init__(self, directory: Path | str, pid: int | None):
+        self.directory, self.pid = Path(directory), pid
+        who = f"pid {pid}" if pid else "pid unknown"
+        super().__init__(f"{directory} is in use by another auvpf run ({who}); try again "
+                         f"when it has finished")
+
+
+def os_error_text(exc: BaseException) -> str:
+    """The reason of an :class:`OSError` in words (``strerror``), e.g. "No space left on device"."""
+    return getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
 
 
 # ---------------------------------------------------------------------- single files
@@ -421,8 +460,11 @@ class OutputSet:
                  tb: TracebackType | None) -> None:
         if exc_type is None:
             self.commit()
-        else:
-            self.discard()
+            return
+        self.discard()
+        if isinstance(exc, OSError) and not isinstance(exc, OutputError):
+            raise OutputError(f"{self.directory}: cannot write outputs ({os_error_text(exc)}); "
+                              f"nothing written") from exc
 
     def open(self) -> None:
         """Create the staging folder (called by ``with``)."""
@@ -483,8 +525,9 @@ class OutputSet:
         Raises
         ------
         OutputError
-            A declared file was not produced, or the output folder cannot be written. In both
-            cases the output folder is left as it was.
+            A declared file was not produced, or the output folder cannot be written (any
+            :class:`OSError`, a full disk included). In both cases the output folder is left
+            as it was.
         """
         if self._staging is None:
             raise RuntimeError("OutputSet is not open")
@@ -499,12 +542,15 @@ class OutputSet:
                 _fsync_file(staging / name)
             created = self._make_directory()
             self.committed = self._move_all(staging)
-        except BaseException:
+        except BaseException as exc:
             for folder in reversed(created):
                 try:
                     folder.rmdir()
                 except OSError:
                     pass
+            if isinstance(exc, OSError) and not isinstance(exc, OutputError):
+                raise OutputError(f"{self.directory}: cannot write outputs "
+                                  f"({os_error_text(exc)}); nothing written") from exc
             raise
         finally:
             shutil.rmtree(staging, ignore_errors=True)
@@ -575,3 +621,203 @@ def _keep_copy(src: Path, dst: Path) -> None:
         os.link(src, dst)
     except OSError:
         shutil.copy2(src, dst)
+
+
+# ---------------------------------------------------------------------- checks and locks
+def probe_writable(folder: Path | str) -> None:
+    """Create and remove a hidden empty file in ``folder``: can files be made there?
+
+    :func:`os.access` says yes for root everywhere, and for folders such as ``/proc`` or a
+    read-only mount where creating a file fails all the same; this asks the file system.
+
+    Raises
+    ------
+    OSError
+        The file could not be created (or removed).
+    """
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
+    probe = Path(folder) / f".auvpf-probe-{os.getpid()}-{secrets.token_hex(4)}"
+    os.close(os.open(probe, flags, 0o600))
+    os.unlink(probe)
+
+
+_LOCK_SUFFIX = ".auvpf.lock"
+
+
+def _lock_folder(target: Path) -> Path:
+    """Where the lock file of output folder ``target`` (a real path) lives.
+
+    The nearest existing ancestor of ``target``'s parent, so that the lock is never inside the
+    output folder; the output folder itself only if it exists and that place is not writable.
+    """
+    if target.parent == target:
+        return target
+    folder = nearest_existing_ancestor(target.parent)
+    if target.is_dir() and not os.access(folder, os.W_OK | os.X_OK):
+        return target
+    return folder
+
+
+def _lock_name(folder: Path, target: Path) -> str:
+    """``.<path of target below folder, '/' as '%'>.auvpf.lock``; a digest if that is too long."""
+    parts = target.relative_to(folder).parts
+    name = "." + "%".join(parts) + _LOCK_SUFFIX if parts else _LOCK_SUFFIX
+    if len(os.fsencode(name)) > 255:
+        digest = hashlib.sha256(os.fsencode(str(target))).hexdigest()[:20]
+        name = f".auvpf-{digest}{_LOCK_SUFFIX}"
+    return name
+
+
+def _flock_exclusive(path: Path, create: bool) -> int | None:
+    """Lock the file ``path`` exclusively without waiting; return its descriptor.
+
+    Returns None when the file does not exist and ``create`` is False. After the lock is
+    taken, ``path`` must still name the locked file (a holder deletes it on release, so a
+    descriptor of a deleted file is worthless): otherwise it is tried again.
+
+    Raises
+    ------
+    BlockingIOError
+        Another process holds the lock.
+    OSError
+        The file cannot be opened or created.
+    """
+    flags = (os.O_RDWR | os.O_CREAT if create else os.O_RDONLY) | \
+        getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+    for _ in range(100):
+        try:
+            fd = os.open(path, flags, 0o644)
+        except FileNotFoundError:
+            if create:
+                raise
+            return None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            try:
+                same = os.path.samestat(os.fstat(fd), os.lstat(path))
+            except FileNotFoundError:
+                same = False
+        except BaseException:
+            os.close(fd)
+            raise
+        if same:
+            return fd
+        os.close(fd)
+    raise OutputError(f"{path}: cannot take the lock (the file keeps being replaced)")
+
+
+def _unlock_and_remove(fd: int, path: Path) -> None:
+    """Delete the lock file ``path`` (if it is still ours), release the lock, close ``fd``."""
+    try:
+        with contextlib.suppress(OSError):
+            if os.path.samestat(os.fstat(fd), os.lstat(path)):
+                os.unlink(path)
+        with contextlib.suppress(OSError):
+            fcntl.flock(fd, fcntl.LOCK_UN)  # also for descriptors inherited by forked workers
+    finally:
+        os.close(fd)
+
+
+def _lock_owner(path: Path) -> int | None:
+    """The process id written in a lock file, or None."""
+    try:
+        with open(path, "rb") as fh:
+            return int(fh.read(32).strip() or b"0") or None
+    except (OSError, ValueError):
+        return None
+
+
+class OutputLock:
+    """An exclusive lock on an output folder: one process at a time produces it.
+
+    A hidden lock file ``.<name>.auvpf.lock`` is made next to the output folder (in its
+    parent, or in the nearest existing ancestor with the missing folders in the name, e.g.
+    ``.results%run.auvpf.lock``) and locked with :func:`fcntl.flock`; it holds the owner's
+    process id and is deleted on release. The kernel releases the lock of a process that dies,
+    even by SIGKILL: the lock file it leaves behind is hidden, blocks nobody, and is removed by
+    the next run. Lock files of the same folder in places further up (left there by a run that
+    started before a parent folder was created) are checked too.
+
+    Does nothing where :mod:`fcntl` is missing (Windows).
+
+    Parameters
+    ----------
+    directory : path-like
+        The output folder; it need not exist.
+
+    Raises
+    ------
+    OutputBusyError
+        From :meth:`acquire` (and ``with``): another process holds the lock.
+    OutputError
+        The lock file cannot be created.
+    """
+
+    def __init__(self, directory: Path | str):
+        self.directory = Path(directory)
+        self.path: Path | None = None
+        self._fd: int | None = None
+
+    def __enter__(self) -> OutputLock:
+        return self.acquire()
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.release()
+
+    @property
+    def held(self) -> bool:
+        """Whether this object holds the lock."""
+        return self._fd is not None
+
+    def acquire(self) -> OutputLock:
+        """Take the lock without waiting; returns ``self``."""
+        if self._fd is not None:
+            raise RuntimeError("OutputLock is already held")
+        if fcntl is None:
+            return self
+        target = Path(os.path.realpath(self.directory))
+        for _ in range(100):
+            folder = _lock_folder(target)
+            path = folder / _lock_name(folder, target)
+            try:
+                fd = _flock_exclusive(path, create=True)
+            except BlockingIOError:
+                raise OutputBusyError(self.directory, _lock_owner(path)) from None
+            except OSError as exc:
+                raise OutputError(f"{self.directory}: cannot create the lock file {path} "
+                                  f"({os_error_text(exc)})") from None
+            if _lock_folder(target) != folder:  # a folder on the way appeared meanwhile
+                _unlock_and_remove(fd, path)
+                continue
+            try:
+                self._check_further_up(folder, target)
+            except BaseException:
+                _unlock_and_remove(fd, path)
+                raise
+            with contextlib.suppress(OSError):  # the id is for the message of the others
+                os.ftruncate(fd, 0)
+                os.write(fd, f"{os.getpid()}\n".encode())
+            self._fd, self.path = fd, path
+            return self
+        raise OutputError(f"{self.directory}: cannot take the lock (its parent folders keep "
+                          f"changing)")
+
+    def _check_further_up(self, folder: Path, target: Path) -> None:
+        """Refuse if a lock file of ``target`` further up is held; delete stale ones."""
+        for ancestor in folder.parents:
+            other = ancestor / _lock_name(ancestor, target)
+            try:
+                fd = _flock_exclusive(other, create=False)
+            except BlockingIOError:
+                raise OutputBusyError(self.directory, _lock_owner(other)) from None
+            except OSError:
+                continue
+            if fd is not None:
+                _unlock_and_remove(fd, other)
+
+    def release(self) -> None:
+        """Delete the lock file and release the lock (no-op if not held)."""
+        fd, path = self._fd, self.path
+        self._fd = None
+        if fd is not None and path is not None:
+            _unlock_and_remove(fd, path)
