@@ -2,15 +2,36 @@
 
 Every input is validated before anything is simulated or written. A bad input ends with one
 line on stderr, ``error: <file or argument>: <field>: <what is wrong>``, and exit code 2; no
-output file is written. Outputs are staged and published together (:class:`auvpf.io.OutputSet`),
-so a run that fails later writes nothing either (exit code 1).
+output file is written. ``--out`` is checked for real before anything is simulated (a file is
+created in it and removed; a dangling symbolic link, or a folder where an output file goes, is
+refused), and it is locked for the whole command (:class:`auvpf.io.OutputLock`), so a second
+run on the same folder stops at once. Outputs are staged and published together
+(:class:`auvpf.io.OutputSet`), so a run that fails later writes nothing either (exit code 1).
+
+An environment fault (a full disk, a closed or full stdout, an output folder that cannot be
+written or is in use) is one ``error:`` line on stderr and exit code 1, never a traceback; text
+the terminal's encoding cannot show is written with backslash escapes. When ``auvpf`` runs as a
+program, an unexpected exception is one ``error: internal error: <type>: <message>`` line
+(exit code 1); ``AUVPF_DEBUG=1`` adds its traceback.
 
 SIGINT (Ctrl-C) and SIGTERM end a run cleanly: the staged outputs are deleted, one ``error:``
 line is printed and the exit code is 130 or 143 (128 + the signal number, as a shell reports
 a process killed by it). Worker processes of ``table1`` are stopped too.
 
-Exit codes: 0 success, 1 the run failed (simulation or output error), 2 bad input or usage,
-130 interrupted (SIGINT), 143 terminated (SIGTERM).
+Exit codes
+----------
+0
+    completed.
+3
+    the run ended without completing (outputs written; the summary says why).
+2
+    bad input or usage (nothing written).
+1
+    an internal error or an environment fault (one ``error:`` line), e.g. a full disk, stdout
+    closed (the outputs are written, the line says where), or ``--out`` in use by another run
+    (nothing written: the input is fine, try again later).
+130, 143
+    interrupted (SIGINT), terminated (SIGTERM); nothing written.
 """
 
 from __future__ import annotations
@@ -25,6 +46,7 @@ import signal
 import sys
 import threading
 import time
+import traceback
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TextIO
@@ -37,6 +59,18 @@ from .inputs import InputError, check_path_text
 MAX_SIMULATED_TIME_S = 1e5
 #: Exit codes of a run ended by SIGINT and by SIGTERM.
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
+#: The exit codes, as ``auvpf --help`` lists them.
+EXIT_CODES_HELP = """\
+exit codes:
+  0         completed
+  3         the run ended without completing (outputs written; the summary says why)
+  2         bad input or usage (nothing written)
+  1         internal error or environment fault, one 'error:' line on stderr: e.g. a
+            full disk, stdout closed (outputs written, the line says where), --out in
+            use by another auvpf run (nothing written; try again later)
+  130, 143  interrupted (SIGINT), terminated (SIGTERM); nothing written
+
+Set AUVPF_DEBUG=1 to get the traceback of an internal error."""
 
 
 class _ArgumentParser(argparse.ArgumentParser):
@@ -52,7 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _ArgumentParser(
         prog="auvpf",
         description="Energy-optimal 3D path following of an AUV under ocean currents: "
-                    "reproduce the paper's Table I or run one mission.")
+                    "reproduce the paper's Table I or run one mission.",
+        epilog=EXIT_CODES_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"auvpf {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_ArgumentParser)
     sub.required = True
@@ -144,22 +179,46 @@ def check_time_limit(mission, max_time: float | None, source: str = "--mission")
                                      f"S <= {MAX_SIMULATED_TIME_S:g}")
 
 
-def check_output_dir(path: str, source: str = "--out") -> Path:
-    """``--out``: a folder that exists or can be created; nothing is created here.
+def check_output_dir(path: str, source: str = "--out", names: Sequence[str] = ()) -> Path:
+    """``--out``: a folder that exists or can be created, and is writable; nothing is left.
+
+    The check is real: a hidden file is created and removed in the folder if it exists, else
+    in its nearest existing ancestor (where the folder will be created).
+
+    Parameters
+    ----------
+    path : str
+        The output folder.
+    source : str
+        Where ``path`` came from (for the error message).
+    names : sequence of str
+        The files that will be written into the folder; none of them may be a folder.
 
     Raises
     ------
     InputError
-        ``path`` is empty or has a NUL byte, exists as a file, its nearest existing ancestor
-        is not a writable folder, or the operating system rejects the name (too long ...).
+        ``path`` is empty or has a NUL byte, exists as a file, is (or goes through) a dangling
+        symbolic link, holds a folder named like one of ``names``, its nearest existing
+        ancestor is not a folder or no file can be created in it, or the operating system
+        rejects the name (too long ...).
     """
-    from .io import nearest_existing_ancestor
+    from .io import nearest_existing_ancestor, os_error_text, probe_writable
 
     path = check_path_text(path, source)
     out = Path(path)
     try:
         if out.exists() and not out.is_dir():
             raise InputError(source, "", f"{path} exists and is not a folder")
+        for place in (Path(os.path.abspath(out)), *Path(os.path.abspath(out)).parents):
+            if os.path.lexists(place):
+                if not os.path.exists(place):
+                    raise InputError(source, "", f"{place} is a symbolic link to a missing "
+                                                 f"target (or a loop)")
+                break
+        for name in names:
+            if (out / name).is_dir():
+                raise InputError(source, "", f"{out / name} is a folder; the output file "
+                                             f"{name} cannot be written there")
         base = nearest_existing_ancestor(out)
         if not base.is_dir():
             raise InputError(source, "", f"cannot create {path}: {base} is not a folder")
@@ -169,11 +228,54 @@ def check_output_dir(path: str, source: str = "--out") -> Path:
             if len(os.fsencode(part)) > 255:
                 raise InputError(source, "", f"a folder name in {path!r} is longer than 255 "
                                              f"bytes")
+        try:
+            probe_writable(base)
+        except OSError as exc:
+            raise InputError(source, "", f"cannot create files in {base} "
+                                         f"({os_error_text(exc)})") from None
     except (OSError, ValueError) as exc:
         if isinstance(exc, InputError):
             raise
         raise InputError(source, "", f"cannot use {path!r}: "
                                      f"{getattr(exc, 'strerror', None) or exc}") from None
+    return out
+
+
+#: The files ``auvpf run`` writes into ``--out``, and the fixed ones of ``auvpf table1``.
+RUN_OUTPUTS = ("summary.json", "trajectory.csv", "trajectory.png")
+TABLE1_OUTPUTS = ("table1.csv", "table1.md")
+
+
+def prepare_output(path: str, names: Sequence[str] = (), source: str = "--out",
+                   stack: contextlib.ExitStack | None = None) -> Path:
+    """Check ``--out`` (:func:`check_output_dir`) and lock it until the command has ended.
+
+    Called before anything is simulated. The lock (:class:`auvpf.io.OutputLock`) is released
+    by ``stack``, by default that of the running :func:`main` (when the command returns,
+    after its outputs are published).
+
+    Raises
+    ------
+    InputError
+        ``path`` cannot be used (exit code 2).
+    auvpf.io.OutputBusyError
+        Another process is producing the same folder (exit code 1).
+    RuntimeError
+        No ``stack`` outside :func:`main`.
+    """
+    from .io import OutputLock
+
+    if stack is None:
+        if not _COMMANDS:
+            raise RuntimeError("prepare_output needs an ExitStack outside auvpf.cli.main")
+        command = _COMMANDS[-1]
+        stack = command.cleanup
+    else:
+        command = None
+    out = check_output_dir(path, source=source, names=names)
+    stack.enter_context(OutputLock(out))
+    if command is not None:
+        command.out_dir = out
     return out
 
 
@@ -270,7 +372,7 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     check_current_speed(current, vehicle, vehicle_source=args.vehicle)
     max_time = parse_max_time(args.max_time)
     check_time_limit(mission, max_time)
-    out_dir = check_output_dir(args.out)
+    out_dir = prepare_output(args.out, names=RUN_OUTPUTS)  # checked, probed and locked
     plot_trajectory, _ = _import_plots()
 
     controller = make_controller(args.method, vehicle, ControllerSettings().for_mission(mission))
@@ -318,7 +420,7 @@ def cmd_table1(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
     from .io import OutputSet
 
     jobs = parse_jobs(args.jobs)
-    out_dir = check_output_dir(args.out)
+    out_dir = prepare_output(args.out, names=TABLE1_OUTPUTS)  # checked, probed and locked
     paper = ex.load_paper_table()
     plot_trajectory, plot_energy_by_dof = _import_plots()
 
@@ -432,20 +534,168 @@ def _signal_handlers() -> Iterator[None]:
             signal.signal(signum, handler)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+class _Command:
+    """What the running :func:`main` has set up: locks to release, the output folder."""
+
+    def __init__(self):
+        self.cleanup = contextlib.ExitStack()
+        self.out_dir: Path | None = None
+
+
+#: The commands being run (a stack: :func:`main` may be called from within a command).
+_COMMANDS: list[_Command] = []
+
+
+class _SafeStream:
+    """A standard stream that never raises: what cannot be written is noted, not thrown.
+
+    Characters the stream's encoding cannot show are written as backslash escapes. An
+    ``OSError`` (a closed pipe, ``/dev/full``) or a missing stream (``>&-``) is kept in
+    :attr:`error` and later writes are dropped; the stream's file descriptor is then pointed
+    at ``os.devnull``, so that Python's final flush has nothing to complain about.
+    """
+
+    def __init__(self, stream: TextIO | None):
+        self.stream = stream
+        self.error: str | None = "it is closed" if stream is None else None
+
+    def write(self, text: str) -> int:
+        if self.error is None:
+            try:
+                try:
+                    self.stream.write(text)
+                except UnicodeEncodeError:
+                    encoding = getattr(self.stream, "encoding", None) or "ascii"
+                    self.stream.write(text.encode(encoding, "backslashreplace")
+                                      .decode(encoding))
+            except (OSError, ValueError) as exc:  # ValueError: the stream was closed
+                self._failed(exc)
+        return len(text)
+
+    def flush(self) -> None:
+        if self.error is None:
+            try:
+                self.stream.flush()
+            except (OSError, ValueError) as exc:
+                self._failed(exc)
+
+    def isatty(self) -> bool:
+        try:
+            return self.error is None and bool(self.stream.isatty())
+        except (OSError, ValueError):
+            return False
+
+    def __getattr__(self, name: str):
+        if name == "stream":
+            raise AttributeError(name)
+        return getattr(self.stream, name)
+
+    def _failed(self, exc: BaseException) -> None:
+        from .io import os_error_text
+
+        self.error = os_error_text(exc) if isinstance(exc, OSError) else str(exc)
+        with contextlib.suppress(AttributeError, OSError, ValueError):
+            fd = self.stream.fileno()
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, fd)
+            os.close(devnull)
+
+
+def _fill_closed_standard_fds() -> None:
+    """Open ``os.devnull`` on file descriptors 0, 1 and 2 if they are closed (``>&-``).
+
+    Otherwise the next file opened (a lock or an output file) would get the number and
+    anything written to "stdout" would land in it.
+    """
+    for fd, mode in ((0, os.O_RDONLY), (1, os.O_WRONLY), (2, os.O_WRONLY)):
+        try:
+            os.fstat(fd)
+        except OSError:
+            with contextlib.suppress(OSError):
+                new = os.open(os.devnull, mode)
+                if new != fd:
+                    os.dup2(new, fd)
+                    os.close(new)
+
+
+@contextlib.contextmanager
+def _safe_standard_streams() -> Iterator[tuple[_SafeStream, _SafeStream]]:
+    """``sys.stdout`` and ``sys.stderr`` as :class:`_SafeStream`\\ s; restored after."""
+    saved = sys.stdout, sys.stderr
+    stdout, stderr = _SafeStream(sys.stdout), _SafeStream(sys.stderr)
+    sys.stdout, sys.stderr = stdout, stderr
+    try:
+        yield stdout, stderr
+    finally:
+        stdout.flush()
+        stderr.flush()
+        sys.stdout, sys.stderr = saved
+
+
+def _internal_error(exc: BaseException, stderr: TextIO) -> int:
+    """Report an unexpected exception on one line (its traceback first if AUVPF_DEBUG=1)."""
+    if os.environ.get("AUVPF_DEBUG", "") not in ("", "0"):
+        stderr.write("".join(traceback.format_exception(exc)))
+    stderr.write(f"error: internal error: {type(exc).__name__}: {_one_line(exc)}\n")
+    return 1
+
+
+def _os_error_line(exc: OSError) -> str:
+    from .io import os_error_text
+
+    where = ": ".join(os.fsdecode(f) for f in (exc.filename, exc.filename2) if f is not None)
+    return f"error: {where + ': ' if where else ''}{_one_line(os_error_text(exc))}\n"
+
+
+def main(argv: Sequence[str] | None = None, *,
+         report_internal_errors: bool | None = None) -> int:
     """Run the ``auvpf`` command line.
 
     Parameters
     ----------
     argv : sequence of str or None
         Arguments without the program name; None reads ``sys.argv[1:]``.
+    report_internal_errors : bool or None
+        Turn an unexpected exception into one ``error: internal error: ...`` line and exit
+        code 1 (True), or let it propagate (False). None: True when ``argv`` is None (``auvpf``
+        run as a program), False when called with arguments (from Python, e.g. tests).
 
     Returns
     -------
     int
-        Exit code: 0 success, 1 run or output failure, 2 bad input or usage, 130 interrupted
-        (SIGINT), 143 terminated (SIGTERM).
+        Exit code: 0 completed, 3 ended without completing (outputs written), 2 bad input or
+        usage, 1 internal error or environment fault (a full disk, stdout closed, ``--out`` in
+        use by another run ...), 130 interrupted (SIGINT), 143 terminated (SIGTERM).
     """
+    if report_internal_errors is None:
+        report_internal_errors = argv is None
+    _fill_closed_standard_fds()
+    with _safe_standard_streams() as (stdout, stderr):
+        command = _Command()
+        _COMMANDS.append(command)
+        try:
+            with command.cleanup:
+                code = _main(argv, stdout, stderr, report_internal_errors)
+        except OSError as exc:  # releasing the lock failed
+            stderr.write(_os_error_line(exc))
+            code = 1
+        finally:
+            _COMMANDS.remove(command)
+        stdout.flush()
+        if stdout.error is not None and code in _EXIT_OUTPUTS_WRITTEN:
+            where = f"; outputs are in {command.out_dir}" if command.out_dir else ""
+            stderr.write(f"error: cannot write to stdout ({stdout.error}){where}\n")
+            code = 1
+    return code
+
+
+#: Exit codes after which the outputs are published (a failed stdout turns them into 1).
+_EXIT_OUTPUTS_WRITTEN = (0, 3)
+
+
+def _main(argv: Sequence[str] | None, stdout: TextIO, stderr: TextIO,
+          report_internal_errors: bool) -> int:
+    """:func:`main` once the standard streams are safe: parse, run, map exceptions to codes."""
     from .io import OutputError
 
     parser = build_parser()
@@ -454,7 +704,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             list(sys.argv[1:] if argv is None else argv)))
     except SystemExit as exc:  # --help, --version, usage errors
         return int(exc.code) if isinstance(exc.code, int) else (0 if exc.code is None else 2)
-    stdout, stderr = sys.stdout, sys.stderr
     newline = "\n" if stderr.isatty() else ""  # end the line of the terminal's "^C"
     with _signal_handlers():
         try:
@@ -486,4 +735,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             if isinstance(cause, Terminated):
                 stderr.write(f"{newline}error: terminated (SIGTERM); no output written\n")
                 return EXIT_SIGTERM
-            raise
+            if not report_internal_errors:
+                raise
+            return _internal_error(exc, stderr)
+        except OSError as exc:  # an environment fault outside the outputs
+            if os.environ.get("AUVPF_DEBUG", "") not in ("", "0"):
+                stderr.write("".join(traceback.format_exception(exc)))
+            stderr.write(_os_error_line(exc))
+            return 1
+        except Exception as exc:
+            if not report_internal_errors:
+                raise
+            return _internal_error(exc, stderr)
