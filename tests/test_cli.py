@@ -390,3 +390,54 @@ def test_table1_failure_writes_nothing(tmp_path, plots, tiny_table1, monkeypatch
     with pytest.raises(RuntimeError, match="bars failed"):
         cli.main(["table1", "--out", str(out), "--jobs", "1"])
     assert _listing(tmp_path) == ["tiny.yaml"]
+
+
+# ---------------------------------------------------------------------- table1: environment
+@pytest.fixture
+def tiny_tmpfs(tmp_path):
+    """A 64 KiB tmpfs: too small for table1's figures; unmounted after the test."""
+    folder = tmp_path / "tiny_fs"
+    folder.mkdir()
+    proc = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(folder)],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {proc.stderr.strip()}")
+    yield folder
+    subprocess.run(["umount", "-l", str(folder)], check=False)
+
+
+def test_table1_on_a_full_disk_is_one_error_line(tiny_tmpfs, plots, tiny_table1, capsys):
+    out = tiny_tmpfs / "res"
+    rc = cli.main(["table1", "--out", str(out), "--jobs", "1"])
+    err = capsys.readouterr().err
+    assert rc == 1
+    errors = [line for line in err.splitlines() if not line.startswith("[")]  # progress
+    assert len(errors) == 1 and errors[0].startswith("error: "), err
+    assert "No space left on device" in errors[0] and str(out) in errors[0]
+    assert "Traceback" not in err
+    assert _listing(tiny_tmpfs) == []
+
+
+def test_table1_refuses_a_folder_named_like_an_output(tmp_path, plots, monkeypatch, capsys):
+    def refuse(**kwargs):
+        raise AssertionError("ran although --out was unusable")
+
+    monkeypatch.setattr(ex, "run_table1", refuse)
+    (tmp_path / "res" / "table1.csv").mkdir(parents=True)
+    assert cli.main(["table1", "--out", str(tmp_path / "res"), "--jobs", "1"]) == 2
+    _assert_one_error_line(capsys.readouterr().err, ["--out", "table1.csv is a folder"])
+    assert _listing(tmp_path) == ["res", "res/table1.csv"]
+
+
+def test_table1_refuses_an_out_in_use(tmp_path, plots, monkeypatch, capsys):
+    from auvpf.io import OutputLock
+
+    def refuse(**kwargs):
+        raise AssertionError("ran although --out was in use")
+
+    monkeypatch.setattr(ex, "run_table1", refuse)
+    with OutputLock(tmp_path / "res"):
+        assert cli.main(["table1", "--out", str(tmp_path / "res"), "--jobs", "1"]) == 1
+    _assert_one_error_line(capsys.readouterr().err, ["in use by another auvpf run",
+                                                     f"pid {os.getpid()}"])
+    assert _listing(tmp_path) == []

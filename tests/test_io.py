@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -198,3 +200,84 @@ def test_output_set_refuses_a_file_as_folder(tmp_path):
         with aio.OutputSet(tmp_path / "o") as outputs:
             outputs.path("../escape.txt")
     assert _listing(tmp_path) == ["f"]
+
+
+def test_oserror_while_staging_becomes_one_output_error(tmp_path):
+    out = tmp_path / "out"
+    with pytest.raises(aio.OutputError, match="out: cannot write outputs "
+                                              r"\(No space left on device\); nothing written"):
+        with aio.OutputSet(out) as outputs:
+            outputs.write_text("a.md", "# a\n")
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    assert _listing(tmp_path) == []
+
+
+def test_oserror_while_committing_becomes_one_output_error(tmp_path, monkeypatch):
+    def full(path):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    out = tmp_path / "out"
+    with pytest.raises(aio.OutputError, match="No space left on device"):
+        with aio.OutputSet(out) as outputs:
+            outputs.path("raw.bin").write_bytes(b"\x00")
+            monkeypatch.setattr(aio, "_fsync_file", full)
+    assert _listing(tmp_path) == []
+
+
+# ---------------------------------------------------------------------- OutputLock
+needs_flock = pytest.mark.skipif(aio.fcntl is None, reason="no fcntl.flock")
+
+
+@needs_flock
+def test_output_lock_is_exclusive_and_leaves_nothing(tmp_path):
+    out = tmp_path / "out"
+    with aio.OutputLock(out) as lock:
+        assert lock.held and lock.path == tmp_path / ".out.auvpf.lock"
+        assert lock.path.read_text() == f"{os.getpid()}\n"
+        with pytest.raises(aio.OutputBusyError, match=f"pid {os.getpid()}") as info:
+            aio.OutputLock(tmp_path / "." / "out").acquire()  # the same folder, spelled apart
+        assert info.value.pid == os.getpid() and isinstance(info.value, aio.OutputError)
+        assert not out.exists()
+    assert not lock.held and _listing(tmp_path) == []
+    with aio.OutputLock(out):  # free again
+        pass
+
+
+@needs_flock
+def test_output_lock_across_processes_and_after_death(tmp_path):
+    """A lock held by another process refuses; its death (SIGKILL) frees it."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "out"
+    code = ("import sys, time\nfrom auvpf.io import OutputLock\n"
+            "lock = OutputLock(sys.argv[1]).acquire()\nprint('held', flush=True)\n"
+            "time.sleep(600)\n")
+    holder = subprocess.Popen([sys.executable, "-c", code, str(out)], stdout=subprocess.PIPE,
+                              text=True)
+    try:
+        assert holder.stdout.readline() == "held\n"
+        with pytest.raises(aio.OutputBusyError, match=f"pid {holder.pid}"):
+            aio.OutputLock(out).acquire()
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait()
+    time.sleep(0.05)
+    assert _listing(tmp_path) == [".out.auvpf.lock"]  # hidden, stale, harmless
+    with aio.OutputLock(out):
+        pass
+    assert _listing(tmp_path) == []
+
+
+@needs_flock
+def test_output_lock_inside_the_folder_when_its_parent_is_read_only(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    out.mkdir()
+    real_access = os.access
+    monkeypatch.setattr(aio.os, "access", lambda p, mode: False if Path(p) == tmp_path
+                        else real_access(p, mode))
+    with aio.OutputLock(out) as lock:
+        assert lock.path == out / ".auvpf.lock"
+    assert _listing(tmp_path) == ["out"]
