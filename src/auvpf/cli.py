@@ -550,16 +550,18 @@ class _SafeStream:
     """A standard stream that never raises: what cannot be written is noted, not thrown.
 
     Characters the stream's encoding cannot show are written as backslash escapes. An
-    ``OSError`` (a closed pipe, ``/dev/full``) or a missing stream (``>&-``) is kept in
-    :attr:`error` and later writes are dropped; the stream's file descriptor is then pointed
-    at ``os.devnull``, so that Python's final flush has nothing to complain about.
+    ``OSError`` (a closed pipe, ``/dev/full``), or a write to a missing stream (``>&-``), is
+    kept in :attr:`error` and later writes are dropped; the stream's file descriptor is then
+    pointed at ``os.devnull``, so that Python's final flush has nothing to complain about.
     """
 
     def __init__(self, stream: TextIO | None):
         self.stream = stream
-        self.error: str | None = "it is closed" if stream is None else None
+        self.error: str | None = None
 
     def write(self, text: str) -> int:
+        if self.stream is None and text and self.error is None:
+            self.error = "it is closed"
         if self.error is None:
             try:
                 try:
@@ -573,7 +575,7 @@ class _SafeStream:
         return len(text)
 
     def flush(self) -> None:
-        if self.error is None:
+        if self.error is None and self.stream is not None:
             try:
                 self.stream.flush()
             except (OSError, ValueError) as exc:
@@ -582,7 +584,7 @@ class _SafeStream:
     def isatty(self) -> bool:
         try:
             return self.error is None and bool(self.stream.isatty())
-        except (OSError, ValueError):
+        except (AttributeError, OSError, ValueError):
             return False
 
     def __getattr__(self, name: str):
