@@ -6,7 +6,7 @@ A ``--out`` that cannot be used is refused before anything is simulated (exit co
 ``--out`` in use by another run is refused at once (exit code 1); a full disk or a stdout that
 cannot be written is exit code 1.
 
-Runs are tiny (a 10 m, 2-waypoint mission and ``--max-time 1``). Subprocess tests run
+Runs are tiny (a 3 m, 2-waypoint mission that completes in a few seconds of simulated time). Subprocess tests run
 ``python -m auvpf`` where the fault is in the process itself (file descriptors, encodings,
 interpreter shutdown).
 """
@@ -54,11 +54,11 @@ def _assert_one_error_line(err: str, *needles: str) -> str:
 @pytest.fixture
 def mission_file(tmp_path):
     path = tmp_path / "short.yaml"
-    path.write_text("name: short\nwaypoints:\n  - [0, 0, 0]\n  - [10, 0, 0]\n")
+    path.write_text("name: short\nwaypoints:\n  - [0, 0, 0]\n  - [3, 0, 0]\n")
     return path
 
 
-def _run_argv(mission_file, out, max_time="1"):
+def _run_argv(mission_file, out, max_time="30"):
     return ["run", "--mission", str(mission_file), "--method", "los", "--out", str(out),
             "--max-time", max_time]
 
@@ -160,7 +160,7 @@ def test_stdout_that_cannot_be_written(how, tmp_path, mission_file, env):
     assert reason[how] in line
     # the outputs were written, whole
     assert sorted(os.listdir(out)) == OUTPUTS
-    assert json.loads((out / "summary.json").read_text())["steps"] == 10
+    assert json.loads((out / "summary.json").read_text())["completed"] is True
 
 
 class _BrokenStream(io.StringIO):
@@ -193,7 +193,7 @@ def test_closed_stderr_does_not_raise(tmp_path, mission_file, monkeypatch):
 # ---------------------------------------------------------------------- encodings
 def test_ascii_terminal_and_unicode_mission_name(tmp_path, env):
     mission = tmp_path / "unicode.yaml"
-    mission.write_text(f'name: "{UNICODE_NAME}"\nwaypoints:\n  - [0, 0, 0]\n  - [10, 0, 0]\n',
+    mission.write_text(f'name: "{UNICODE_NAME}"\nwaypoints:\n  - [0, 0, 0]\n  - [3, 0, 0]\n',
                        encoding="utf-8")
     out = tmp_path / "out"
     proc = subprocess.run([sys.executable, "-m", "auvpf"] + _run_argv(mission, out),
@@ -214,7 +214,7 @@ def _ascii_stream():
 def test_unencodable_text_is_escaped_in_process(tmp_path, monkeypatch):
     """The same on stdout (a summary) and on stderr (an error naming a file)."""
     mission = tmp_path / f"{UNICODE_NAME}.yaml"
-    mission.write_text(f'name: "{UNICODE_NAME}"\nwaypoints:\n  - [0, 0, 0]\n  - [10, 0, 0]\n',
+    mission.write_text(f'name: "{UNICODE_NAME}"\nwaypoints:\n  - [0, 0, 0]\n  - [3, 0, 0]\n',
                        encoding="utf-8")
     stdout, stderr = _ascii_stream(), _ascii_stream()
     monkeypatch.setattr(sys, "stdout", stdout)
