@@ -88,11 +88,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser(
         "bench", help="run the benchmark suite, write bench/results.json",
-        description="Time the controller step, the plant and Table I, and compare our MPC "
-                    "with CasADi + IPOPT and do-mpc on the same problems (those two need the "
-                    "optional extra: pip install 'auvpf[bench]').")
-    bench.add_argument("--out", default=os.path.join("bench", "results.json"), metavar="FILE")
-    bench.add_argument("--quick", action="store_true", help="skip Table I and the NMPC loop")
+        description="Time the controller step, the plant, Table I and the waypoint-count "
+                    "scaling, and compare our MPC with CasADi + IPOPT and do-mpc on the same "
+                    "problems (those two need the optional extra: pip install 'auvpf[bench]').")
+    from .bench.suite import add_arguments as add_bench_arguments
+
+    add_bench_arguments(bench)
     return parser
 
 
@@ -461,8 +462,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             if args.command == "run":
                 return cmd_run(args, stdout)
             if args.command == "bench":
-                from .benchmark import main as bench_main
-                return bench_main(["--out", args.out] + ["--quick"] * args.quick)
+                from .bench.suite import run as bench_run
+
+                return bench_run(args, stdout, stderr)
             return cmd_table1(args, stdout, stderr)
         except InputError as exc:
             stderr.write(f"error: {_one_line(exc)}\n")

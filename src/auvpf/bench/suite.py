@@ -1,0 +1,411 @@
+"""The benchmark suite: run every benchmark, print the table, write ``bench/results.json``.
+
+:func:`run_benchmarks` runs the sections of :mod:`auvpf.bench` in order and rewrites the
+JSON (atomically, :func:`auvpf.io.write_json_atomic`) after each; :func:`format_results_table`
+is the printed table; :func:`add_arguments` and :func:`run` are the ``auvpf bench``
+subcommand (:mod:`auvpf.cli` owns the parser). ``--out`` is checked by
+:func:`check_out_file` before anything runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TextIO
+
+from ..controllers import make_controller
+from ..currents import ConstantCurrent
+from ..inputs import InputError, check_path_text
+from ..io import OutputError, nearest_existing_ancestor, write_json_atomic
+from ..metrics import summarize
+from ..missions import get_mission
+from ..mpc import MPCSettings
+from ..simulation import SimulationResult, simulate
+from ..vehicle import Vehicle, default_vehicle
+from .compare import nmpc_loop, side_by_side
+from .memory import time_table1
+from .problems import PLANES, problems_from_log, transient_problems_from_log
+from .reference import casadi_model_mismatch, optional_module
+from .timing import (
+    WAYPOINT_COUNTS,
+    machine_info,
+    time_controller_steps,
+    time_plant_steps,
+    time_waypoint_scaling,
+)
+
+#: The current of the benchmark runs ``(V_c^x, V_c^y)`` (m/s, NED): Table I's first case.
+BENCH_CURRENT: tuple[float, float] = (0.0417, 0.0963)
+#: The mission of the controller, plant and side-by-side benchmarks.
+BENCH_MISSION = "lawnmower"
+#: Methods whose control step is timed.
+BENCH_METHODS: tuple[str, ...] = ("proposed", "los")
+#: Wall-time budget of the closed loop with the NMPC (s); a longer estimate runs the
+#: (shorter) fallback mission instead.
+NMPC_LOOP_BUDGET_S = 900.0
+#: The shorter mission of the NMPC loop when the lawnmower would exceed the budget.
+NMPC_FALLBACK_MISSION = "inspection"
+#: Default results file of ``auvpf bench``.
+DEFAULT_OUT = os.path.join("bench", "results.json")
+
+#: ``progress(message)``: where the benchmark reports what it is doing.
+ProgressCallback = Callable[[str], None]
+
+
+# ---------------------------------------------------------------------- the results file
+def check_out_file(text, source: str = "--out") -> Path:
+    """The results file: a file name whose folder exists or can be created, and is writable.
+
+    Nothing is left behind: writability is tested by creating and deleting a probe file in
+    the folder (or, if the folder does not exist yet, in its nearest existing ancestor, where
+    it would be created).
+
+    Raises
+    ------
+    InputError
+        ``text`` is empty or has a NUL byte, names a folder (an existing one, ``.``, ``..``
+        or a name ending with a path separator), an existing non-regular file (a device, a
+        pipe), or a file whose folder cannot be created or written to.
+    """
+    text = check_path_text(text, source)
+    if os.path.basename(text) in ("", ".", ".."):
+        raise InputError(source, "", f"{text!r} names a folder; expected a file name such as "
+                                     f"{os.path.join(text, 'results.json')!r}")
+    path = Path(text)
+    try:
+        if path.is_dir():
+            raise InputError(source, "", f"{text} is a folder; expected a file name such as "
+                                         f"{os.path.join(text, 'results.json')}")
+        if (path.exists() or path.is_symlink()) and not path.is_file():
+            raise InputError(source, "", f"{text} exists and is not a regular file")
+        for part in path.parts:
+            if len(os.fsencode(part)) > 255:
+                raise InputError(source, "", f"a name in {text!r} is longer than 255 bytes")
+        folder = path.absolute().parent
+        base = nearest_existing_ancestor(folder)
+        if not base.is_dir():
+            raise InputError(source, "", f"cannot create the folder of {text}: {base} is not "
+                                         f"a folder")
+        fd, probe = tempfile.mkstemp(prefix=".auvpf-bench-probe-", dir=base)
+        os.close(fd)
+        os.unlink(probe)
+    except InputError:
+        raise
+    except (OSError, ValueError) as exc:
+        raise InputError(source, "", f"cannot write {text}: "
+                                     f"{getattr(exc, 'strerror', None) or exc}") from None
+    return path
+
+
+@dataclass
+class _Results:
+    """The results being collected, written after every section (``complete`` at the end)."""
+
+    path: Path
+    data: dict = field(default_factory=dict)
+
+    def checkpoint(self) -> None:
+        write_json_atomic(self.path, self.data)
+
+
+# ---------------------------------------------------------------------- the suite
+def run_benchmarks(out_path: Path | str = DEFAULT_OUT, quick: bool = False,
+                   progress: ProgressCallback | None = print, samples: int = 50,
+                   vehicle: Vehicle | None = None) -> dict:
+    """Run the benchmark suite and write its results as JSON (atomically).
+
+    Parameters
+    ----------
+    out_path : path-like
+        The JSON file (:func:`check_out_file`; its folder is created). It is rewritten after
+        every section with ``"complete": false``, and a last time with ``"complete": true``.
+    quick : bool
+        Skip Table I, the waypoint scaling and the NMPC loop (their entries are None) and
+        compare only 6 states of each kind side by side; for a first look, not for the quoted
+        figures.
+    progress : callable or None
+        ``progress(message)`` before each section (None: silent).
+    samples : int
+        States sampled along the lawnmower run for the side-by-side comparison.
+    vehicle : Vehicle or None
+        None: DROP-Sphere (:func:`auvpf.vehicle.default_vehicle`).
+
+    Returns
+    -------
+    dict
+        What was written (the keys are listed in :mod:`auvpf.bench`).
+
+    Raises
+    ------
+    InputError
+        ``out_path`` is not a writable file name (nothing is run or written).
+    """
+    path = check_out_file(out_path, "out_path")
+    say = progress or (lambda _msg: None)
+    vehicle = default_vehicle() if vehicle is None else vehicle
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{path.parent}: cannot create the folder: {exc.strerror}") from None
+    current = ConstantCurrent(*BENCH_CURRENT)
+    have_casadi = optional_module("casadi") is not None
+    have_do_mpc = optional_module("do_mpc") is not None
+    mpc_settings = MPCSettings()
+    res = _Results(path, {
+        "complete": False, "quick": bool(quick), "machine": machine_info(),
+        "setup": {"mission": BENCH_MISSION, "current_mps": list(BENCH_CURRENT),
+                  "mpc": {"horizon": mpc_settings.horizon, "dt_s": mpc_settings.dt,
+                          "surge_weight": mpc_settings.surge_weight,
+                          "heave_weight": mpc_settings.heave_weight,
+                          "input_weight": mpc_settings.input_weight}},
+        "notes": []})
+    data, notes = res.data, res.data["notes"]
+
+    # Table I first: RUSAGE_CHILDREN is a maximum over every child this process has had
+    if quick:
+        data["table1_wall_s"] = data["table1_peak_rss_mb"] = data["table1"] = None
+        notes.append("quick: Table I not timed")
+    else:
+        say("[bench] Table I: run_table1(jobs=2) in a fresh interpreter ...")
+        t1 = time_table1(jobs=2)
+        data["table1_wall_s"], data["table1_peak_rss_mb"], data["table1"] = \
+            t1["wall_s"], t1["peak_rss_mb"], t1
+        res.checkpoint()
+
+    # controller step, plant step
+    mission = get_mission(BENCH_MISSION)
+    runs: dict[str, SimulationResult] = {}
+    data["controller_step_us"] = {}
+    for method in BENCH_METHODS:
+        say(f"[bench] closed loop: {BENCH_MISSION} / {method} ...")
+        runs[method] = simulate(vehicle, mission, make_controller(method, vehicle), current)
+        say(f"[bench] controller step: replaying {runs[method].steps} steps of {method} ...")
+        data["controller_step_us"][method] = time_controller_steps(vehicle, runs[method],
+                                                                   current)
+    say("[bench] plant step ...")
+    data["plant_step_us"] = {"constant": time_plant_steps(vehicle, runs["proposed"], current)}
+    data["lawnmower_runs"] = {m: {k: v for k, v in summarize(r).items()
+                                  if k in ("energy_J", "travel_time_s", "cross_track_m",
+                                           "completed", "steps", "solver_fallbacks")}
+                              for m, r in runs.items()}
+    res.checkpoint()
+
+    # waypoint scaling: one line, more and more waypoints
+    if quick:
+        data["waypoint_scaling"] = None
+        notes.append("quick: no waypoint scaling")
+    else:
+        say(f"[bench] waypoint scaling: {', '.join(map(str, WAYPOINT_COUNTS))} waypoints ...")
+        data["waypoint_scaling"] = time_waypoint_scaling(vehicle, WAYPOINT_COUNTS)
+        res.checkpoint()
+
+    # side by side: evenly spaced states, then the states farthest from their setpoints
+    count = 6 if quick else samples
+    log = runs["proposed"].log
+    uniform = problems_from_log(log, count)
+    transients = {key: transient_problems_from_log(log, cls(vehicle, mpc_settings), count)
+                  for key, cls in PLANES.items()}
+    if not have_casadi:
+        data["side_by_side"] = None
+        notes.append("casadi is not installed (pip install 'auvpf[bench]'): no side-by-side "
+                     "comparison and no NMPC loop")
+    else:
+        data["casadi_model_mismatch"] = casadi_model_mismatch(vehicle)
+        sbs: dict = {"method": "proposed", "mission": BENCH_MISSION,
+                     "sampling": "horizontal, vertical: states evenly spaced in time along "
+                                 "the run; transients: the states with the largest tracking "
+                                 "cost, >= 10 steps apart",
+                     "transients": {}}
+        data["side_by_side"] = sbs
+        if not have_do_mpc:
+            notes.append("do-mpc is not installed (pip install 'auvpf[bench]'): not compared")
+        for label, sets in (("evenly spaced", uniform), ("transients", transients)):
+            for key in PLANES:
+                say(f"[bench] side by side, {key}, {label}: {len(sets[key])} problems, "
+                    f"ours / IPOPT{' / do-mpc' if have_do_mpc else ''} ...")
+                out = side_by_side(vehicle, sets[key], mpc_settings, with_do_mpc=have_do_mpc)
+                if label == "transients":
+                    sbs["transients"][key] = out
+                else:
+                    sbs[key] = out
+        res.checkpoint()
+
+    # NMPC in the loop
+    data["nmpc_loop_energy_rel_diff"] = data["nmpc_loop_time_rel_diff"] = None
+    data["nmpc_loop"] = None
+    if quick:
+        notes.append("quick: no NMPC loop")
+    elif have_casadi:
+        per_step_s = sum(data["side_by_side"][k]["ipopt_solve_us_median"] for k in PLANES) / 1e6
+        estimate = per_step_s * runs["proposed"].steps
+        mission_name, ours = BENCH_MISSION, runs["proposed"]
+        if estimate > NMPC_LOOP_BUDGET_S:
+            mission_name, ours = NMPC_FALLBACK_MISSION, None
+            notes.append(f"NMPC loop on {NMPC_FALLBACK_MISSION}: the lawnmower was estimated "
+                         f"at {estimate:.0f} s > {NMPC_LOOP_BUDGET_S:.0f} s")
+        say(f"[bench] NMPC in the loop: {mission_name}, proposed (the lawnmower estimated at "
+            f"{estimate:.0f} s from the cold IPOPT solve times) ...")
+        loop = nmpc_loop(vehicle, mission_name, current, "proposed", ours)
+        loop["estimated_lawnmower_s"] = estimate
+        data["nmpc_loop"] = loop
+        data["nmpc_loop_energy_rel_diff"] = loop["energy_rel_diff"]
+        data["nmpc_loop_time_rel_diff"] = loop["time_rel_diff"]
+
+    data["complete"] = True
+    res.checkpoint()
+    return data
+
+
+# ---------------------------------------------------------------------- the table
+def _fmt(value, spec: str = ".1f", none: str = "n/a") -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return none
+    return format(value, spec)
+
+
+def _pct(fraction: float | None) -> float | None:
+    return None if fraction is None else 100.0 * fraction
+
+
+def _waypoint_lines(scaling: dict | None) -> list[str]:
+    if not scaling:
+        return ["waypoint scaling: n/a"]
+    lines = [f"waypoint scaling, {_fmt(scaling.get('length_m'), '.0f')} m line, "
+             f"{scaling.get('method', 'n/a')}, no current     wall s    steps  completed"]
+    for run_ in scaling.get("runs") or []:
+        label = f"{run_['waypoints']:,} waypoints ({run_['segments']:,} segments)"
+        lines.append(f"  {label:<36}{_fmt(run_.get('wall_s'), '.2f'):>10}"
+                     f"{run_.get('steps', 0):>9}  {'yes' if run_.get('completed') else 'no'}")
+    big, small = scaling.get("wall_ratio_of") or ("n/a", "n/a")
+    lines.append(f"  wall time {big:,} / {small:,} waypoints: "
+                 f"{_fmt(scaling.get('wall_ratio'), '.2f')}")
+    return lines
+
+
+def format_results_table(results: dict) -> str:
+    """The benchmark results as a plain-text table (for the terminal and the README).
+
+    Parameters
+    ----------
+    results : dict
+        What :func:`run_benchmarks` returned or wrote; missing entries show as ``n/a``.
+
+    Returns
+    -------
+    str
+        Several lines, ending with a newline.
+    """
+    m = results.get("machine") or {}
+    v = m.get("versions") or {}
+    lines = [f"auvpf benchmark, {m.get('date_utc', 'n/a')}"
+             f"{' (quick)' if results.get('quick') else ''}",
+             f"machine: {m.get('platform', 'n/a')}, {m.get('cpu_model') or 'CPU n/a'}, "
+             f"{m.get('cpu_count', 'n/a')} CPUs; {m.get('python', 'n/a')}",
+             "versions: " + ", ".join(f"{k} {v[k] or 'n/a'}" for k in sorted(v)), ""]
+    setup = results.get("setup") or {}
+    cur = setup.get("current_mps") or BENCH_CURRENT
+    lines.append(f"control step, {setup.get('mission', BENCH_MISSION)} at "
+                 f"[{cur[0]:g}, {cur[1]:g}] m/s   median us    p99 us    max us   steps")
+    steps = results.get("controller_step_us") or {}
+    for method in sorted(steps, key=lambda k: (BENCH_METHODS + (k,)).index(k)):
+        st = steps[method]
+        lines.append(f"  {method:<36}{_fmt(st.get('median')):>10}{_fmt(st.get('p99')):>10}"
+                     f"{_fmt(st.get('max')):>10}{st.get('n', 0):>8}")
+    ps = (results.get("plant_step_us") or {}).get("constant") or {}
+    lines.append(f"  {'plant, one 0.1 s period':<36}{_fmt(ps.get('median')):>10}"
+                 f"{_fmt(ps.get('p99')):>10}{_fmt(ps.get('max')):>10}{ps.get('n', 0):>8}")
+    lines.append("")
+    if results.get("table1_wall_s") is None:
+        lines.append("Table I, 20 runs, 2 processes: n/a")
+    else:
+        pss = (results.get("table1") or {}).get("peak_pss_total_mb")
+        lines.append(f"Table I, 20 runs, 2 processes: {_fmt(results['table1_wall_s'])} s wall, "
+                     f"peak RSS {_fmt(results.get('table1_peak_rss_mb'), '.0f')} MB "
+                     f"(largest process), all processes {_fmt(pss, '.0f')} MB (PSS)")
+    lines.append("")
+    lines.extend(_waypoint_lines(results.get("waypoint_scaling")))
+    lines.append("")
+    sbs = results.get("side_by_side")
+    if sbs:
+        lines.append("side by side, per solve    ours us  IPOPT us  do-mpc us   x IPOPT  "
+                     "x do-mpc  |dT| max N  |dT| med N  cost rel med")
+        sets = [(key, sbs.get(key)) for key in PLANES]
+        short = {"horizontal": "horiz.", "vertical": "vert."}
+        sets += [(f"{short.get(key, key)} transients", (sbs.get("transients") or {}).get(key))
+                 for key in PLANES]
+        for label, p in sets:
+            if not p:
+                continue
+            lines.append(
+                f"  {label + ' (' + str(p.get('samples')) + ')':<24}"
+                f"{_fmt(p.get('ours_solve_us_median')):>9}"
+                f"{_fmt(p.get('ipopt_solve_us_median'), '.0f'):>10}"
+                f"{_fmt(p.get('do_mpc_solve_us_median'), '.0f'):>11}"
+                f"{_fmt(p.get('speedup_vs_ipopt'), '.0f'):>10}"
+                f"{_fmt(p.get('speedup_vs_do_mpc'), '.0f'):>10}"
+                f"{_fmt(p.get('first_move_diff_max_N'), '.3g'):>12}"
+                f"{_fmt(p.get('first_move_diff_median_N'), '.2g'):>12}"
+                f"{_fmt(p.get('cost_rel_diff_median'), '.2e'):>14}")
+    else:
+        lines.append("side by side: n/a (casadi not installed)")
+    lines.append("")
+    loop = results.get("nmpc_loop")
+    if loop:
+        lines.append(f"NMPC in the loop ({loop['mission']}, {loop['method']}): energy "
+                     f"{_fmt(loop['nmpc']['energy_J'])} J vs ours {_fmt(loop['ours']['energy_J'])}"
+                     f" J ({_fmt(_pct(loop.get('energy_rel_diff')), '+.2g')} %), time "
+                     f"{_fmt(loop['nmpc']['travel_time_s'])} s vs ours "
+                     f"{_fmt(loop['ours']['travel_time_s'])} s "
+                     f"({_fmt(_pct(loop.get('time_rel_diff')), '+.2g')} %)")
+    else:
+        lines.append("NMPC in the loop: n/a")
+    for note in results.get("notes") or []:
+        lines.append(f"note: {note}")
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------- command line
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--out FILE`` and ``--quick`` to the ``auvpf bench`` parser."""
+    parser.add_argument("--out", default=DEFAULT_OUT, metavar="FILE",
+                        help=f"results file (default: {DEFAULT_OUT})")
+    parser.add_argument("--quick", action="store_true",
+                        help="skip Table I, the waypoint scaling and the NMPC loop; "
+                             "6 states side by side")
+
+
+def run(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
+    """``auvpf bench``: check ``--out``, run the suite, print the table, write the JSON.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``out`` (str) and ``quick`` (bool), from :func:`add_arguments`.
+    stdout, stderr : text streams
+        The table goes to ``stdout``; progress messages to ``stderr``.
+
+    Returns
+    -------
+    int
+        0 on success.
+
+    Raises
+    ------
+    InputError
+        ``--out`` is not a writable file name (:func:`check_out_file`); nothing was run.
+    """
+    path = check_out_file(args.out, "--out")
+
+    def progress(message: str) -> None:
+        stderr.write(f"{message}\n")
+        stderr.flush()
+
+    results = run_benchmarks(path, quick=bool(args.quick), progress=progress)
+    stdout.write(format_results_table(results))
+    stdout.write(f"\nwritten to {path}\n")
+    return 0
