@@ -224,8 +224,8 @@ def test_results_table_shows_the_waypoint_scaling():
                         {"waypoints": 10000, "segments": 9999, "wall_s": 2.06,
                          "steps": 40622, "completed": True}]}
     text = suite.format_results_table({"waypoint_scaling": scaling})
-    assert "10,000 waypoints (9,999 segments)" in text and "2.06" in text
-    assert "10,000 / 2 waypoints: 1.03" in text
+    assert "10,000 waypoints" in text and "2.06" in text and "40622" in text
+    assert "ratio 10,000 / 2 waypoints" in text and "1.03" in text
 
 
 # ---------------------------------------------------------------------- auvpf bench --out

@@ -26,7 +26,7 @@ from ..missions import get_mission
 from ..mpc import MPCSettings
 from ..simulation import SimulationResult, simulate
 from ..vehicle import Vehicle
-from .problems import PlaneProblem, plan_cost
+from .problems import PlaneProblem, our_plan, plan_cost
 from .reference import DoMPCPlaneMPC, NonlinearPlaneMPC, nmpc_controller, optional_module
 from .timing import timing_summary_us
 
@@ -104,8 +104,7 @@ def side_by_side(vehicle: Vehicle, problems: Sequence[PlaneProblem],
         else:
             dompc = DoMPCPlaneMPC(vehicle, plane, settings, rk4_substeps=rk4_substeps)
     # warm-up: compilation and first-call overheads are not part of a solve
-    ours.plan(np.array(problems[0].x0), problems[0].parameter, problems[0].speed_setpoint,
-              problems[0].angle_reference)
+    our_plan(ours, problems[0])
     nlp.solve_problem(problems[0])
     if dompc is not None:
         dompc.first_move(problems[0])

@@ -275,15 +275,16 @@ def _pct(fraction: float | None) -> float | None:
 def _waypoint_lines(scaling: dict | None) -> list[str]:
     if not scaling:
         return ["waypoint scaling: n/a"]
-    lines = [f"waypoint scaling, {_fmt(scaling.get('length_m'), '.0f')} m line, "
-             f"{scaling.get('method', 'n/a')}, no current     wall s    steps  completed"]
+    title = (f"waypoint scaling, {_fmt(scaling.get('length_m'), '.0f')} m line, "
+             f"{scaling.get('method', 'n/a')}")
+    lines = [f"{title:<42}{'wall s':>8}{'steps':>10}"]
     for run_ in scaling.get("runs") or []:
-        label = f"{run_['waypoints']:,} waypoints ({run_['segments']:,} segments)"
-        lines.append(f"  {label:<36}{_fmt(run_.get('wall_s'), '.2f'):>10}"
-                     f"{run_.get('steps', 0):>9}  {'yes' if run_.get('completed') else 'no'}")
-    big, small = scaling.get("wall_ratio_of") or ("n/a", "n/a")
-    lines.append(f"  wall time {big:,} / {small:,} waypoints: "
-                 f"{_fmt(scaling.get('wall_ratio'), '.2f')}")
+        flag = "" if run_.get("completed") else "  (not completed)"
+        lines.append(f"  {format(run_['waypoints'], ',') + ' waypoints':<40}"
+                     f"{_fmt(run_.get('wall_s'), '.2f'):>8}{run_.get('steps', 0):>10}{flag}")
+    big, small = scaling.get("wall_ratio_of") or (None, None)
+    label = f"ratio {big:,} / {small:,} waypoints" if big and small else "ratio"
+    lines.append(f"  {label:<40}{_fmt(scaling.get('wall_ratio'), '.2f'):>8}")
     return lines
 
 
