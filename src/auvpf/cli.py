@@ -10,7 +10,9 @@ line is printed and the exit code is 130 or 143 (128 + the signal number, as a s
 a process killed by it). Worker processes of ``table1`` are stopped too.
 
 Exit codes: 0 success, 1 the run failed (simulation or output error), 2 bad input or usage,
-130 interrupted (SIGINT), 143 terminated (SIGTERM).
+3 ``table1`` ran but a case did not complete (outputs written; one ``incomplete:`` line per
+case on stderr), 130 interrupted (SIGINT), 143 terminated (SIGTERM). Worker processes of
+``table1`` also end when the main process is killed outright (SIGKILL).
 """
 
 from __future__ import annotations
@@ -24,7 +26,6 @@ import re
 import signal
 import sys
 import threading
-import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TextIO
@@ -37,6 +38,8 @@ from .inputs import InputError, check_path_text
 MAX_SIMULATED_TIME_S = 1e5
 #: Exit codes of a run ended by SIGINT and by SIGTERM.
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
+#: Exit code of ``table1`` when a case did not complete (outputs written all the same).
+EXIT_INCOMPLETE = 3
 
 
 class _ArgumentParser(argparse.ArgumentParser):
@@ -223,33 +226,43 @@ def _import_plots():
 class Progress:
     """Progress of the Table I cases on a stream: a bar on a TTY, plain lines otherwise.
 
+    Each case is reported with its outcome and the time it simulated (s), never the wall
+    time: ``[3/20] lawnmower proposed [0.0417, 0.0963]: completed, 981.4 s simulated``.
+
     Parameters
     ----------
     stream : text stream
         Usually ``sys.stderr``.
     tty : bool or None
         Force the bar (True) or the plain lines (False); None asks ``stream.isatty()``.
+    width : int
+        Characters of the bar.
     """
 
     def __init__(self, stream: TextIO, tty: bool | None = None, width: int = 30):
         self.stream = stream
         self.tty = bool(stream.isatty()) if tty is None else tty
         self.width = width
-        self.start = time.perf_counter()
 
-    def __call__(self, done: int, total: int, case, wall_time_s: float) -> None:
-        """Report that ``case`` finished (``done`` of ``total``) after ``wall_time_s`` s."""
+    def __call__(self, done: int, total: int, case, row: dict) -> None:
+        """Report that ``case`` finished (``done`` of ``total``) with the summary ``row``."""
+        from .experiments import format_simulated
+
+        outcome = format_simulated(row)
         if not self.tty:
-            self.stream.write(f"[{done}/{total}] {case.label}: done in {wall_time_s:.1f} s\n")
+            self.stream.write(f"[{done}/{total}] {case.label}: {outcome}\n")
         else:
             filled = int(round(self.width * done / max(total, 1)))
             bar = "#" * filled + "." * (self.width - filled)
-            elapsed = time.perf_counter() - self.start
-            self.stream.write(f"\r[{bar}] {done}/{total}  {elapsed:6.0f} s  last: "
-                              f"{case.label} ({wall_time_s:.1f} s)\x1b[K")
+            self.stream.write(f"\r[{bar}] {done}/{total}  last: {case.label} ({outcome})"
+                              f"\x1b[K")
             if done == total:
                 self.stream.write("\n")
         self.stream.flush()
+
+
+#: What ``table1`` prints before compiling the numba kernels (not when they are cached).
+COMPILING_MESSAGE = "compiling kernels (once, about 25 s)"
 
 
 # ---------------------------------------------------------------------- commands
@@ -313,7 +326,12 @@ def format_run_summary(summary: dict, out_dir: Path | str) -> str:
 
 
 def cmd_table1(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
-    """``auvpf table1``: the 20 cases, the comparison with the paper, tables and figures."""
+    """``auvpf table1``: the 20 cases, the comparison with the paper, tables and figures.
+
+    Returns :data:`EXIT_INCOMPLETE` (3) when a case did not complete; the outputs are written
+    all the same (the tables mark the case), and stderr has one ``incomplete:`` line per such
+    case saying why.
+    """
     from . import experiments as ex
     from .io import OutputSet
 
@@ -322,42 +340,33 @@ def cmd_table1(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
     paper = ex.load_paper_table()
     plot_trajectory, plot_energy_by_dof = _import_plots()
 
-    cases = ex.table1_cases()
-    run = ex.run_table1(jobs=jobs, progress=Progress(stderr), cases=cases)
-    compared = ex.compare_with_paper(run.rows, paper)
-    summary = ex.savings_summary(compared)
+    def announce_compiling() -> None:
+        stderr.write(COMPILING_MESSAGE + "\n")
+        stderr.flush()
+
+    run = ex.run_table1(jobs=jobs, progress=Progress(stderr), cases=ex.table1_cases(),
+                        on_compile=announce_compiling)
+    compared = ex.compare_with_paper(run.cases, run.rows, paper)
+    summary = ex.savings_summary(run.cases, compared)
     stdout.write(ex.format_comparison_text(compared, summary))
 
-    mission_names = list(dict.fromkeys(str(row["mission"]) for row in compared))
     with OutputSet(out_dir) as out:
         out.write_csv("table1.csv", ex.table1_csv_rows(compared), ex.TABLE1_CSV_COLUMNS)
         out.write_text("table1.md", ex.format_comparison_markdown(compared, summary))
-        for mission_name in mission_names:
-            results = run.results_for(mission_name, ex.FIGURE_CURRENT)
+        for mission in run.missions:
+            results = run.results_for(mission, ex.FIGURE_CURRENT)
             if not results:
                 continue
-            mission = next(iter(results.values())).mission
-            stem = re.sub(r"[^\w.-]", "_", mission_name)
+            stem = re.sub(r"[^\w.-]", "_", mission.name)
             plot_trajectory(results, mission, out.path(f"trajectory_{stem}.png"))
-            summaries = {method: _without_result(row) for method, row in
-                         _rows_for(compared, mission_name, ex.FIGURE_CURRENT).items()}
-            plot_energy_by_dof(summaries, out.path(f"energy_by_dof_{stem}.png"))
+            plot_energy_by_dof(run.rows_for(mission, ex.FIGURE_CURRENT),
+                               out.path(f"energy_by_dof_{stem}.png"))
     stdout.write(f"\nwritten to {out_dir}: table1.csv, table1.md, trajectory_*.png, "
                  f"energy_by_dof_*.png\n")
-    return 0
-
-
-def _rows_for(rows, mission: str, current_xy) -> dict[str, dict]:
-    """``{method: row}`` of one mission at one current, in row order."""
-    from .experiments import current_key
-
-    key = current_key(current_xy)
-    return {str(r["method"]): r for r in rows if r["mission"] == mission
-            and current_key((r["current_x_mps"], r["current_y_mps"])) == key}
-
-
-def _without_result(row: dict) -> dict:
-    return {k: v for k, v in row.items() if k != "result"}
+    incomplete = run.incomplete()
+    for case, row in incomplete:
+        stderr.write(f"incomplete: {ex.format_incomplete(case, row)}\n")
+    return EXIT_INCOMPLETE if incomplete else 0
 
 
 # ---------------------------------------------------------------------- entry point
@@ -443,8 +452,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        Exit code: 0 success, 1 run or output failure, 2 bad input or usage, 130 interrupted
-        (SIGINT), 143 terminated (SIGTERM).
+        Exit code: 0 success, 1 run or output failure, 2 bad input or usage, 3 a ``table1``
+        case did not complete, 130 interrupted (SIGINT), 143 terminated (SIGTERM).
     """
     from .io import OutputError
 

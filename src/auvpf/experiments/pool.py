@@ -1,0 +1,315 @@
+"""Running cases: in this process, or in a pool of worker processes.
+
+:func:`run_table1` first runs :func:`warm_up` in this process, which compiles the numba
+kernels once (or loads them from numba's on-disk cache), and only then starts the workers:
+forked workers inherit the compiled code instead of compiling the same kernels at the same
+time, and no case is slowed by compilation. Each worker ends when its parent process ends,
+whatever ends it (SIGKILL included): :func:`_die_with_parent`.
+
+The rows come back in the order of the cases, whatever the number of processes and the order
+in which the cases finish; the numbers do not depend on which process ran a case.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba.core import event
+
+from ..controllers import METHODS, ControllerSettings, make_controller
+from ..currents import ConstantCurrent
+from ..metrics import summarize
+from ..missions import Mission
+from ..simulation import SimulationResult, SimulationSettings, simulate
+from ..vehicle import Vehicle, default_vehicle
+from .cases import FIGURE_CURRENT, Case, distinct_missions, table1_cases
+
+#: ``progress(done, total, case, row)``, called in the parent after each finished case with
+#: the case's row (:func:`run_case`: ``termination``, ``steps`` ...).
+ProgressCallback = Callable[[int, int, Case, dict], None]
+#: Waypoints (m, NED) of the mission :func:`warm_up` flies a few steps of.
+WARM_UP_WAYPOINTS = ((0.0, 0.0, 0.0), (3.0, 0.0, 0.5), (3.0, 3.0, 1.0))
+#: Control steps of each method in :func:`warm_up`.
+WARM_UP_STEPS = 3
+#: Linux ``prctl`` option: the signal a process gets when its parent thread ends.
+PR_SET_PDEATHSIG = 1
+#: How often (s) a worker without ``prctl`` checks that its parent is alive.
+PARENT_POLL_S = 0.5
+
+
+# ---------------------------------------------------------------------- one case
+def run_case(case: Case, vehicle: Vehicle | None = None,
+             settings: SimulationSettings | None = None) -> tuple[dict, SimulationResult]:
+    """Run one case: its mission with its method under its constant current.
+
+    Parameters
+    ----------
+    case : Case
+        The controller knows the current exactly (the paper's setting).
+    vehicle : Vehicle or None
+        Plant and controller model; ``None`` is DROP-Sphere (:func:`default_vehicle`).
+    settings : SimulationSettings or None
+        Closed-loop settings (time limit ...).
+
+    Returns
+    -------
+    row : dict
+        :func:`auvpf.metrics.summarize` of the run (``energy_J`` in J, ``travel_time_s`` in
+        s or None if the path was not finished, ``cross_track_m`` in m, ``completed``,
+        ``termination``, ``current_x_mps`` / ``current_y_mps`` in m/s, ``provenance`` ...).
+    result : SimulationResult
+        The run with its log.
+    """
+    vehicle = default_vehicle() if vehicle is None else vehicle
+    controller = make_controller(case.method, vehicle,
+                                 ControllerSettings().for_mission(case.mission))
+    result = simulate(vehicle, case.mission, controller, case.current, settings=settings)
+    return summarize(result), result
+
+
+def _run_case_worker(index: int, case: Case, vehicle: Vehicle | None,
+                     settings: SimulationSettings | None
+                     ) -> tuple[int, dict, SimulationResult | None, float]:
+    """Pool entry point: ``(index, row, result if case.keep_result else None, wall time s)``."""
+    start = time.perf_counter()
+    row, result = run_case(case, vehicle=vehicle, settings=settings)
+    return index, row, (result if case.keep_result else None), time.perf_counter() - start
+
+
+# ---------------------------------------------------------------------- compiling once
+class _CompileListener(event.Listener):
+    """Counts numba compilations (not cache loads); calls ``on_first`` before the first."""
+
+    def __init__(self, on_first: Callable[[], None] | None):
+        self.on_first = on_first
+        self.compiled = 0
+
+    def on_start(self, ev: event.Event) -> None:
+        if self.compiled == 0 and self.on_first is not None:
+            self.on_first()
+        self.compiled += 1
+
+    def on_end(self, ev: event.Event) -> None:
+        pass
+
+
+def warm_up(vehicle: Vehicle | None = None,
+            on_compile: Callable[[], None] | None = None) -> int:
+    """Make every numba kernel a case runs ready in this process.
+
+    Flies :data:`WARM_UP_STEPS` control steps of each method (controller and plant) on a
+    3 m mission. Kernels in numba's on-disk cache are loaded from it; the others are
+    compiled, and saved to the cache.
+
+    Parameters
+    ----------
+    vehicle : Vehicle or None
+        ``None``: DROP-Sphere.
+    on_compile : callable or None
+        Called once, just before the first kernel is actually compiled (never when every
+        kernel is cached or already loaded); e.g. to say that this will take a while.
+        Detected with numba's ``numba:compile`` event, which a cache load does not fire.
+
+    Returns
+    -------
+    int
+        Number of kernels compiled (0: nothing needed compiling).
+    """
+    vehicle = default_vehicle() if vehicle is None else vehicle
+    mission = Mission(np.array(WARM_UP_WAYPOINTS), name="warm-up")
+    listener = _CompileListener(on_compile)
+    with event.install_listener("numba:compile", listener):
+        for method in METHODS:
+            controller = make_controller(method, vehicle,
+                                         ControllerSettings().for_mission(mission))
+            settings = SimulationSettings(max_time_s=WARM_UP_STEPS * controller.dt)
+            summarize(simulate(vehicle, mission, controller, ConstantCurrent(0.01, -0.01),
+                               settings=settings))
+    return listener.compiled
+
+
+# ---------------------------------------------------------------------- worker processes
+def _die_with_parent(parent_pid: int) -> None:
+    """Worker initializer: end this worker when its parent process ends, however it ends.
+
+    On Linux ``prctl(PR_SET_PDEATHSIG, SIGKILL)``: the kernel kills the worker when the
+    parent's thread that forked it ends (:func:`run_table1`'s caller, which outlives the
+    pool), SIGKILL of the parent included. Elsewhere (or if ``prctl`` fails) a daemon thread
+    ends the worker within :data:`PARENT_POLL_S` once ``os.getppid()`` is no longer
+    ``parent_pid``. A parent that died before this ran is caught too.
+    """
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            libc = ctypes.CDLL(None, use_errno=True)
+            if libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0:
+                if os.getppid() != parent_pid:
+                    os._exit(1)
+                return
+    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True,
+                     name="auvpf-parent-watch").start()
+
+
+def _watch_parent(parent_pid: int, interval_s: float = PARENT_POLL_S) -> None:
+    """End this process (exit code 1) once its parent is no longer ``parent_pid``."""
+    while os.getppid() == parent_pid:
+        time.sleep(interval_s)
+    os._exit(1)
+
+
+def _pool_context() -> multiprocessing.context.BaseContext:
+    """Fork where it exists (workers inherit the warmed-up kernels), else the default."""
+    if "fork" in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context()
+
+
+def default_jobs() -> int:
+    """Default number of worker processes: ``min(2, CPU count)``."""
+    return max(1, min(2, os.cpu_count() or 1))
+
+
+# ---------------------------------------------------------------------- many cases
+@dataclass
+class Table1Run:
+    """Outcome of :func:`run_table1`.
+
+    Attributes
+    ----------
+    cases : list of Case
+    rows : list of dict
+        One :func:`run_case` row per case, in the order of the cases, whatever the number
+        of processes.
+    results : dict
+        ``{Case: SimulationResult}`` for the cases with ``keep_result``, in case order.
+    wall_time_s : list of float
+        Wall-clock time of each case (s), in the order of the cases.
+    """
+
+    cases: list[Case]
+    rows: list[dict]
+    results: dict[Case, SimulationResult] = field(default_factory=dict)
+    wall_time_s: list[float] = field(default_factory=list)
+
+    @property
+    def missions(self) -> list[Mission]:
+        """The missions of the cases (each object once), in case order."""
+        return distinct_missions(self.cases)
+
+    def _of(self, mission: Mission, current: ConstantCurrent) -> list[int]:
+        return [i for i, c in enumerate(self.cases)
+                if c.mission is mission and c.current == current]
+
+    def results_for(self, mission: Mission, current: ConstantCurrent = FIGURE_CURRENT
+                    ) -> dict[str, SimulationResult]:
+        """``{method: SimulationResult}`` of one mission (the case's object) at one current.
+
+        Kept results only (``Case.keep_result``); in case order.
+        """
+        return {self.cases[i].method: self.results[self.cases[i]]
+                for i in self._of(mission, current) if self.cases[i] in self.results}
+
+    def rows_for(self, mission: Mission, current: ConstantCurrent = FIGURE_CURRENT
+                 ) -> dict[str, dict]:
+        """``{method: row}`` of one mission (the case's object) at one current, in case order."""
+        return {self.cases[i].method: self.rows[i] for i in self._of(mission, current)}
+
+    def incomplete(self) -> list[tuple[Case, dict]]:
+        """``(case, row)`` of every case that did not complete (``termination`` says why)."""
+        return [(c, r) for c, r in zip(self.cases, self.rows, strict=True)
+                if not r["completed"]]
+
+    @property
+    def all_completed(self) -> bool:
+        """Every case completed (reached every waypoint within its acceptance radius)."""
+        return not self.incomplete()
+
+
+def run_table1(jobs: int | None = None, progress: ProgressCallback | None = None,
+               vehicle: Vehicle | None = None, cases: Sequence[Case] | None = None,
+               settings: SimulationSettings | None = None,
+               on_compile: Callable[[], None] | None = None) -> Table1Run:
+    """Run the cases of Table I, in parallel processes.
+
+    Parameters
+    ----------
+    jobs : int or None
+        Worker processes (``None``: :func:`default_jobs`). ``1`` runs in this process.
+    progress : callable or None
+        ``progress(done, total, case, row)`` after each case finishes (in completion order,
+        in this process).
+    vehicle : Vehicle or None
+        ``None``: DROP-Sphere.
+    cases : sequence of Case or None
+        ``None``: :func:`~auvpf.experiments.cases.table1_cases` (the 20 cases of Table I).
+    settings : SimulationSettings or None
+        Closed-loop settings for every case.
+    on_compile : callable or None
+        Passed to :func:`warm_up`, which runs here before any case: called once before
+        kernels are compiled, not at all when numba's cache is warm.
+
+    Returns
+    -------
+    Table1Run
+        Rows in the order of ``cases`` (independent of ``jobs`` and of completion order).
+        A case that did not complete is a row like any other
+        (:meth:`Table1Run.incomplete`).
+
+    Raises
+    ------
+    ValueError
+        ``jobs < 1``.
+    Exception
+        The first exception raised by a case; cases not started yet are cancelled.
+    """
+    cases = list(table1_cases() if cases is None else cases)
+    jobs = default_jobs() if jobs is None else int(jobs)
+    if jobs < 1:
+        raise ValueError(f"jobs must be >= 1, got {jobs}")
+    total = len(cases)
+    rows: list[dict | None] = [None] * total
+    walls: list[float] = [float("nan")] * total
+    results: dict[Case, SimulationResult] = {}
+    if total:
+        warm_up(vehicle, on_compile=on_compile)
+
+    def collect(index: int, row: dict, result: SimulationResult | None, wall: float,
+                done: int) -> None:
+        if result is not None:
+            results[cases[index]] = result
+        rows[index] = row
+        walls[index] = wall
+        if progress is not None:
+            progress(done, total, cases[index], row)
+
+    if jobs == 1 or total <= 1:
+        for i, case in enumerate(cases):
+            collect(*_run_case_worker(i, case, vehicle, settings), done=i + 1)
+    else:
+        pool = ProcessPoolExecutor(max_workers=min(jobs, total), mp_context=_pool_context(),
+                                   initializer=_die_with_parent, initargs=(os.getpid(),))
+        try:
+            pending: set[Future] = {pool.submit(_run_case_worker, i, case, vehicle, settings)
+                                    for i, case in enumerate(cases)}
+            done = 0
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                # several may finish together: report them in case order
+                for fut in sorted(finished, key=lambda f: f.result()[0]):
+                    done += 1
+                    collect(*fut.result(), done=done)
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+    ordered_results = {c: results[c] for c in cases if c in results}
+    return Table1Run(cases=cases, rows=[r for r in rows if r is not None],
+                     results=ordered_results, wall_time_s=walls)
