@@ -190,3 +190,116 @@ def test_sigterm_while_staging_discards_the_staged_files(tmp_path, mission_file)
     assert stderr.startswith("error: ") and len(stderr.splitlines()) == 1, stderr
     assert _digest(out) == before and not _staging_folders(out)
     assert {p.name for p in out.iterdir()} == OUTPUTS
+
+
+# ---------------------------------------------------------------------- table1 workers
+def _proc_stat(pid: int) -> tuple[str, int] | None:
+    """``(state, parent pid)`` of a process from ``/proc``, or None if it is gone."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    fields = stat.rsplit(")", 1)[1].split()
+    return fields[0], int(fields[1])
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            stat = _proc_stat(int(entry.name))
+            if stat is not None and stat[1] == pid and stat[0] not in "ZX":
+                out.append(int(entry.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    """Running (a zombie nobody has reaped yet has ended)."""
+    stat = _proc_stat(pid)
+    return stat is not None and stat[0] not in "ZX"
+
+
+def _wait_for_workers(proc, count: int, timeout_s: float) -> list[int]:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            pytest.fail(f"table1 ended before its workers started: {proc.returncode}\n"
+                        f"{proc.stderr.read()}")
+        workers = _children(proc.pid)
+        if len(workers) >= count:
+            return workers
+        time.sleep(0.05)
+    proc.kill()
+    pytest.fail(f"table1 did not start {count} workers within {timeout_s:.0f} s")
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc (Linux)")
+def test_sigkill_of_table1_ends_its_workers(tmp_path):
+    """The main process of ``table1 --jobs 2`` is killed outright: no worker outlives it."""
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.Popen([sys.executable, "-m", "auvpf", "table1", "--jobs", "2",
+                             "--out", str(tmp_path / "out")], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
+    workers: list[int] = []
+    try:
+        workers = _wait_for_workers(proc, 2, timeout_s=180.0)  # compiling first: < 60 s
+        time.sleep(0.5)  # inside their first case
+        assert all(_alive(pid) for pid in workers)
+        proc.send_signal(signal.SIGKILL)
+        assert proc.wait(timeout=10) == -signal.SIGKILL
+        deadline = time.monotonic() + 5.0
+        while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        left = [pid for pid in workers if _alive(pid)]
+        assert not left, f"workers {left} outlived their parent"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+        for pid in workers:  # leave none behind if the test failed
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
+    assert not (tmp_path / "out").exists()
+
+
+ORPHAN = textwrap.dedent('''
+    """A process that forks a "worker" running the parent watcher, then dies at once."""
+    import os
+    import sys
+    import threading
+    import time
+
+    from auvpf.experiments import pool
+
+    middle = os.fork()
+    if middle == 0:
+        worker = os.fork()
+        if worker == 0:
+            devnull = os.open(os.devnull, os.O_WRONLY)  # let the test read to the end
+            os.dup2(devnull, 1)
+            os.dup2(devnull, 2)
+            threading.Thread(target=pool._watch_parent, args=(os.getppid(), 0.05),
+                             daemon=True).start()
+            time.sleep(60)
+            os._exit(0)
+        print(worker, flush=True)
+        time.sleep(0.5)
+        os._exit(0)
+    os.waitpid(middle, 0)
+''')
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc (Linux)")
+def test_parent_watch_thread_ends_an_orphaned_worker():
+    """The fallback without ``prctl``: the worker ends once its parent is gone."""
+    proc = subprocess.run([sys.executable, "-c", ORPHAN], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    worker = int(proc.stdout.split()[0])
+    deadline = time.monotonic() + 5.0
+    while _alive(worker) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    alive = _alive(worker)
+    if alive:
+        os.kill(worker, signal.SIGKILL)
+    assert not alive, "the orphaned worker kept running"
