@@ -194,15 +194,9 @@ def check_current_speed(current, vehicle, source: str = "--current",
 
 
 def _load_mission(text: str):
-    from .missions import BUILTIN_MISSIONS, get_mission
+    from .missions import resolve_mission
 
-    if text in BUILTIN_MISSIONS:
-        return get_mission(text)
-    check_path_text(text, "--mission")
-    if not os.path.exists(text):
-        raise InputError("--mission", "", f"{text!r} is neither a built-in mission "
-                                          f"({', '.join(BUILTIN_MISSIONS)}) nor an existing file")
-    return get_mission(text)
+    return resolve_mission(text, source="--mission")
 
 
 def _import_plots():

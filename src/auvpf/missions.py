@@ -6,6 +6,7 @@ import csv
 import io
 import itertools
 import math
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,12 +17,17 @@ from numba import njit
 
 from .inputs import (
     MAX_MISSION_FILE_BYTES,
+    MAX_NAME_LENGTH,
     InputError,
     as_finite_float,
     check_keys,
+    check_name,
+    check_path_text,
     describe,
     load_yaml_text,
     parse_finite_float,
+    path_error,
+    printable,
     read_input_text,
 )
 
@@ -31,8 +37,6 @@ MISSION_KEYS = frozenset({"name", "waypoints", "acceptance_radius_m", "lookahead
 MAX_WAYPOINTS = 100_000
 #: Largest waypoint coordinate (m) accepted: 1,000 km from the origin in any axis.
 MAX_COORDINATE_M = 1e6
-#: Longest mission name (characters).
-MAX_NAME_LENGTH = 255
 
 
 @dataclass(frozen=True)
@@ -67,21 +71,14 @@ class Mission:
     source: str = field(default="", compare=False)
 
     def __post_init__(self):
-        try:
-            wp = np.array(self.waypoints, dtype=float)
-        except (TypeError, ValueError):
-            raise InputError("Mission", "waypoints",
-                             "expected an (n, 3) array of [x, y, z] (m)") from None
-        if wp.ndim != 2 or wp.shape[1] != 3 or len(wp) < 2:
-            raise InputError("Mission", "waypoints",
-                             f"expected an (n, 3) array with n >= 2, got shape {wp.shape}")
-        if not np.all(np.isfinite(wp)):
-            raise InputError("Mission", "waypoints", "every coordinate must be finite")
+        # the same checks as make_mission (which passes checked values, the fast path here)
+        wp = _checked_waypoints(self.waypoints, "Mission")
         for key in ("acceptance_radius_m", "lookahead_m"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int | float) \
-                    or not math.isfinite(value) or value <= 0.0:
-                raise InputError("Mission", key, f"expected a distance > 0 (m), got {value!r}")
+            object.__setattr__(self, key, _distance(getattr(self, key), "Mission", key))
+        check_name(self.name, "Mission")
+        if not isinstance(self.source, str):
+            raise InputError("Mission", "source", f"expected a string, got "
+                                                  f"{describe(self.source)}")
         wp.setflags(write=False)
         object.__setattr__(self, "waypoints", wp)
 
@@ -162,7 +159,7 @@ def mission_from_mapping(data, source: str = "mission") -> Mission:
     data : Mapping
         Keys :data:`MISSION_KEYS`: ``waypoints`` (required; a list of ``[x, y, z]`` in m,
         NED), ``acceptance_radius_m`` and ``lookahead_m`` (m, > 0; default 2 m) and ``name``
-        (default: the stem of ``source``).
+        (default: the stem of ``source``, control characters escaped).
     source : str
         Name of the input (file path) for error messages.
 
@@ -183,7 +180,7 @@ def mission_from_mapping(data, source: str = "mission") -> Mission:
         raise InputError(source, "waypoints",
                          f"expected a list of [x, y, z] waypoints (m), got {describe(wps)}")
     kwargs = {key: data[key] for key in ("acceptance_radius_m", "lookahead_m") if key in data}
-    name = data.get("name", Path(source).stem)
+    name = data.get("name", _default_name(source))
     return make_mission(wps, source=source, name=name, **kwargs)
 
 
@@ -196,6 +193,14 @@ def _coordinate(value, source: str, field: str) -> float:
     return out
 
 
+def _distance(value, source: str, field: str) -> float:
+    """``acceptance_radius_m``, ``lookahead_m``: a finite number of metres > 0."""
+    distance = as_finite_float(value, source, field)
+    if distance <= 0.0:
+        raise InputError(source, field, f"expected a distance > 0 (m), got {describe(value)}")
+    return distance
+
+
 def _too_many_waypoints(source: str, count: int | None) -> InputError:
     """The error for a mission of ``count`` (None: more than the limit) waypoints."""
     got = f"more than {MAX_WAYPOINTS}" if count is None else str(count)
@@ -203,28 +208,12 @@ def _too_many_waypoints(source: str, count: int | None) -> InputError:
                                            f"{MAX_WAYPOINTS} (split the mission)")
 
 
-def make_mission(waypoints, source: str = "mission", name: str = "mission",
-                 **kwargs) -> Mission:
-    """Validate waypoints and settings and build a :class:`Mission` (the checked Python API).
+def _checked_waypoints(waypoints, source: str) -> np.ndarray:
+    """The checks of :func:`make_mission` on ``waypoints``; a new ``(n, 3)`` float array.
 
-    Parameters
-    ----------
-    waypoints : (n, 3) array-like
-        ``[x, y, z]`` (m, NED), 2 <= n <= :data:`MAX_WAYPOINTS`; every coordinate a number
-        (not a boolean or a string), finite and within :data:`MAX_COORDINATE_M` of the origin.
-    source : str
-        Name of the input for error messages.
-    name : str
-        Mission name, 1 to :data:`MAX_NAME_LENGTH` characters.
-    **kwargs
-        ``acceptance_radius_m`` and ``lookahead_m`` (m): finite numbers > 0.
-
-    Raises
-    ------
-    InputError
-        Naming the field (``waypoints[i][j]``, ``acceptance_radius_m`` ...) and the value.
+    A numeric NumPy array is checked with whole-array operations; anything else point by
+    point, so that the error names the first bad coordinate ``waypoints[i][j]``.
     """
-    check_keys(kwargs, {"acceptance_radius_m", "lookahead_m"}, source)
     if isinstance(waypoints, np.ndarray) and waypoints.dtype.kind in "fiu":
         wp = np.array(waypoints, dtype=float)
         if wp.ndim != 2 or wp.shape[1] != 3:
@@ -256,18 +245,51 @@ def make_mission(waypoints, source: str = "mission", name: str = "mission",
     if len(wp) < 2:
         raise InputError(source, "waypoints",
                          f"need at least 2 waypoints (a start and a target), got {len(wp)}")
-    settings = {}
-    for key, value in kwargs.items():
-        distance = as_finite_float(value, source, key)
-        if distance <= 0.0:
-            raise InputError(source, key, f"expected a distance > 0 (m), got {describe(value)}")
-        settings[key] = distance
-    if not isinstance(name, str):
-        raise InputError(source, "name", f"expected a string, got {describe(name)}")
-    if not name.strip() or len(name) > MAX_NAME_LENGTH:
-        raise InputError(source, "name", f"expected 1 to {MAX_NAME_LENGTH} characters, got "
-                                         f"{describe(name)} ({len(name)} characters)")
+    above = np.flatnonzero(wp[:, 2] < 0.0)
+    if len(above):
+        i = int(above[0])
+        raise InputError(source, f"waypoints[{i}][2]",
+                         f"z = {wp[i, 2]:g} m is above the surface; z is the depth (NED, "
+                         f"positive down) and must be >= 0")
+    return wp
+
+
+def make_mission(waypoints, source: str = "mission", name: str = "mission",
+                 **kwargs) -> Mission:
+    """Validate waypoints and settings and build a :class:`Mission` (the checked Python API).
+
+    :class:`Mission` itself runs the same checks (with the source ``"Mission"``).
+
+    Parameters
+    ----------
+    waypoints : (n, 3) array-like
+        ``[x, y, z]`` (m, NED), 2 <= n <= :data:`MAX_WAYPOINTS`; every coordinate a number
+        (not a boolean or a string), finite and within :data:`MAX_COORDINATE_M` of the origin;
+        the depth ``z >= 0`` (a waypoint above the surface cannot be reached).
+    source : str
+        Name of the input for error messages.
+    name : str
+        Mission name, 1 to :data:`~auvpf.inputs.MAX_NAME_LENGTH` characters, without control
+        characters (:func:`auvpf.inputs.check_name`).
+    **kwargs
+        ``acceptance_radius_m`` and ``lookahead_m`` (m): finite numbers > 0.
+
+    Raises
+    ------
+    InputError
+        Naming the field (``waypoints[i][j]``, ``acceptance_radius_m`` ...) and the value.
+    """
+    check_keys(kwargs, {"acceptance_radius_m", "lookahead_m"}, source)
+    wp = _checked_waypoints(waypoints, source)
+    settings = {key: _distance(value, source, key) for key, value in kwargs.items()}
+    check_name(name, source)
     return Mission(wp, name=name, source=source, **settings)
+
+
+def _default_name(source: str) -> str:
+    """The name of a mission file without a ``name``: its stem, control characters escaped."""
+    stem = printable(Path(source).stem)[:MAX_NAME_LENGTH]
+    return stem if stem.strip() else "mission"
 
 
 def _mission_from_csv(text: str, source: str) -> Mission:
@@ -300,7 +322,7 @@ def _mission_from_csv(text: str, source: str) -> Mission:
     if header is None:
         raise InputError(source, "", "empty file; expected an x,y,z header and rows")
     return make_mission(np.array(wps, dtype=float).reshape(-1, 3), source=source,
-                        name=Path(source).stem)
+                        name=_default_name(source))
 
 
 def load_mission(path: Path | str) -> Mission:
@@ -347,10 +369,46 @@ BUILTIN_MISSIONS = {"lawnmower": lawnmower, "inspection": inspection}
 
 
 def get_mission(name_or_path: str) -> Mission:
-    """A built-in mission by name, or a mission file."""
+    """A built-in mission by name, or a mission file (the built-in wins: for programs such as
+    the Table I runner; a user's argument goes through :func:`resolve_mission`)."""
     if name_or_path in BUILTIN_MISSIONS:
         return BUILTIN_MISSIONS[name_or_path]()
     return load_mission(name_or_path)
+
+
+def resolve_mission(text, source: str = "--mission") -> Mission:
+    """The mission a user's argument names: a built-in mission or a mission file.
+
+    ``lawnmower`` and ``inspection`` (:data:`BUILTIN_MISSIONS`) are the built-in missions,
+    anything else is a file path. A bare built-in name while a file (or folder, or link) of
+    that name exists in the working folder is ambiguous and an error: write ``./lawnmower``
+    (any path with a folder part) for the file, or rename the file for the built-in.
+
+    Raises
+    ------
+    InputError
+        From ``source``: not a file name, ambiguous, neither a built-in name nor an existing
+        file, a symbolic-link loop or a broken link. From the file: see :func:`load_mission`.
+    """
+    text = check_path_text(text, source)
+    if text in BUILTIN_MISSIONS:
+        if os.path.lexists(text):
+            raise InputError(source, "", f"{text!r} is both a built-in mission and a file "
+                                         f"in the working folder; write "
+                                         f"{os.path.join('.', text)!r} for the file, or rename "
+                                         f"the file to use the built-in mission")
+        return BUILTIN_MISSIONS[text]()
+    try:
+        os.stat(text)
+    except FileNotFoundError as exc:
+        if os.path.islink(text):
+            raise path_error(text, source, exc) from None
+        raise InputError(source, "", f"{text!r} is neither a built-in mission "
+                                     f"({', '.join(BUILTIN_MISSIONS)}) nor an existing "
+                                     f"file") from None
+    except (OSError, ValueError) as exc:
+        raise path_error(text, source, exc) from None
+    return load_mission(text)
 
 
 def dump_mission_yaml(mission: Mission) -> str:
