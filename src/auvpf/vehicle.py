@@ -31,6 +31,7 @@ from .inputs import (
     InputError,
     as_finite_float,
     check_keys,
+    check_name,
     describe,
     load_yaml_text,
     read_input_text,
@@ -46,6 +47,25 @@ ADDED_MASS_PARAMETERS = frozenset({"X_udot", "Y_vdot", "Z_wdot", "K_pdot", "M_qd
 BODY_POSITION_PARAMETERS = frozenset({"x_g", "y_g", "z_g", "x_b", "y_b", "z_b", "l_1", "l_2"})
 #: Largest distance (m) of a body position from the body origin.
 MAX_BODY_OFFSET_M = 10.0
+#: Plausible range (s) of each degree of freedom's time constant, total mass or inertia over
+#: linear damping (``(m - X_udot) / X_u`` ... ``(I_z - N_rdot) / N_r``). DROP-Sphere's lie
+#: between 0.022 s (roll) and 4.0 s (sway): 22 times above the floor, 2,500 times below the
+#: ceiling. Below 1 ms a mode is far too stiff for the plant's RK4 sub-step (a run of any
+#: length diverges or needs millions of sub-steps); above 10^4 s the vehicle does not respond
+#: within a run (and a mass matrix of 10^30 kg m^2 is numerically meaningless).
+TIME_CONSTANT_RANGE_S = (1e-3, 1e4)
+#: Plausible range (m/s) of the top steady speeds in surge, ``2 T_max / X_u``
+#: (:attr:`Vehicle.max_surge_speed`), and in heave, ``2 T_max / Z_w`` (both thrusters of the
+#: pair at ``T_max``). DROP-Sphere: 1.05 m/s for both. Below 1 cm/s no mission ends within
+#: the time limits; above 20 m/s no AUV moves, and the speed searches of the setpoint stage
+#: would scan a meaningless range (``X_u = 1e-300`` made their limit infinite).
+TOP_SPEED_RANGE_MPS = (0.01, 20.0)
+#: Each degree of freedom: its name and the symbols of its mass (or inertia), added mass and
+#: linear damping.
+_DOF_TIME_CONSTANTS = (
+    ("surge", "m", "X_udot", "X_u"), ("sway", "m", "Y_vdot", "Y_v"),
+    ("heave", "m", "Z_wdot", "Z_w"), ("roll", "I_x", "K_pdot", "K_p"),
+    ("pitch", "I_y", "M_qdot", "M_q"), ("yaw", "I_z", "N_rdot", "N_r"))
 
 
 @dataclass(frozen=True)
@@ -149,12 +169,22 @@ PARAMETER_NAMES: tuple[str, ...] = tuple(f.name for f in fields(Vehicle) if f.na
 
 # ---------------------------------------------------------------------- loading / validation
 def _validate(values: dict[str, float], source: str) -> None:
-    """Physical ranges of the parameters (all already finite numbers).
+    """Physical ranges of the parameters (all already finite numbers) and plausibility.
 
     Masses, weight, buoyancy, inertias, damping, thruster arms, ``T_max`` and ``alpha``
     > 0; added-mass derivatives <= 0; centres of gravity and buoyancy and the thruster arms
-    within :data:`MAX_BODY_OFFSET_M` of the body origin; the total mass matrix
-    ``M_RB + M_A`` (eq. 1b) positive definite.
+    within :data:`MAX_BODY_OFFSET_M` of the body origin. Then what makes a run meaningless:
+
+    * a top steady speed ``2 T_max / X_u`` or ``2 T_max / Z_w`` outside
+      :data:`TOP_SPEED_RANGE_MPS`;
+    * a time constant of a degree of freedom, ``(m - X_udot) / X_u`` ...
+      ``(I_z - N_rdot) / N_r``, outside :data:`TIME_CONSTANT_RANGE_S`;
+    * a net buoyancy ``|W - B|`` the two vertical thrusters cannot hold, ``>= 2 T_max``: the
+      vehicle would surface or sink whatever the controller does;
+    * a restoring moment arm ``z_g W - z_b B <= 0`` (the centre of gravity not below the
+      centre of buoyancy): roll has no thruster, so the vehicle would capsize;
+    * a total mass matrix ``M_RB + M_A`` (eq. 1b) that is not positive definite, or so badly
+      conditioned that its inverse is meaningless.
     """
     for key in PARAMETER_NAMES:
         value = values[key]
@@ -166,18 +196,50 @@ def _validate(values: dict[str, float], source: str) -> None:
         if key in BODY_POSITION_PARAMETERS and abs(value) > MAX_BODY_OFFSET_M:
             raise InputError(source, key, f"expected a position within +-{MAX_BODY_OFFSET_M:g} m "
                                           f"of the body origin, got {value!r}")
-    inertias = (values["I_x"] - values["K_pdot"], values["I_y"] - values["M_qdot"],
-                values["I_z"] - values["N_rdot"])
-    if min(inertias) <= 0.0:
-        raise InputError(source, "I_x", "total inertias must be positive")
+    low, high = TOP_SPEED_RANGE_MPS
+    for dof, damping in (("surge", "X_u"), ("heave", "Z_w")):
+        speed = 2.0 * values["T_max"] / values[damping]
+        if not low <= speed <= high:
+            raise InputError(source, f"T_max, {damping}",
+                             f"the top steady {dof} speed 2 T_max / {damping} = {speed:.4g} m/s "
+                             f"is outside the plausible range {low:g} to {high:g} m/s")
+    low, high = TIME_CONSTANT_RANGE_S
+    for dof, mass, added, damping in _DOF_TIME_CONSTANTS:
+        tau = (values[mass] - values[added]) / values[damping]
+        if not low <= tau <= high:  # also catches an overflow to inf
+            raise InputError(source, f"{mass}, {added}, {damping}",
+                             f"the {dof} time constant ({mass} - {added}) / {damping} = "
+                             f"{tau:.4g} s is outside the plausible range {low:g} to {high:g} s "
+                             f"(check the values and their units)")
+    net = values["W"] - values["B"]
+    hold = 2.0 * values["T_max"]
+    if not abs(net) < hold:
+        way = "sinks" if net > 0.0 else "rises"
+        raise InputError(source, "W, B, T_max",
+                         f"the vehicle {way} with a net force |W - B| = {abs(net):.4g} N, which "
+                         f"the two vertical thrusters cannot hold (2 T_max = {hold:.4g} N)")
+    arm = values["z_g"] * values["W"] - values["z_b"] * values["B"]
+    if not arm > 0.0:
+        raise InputError(source, "z_g, z_b",
+                         f"the restoring moment arm z_g W - z_b B = {arm:.4g} N m must be > 0 "
+                         f"(the centre of gravity below the centre of buoyancy): roll has no "
+                         f"thruster, so the vehicle would capsize")
     M = mass_matrix(Vehicle(**values))
     m, (xg, yg, zg) = values["m"], (values["x_g"], values["y_g"], values["z_g"])
-    smallest = float(np.linalg.eigvalsh(0.5 * (M + M.T))[0])
-    if not smallest > 1e-12 * float(np.max(np.abs(M))):
+    eigenvalues = np.linalg.eigvalsh(0.5 * (M + M.T))
+    smallest, largest = float(eigenvalues[0]), float(eigenvalues[-1])
+    if smallest > 1e-12 * largest:
+        return
+    if smallest < 1e-6 * float(np.min(np.diag(M))):
+        # far below every diagonal entry: the mass-inertia coupling of r_g cancels it
         raise InputError(source, "I_x, I_y, I_z",
                          f"the mass matrix M_RB + M_A is not positive definite (smallest "
                          f"eigenvalue {smallest:.4g}): the inertias about the body origin are "
                          f"too small for a mass of {m:g} kg at r_g = [{xg:g}, {yg:g}, {zg:g}] m")
+    raise InputError(source, "m, I_x, I_y, I_z",
+                     f"the mass matrix M_RB + M_A is ill-conditioned (eigenvalues {smallest:.4g} "
+                     f"to {largest:.4g}, more than 12 orders of magnitude apart): the masses and "
+                     f"inertias are implausibly far apart")
 
 
 def vehicle_from_mapping(mapping: Mapping, source: str = "vehicle",
@@ -226,11 +288,8 @@ def vehicle_from_mapping(mapping: Mapping, source: str = "vehicle",
             raw = raw["value"]
         values[key] = as_finite_float(raw, source, key)
     _validate(values, source)
-    name = mapping.get("name", defaults.name if defaults is not None else "vehicle")
-    if not isinstance(name, str):
-        raise InputError(source, "name", f"expected a string, got {describe(name)}")
-    if not name.strip() or len(name) > 255:
-        raise InputError(source, "name", f"expected 1 to 255 characters, got {describe(name)}")
+    name = check_name(mapping.get("name", defaults.name if defaults is not None else "vehicle"),
+                      source)
     return Vehicle(**values, name=name)
 
 
