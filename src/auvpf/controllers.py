@@ -48,7 +48,7 @@ from .guidance import (
     vertical_cross_track_error,
     vertical_path_angle,
 )
-from .inputs import InputError
+from .inputs import InputError, describe
 from .mpc import HorizontalMPC, MPCSettings, VerticalMPC, horizontal_plan, vertical_plan
 from .setpoints import (
     PITCH_LIMIT,
@@ -60,12 +60,42 @@ from .setpoints import (
 from .vehicle import Vehicle
 
 
+def _real_vector(value, size: int, source: str, field: str, what: str) -> np.ndarray:
+    """``value`` as a float array of shape ``(size,)``: a shape and type check, no loop.
+
+    Integers and floats only (no booleans, strings, complex or objects); the values are not
+    checked (NaN stands for a missing measurement).
+    """
+    try:
+        array = np.asarray(value)
+    except (TypeError, ValueError):  # a ragged nesting
+        raise InputError(source, field, f"expected {what}, got {describe(value)}") from None
+    if array.shape != (size,) or array.dtype.kind not in "fiu":
+        got = f"shape {array.shape}" if array.shape != (size,) else f"dtype {array.dtype}"
+        raise InputError(source, field, f"expected {what}, got {got}: {describe(value)}")
+    return array if array.dtype == np.float64 else array.astype(np.float64)
+
+
 @dataclass(frozen=True)
 class Segment:
-    """The active path segment: from the last-visited waypoint to the target (m, NED)."""
+    """The active path segment: from the last-visited waypoint to the target (m, NED).
+
+    ``start`` and ``end`` are finite positions ``[x, y, z]`` (m), stored as read-only float
+    arrays; anything else raises :class:`~auvpf.inputs.InputError`.
+    """
 
     start: np.ndarray
     end: np.ndarray
+
+    def __post_init__(self):
+        for name in ("start", "end"):
+            point = np.array(_real_vector(getattr(self, name), 3, "Segment", name,
+                                          "a position [x, y, z] (m) of 3 numbers"))
+            if not np.all(np.isfinite(point)):
+                raise InputError("Segment", name, f"expected a finite position [x, y, z] (m), "
+                                                  f"got {describe(point.tolist())}")
+            point.setflags(write=False)
+            object.__setattr__(self, name, point)
 
 
 @dataclass(frozen=True)
@@ -406,11 +436,22 @@ class PathFollowingController:
         ``vertical_mpc`` was replaced by another object with the same ``solve`` method (a
         nonlinear MPC, say), stage 1 runs compiled and stage 2 calls those objects, with the
         same fallbacks.
+
+        Raises
+        ------
+        InputError
+            ``state`` is not 12 real numbers, ``current_ned`` not 3, or ``segment`` not a
+            :class:`Segment`. NaN values are allowed (a missing measurement: the controller
+            falls back and counts it in :attr:`solver_fallbacks`).
         """
-        state = np.asarray(state, dtype=float)
-        current_ned = np.asarray(current_ned, dtype=float)
-        start = np.asarray(segment.start, dtype=float)
-        end = np.asarray(segment.end, dtype=float)
+        state = _real_vector(state, 12, "step", "state", "a state of 12 numbers [x, y, z, "
+                             "phi, theta, psi, u_r, v_r, w_r, p, q, r]")
+        current_ned = _real_vector(current_ned, 3, "step", "current_ned",
+                                   "a current estimate [V_c^x, V_c^y, V_c^z] (m/s) of 3 numbers")
+        if not isinstance(segment, Segment):
+            raise InputError("step", "segment", f"expected a Segment(start, end), got "
+                                                f"{describe(segment)}")
+        start, end = segment.start, segment.end
         if type(self.horizontal_mpc) is not HorizontalMPC \
                 or type(self.vertical_mpc) is not VerticalMPC:
             return self._step_composed(state, current_ned, start, end)
