@@ -194,12 +194,16 @@ def test_replaced_mpc_objects_fall_back_too(monkeypatch):
 
 # ---------------------------------------------------------------------- plant divergence
 def test_diverging_plant_stops_with_an_error_and_a_written_log(tmp_path, capsys):
-    # A valid but numerically absurd vehicle: roll time constant 1e-4 / 10 s, far below the
-    # RK4 sub-step, so the first turn blows the roll mode up.
+    # A valid but numerically stiff vehicle: roll time constant (I_x - K_pdot) / K_p =
+    # 1.1e-2 / 10 = 1.1 ms, just above the plausibility floor TIME_CONSTANT_RANGE_S[0] = 1 ms
+    # (the 11 us of 1e-4 / 10 is refused now) and far below the 25 ms RK4 sub-step (RK4 is
+    # stable up to |lambda| h = 2.8, here 23), so the first turn blows the roll mode up.
     from auvpf.cli import main
+    from auvpf.vehicle import TIME_CONSTANT_RANGE_S
 
+    assert 1.1e-2 / V.K_p > TIME_CONSTANT_RANGE_S[0]
     vehicle = tmp_path / "twitchy.yaml"
-    vehicle.write_text("I_x: 1.0e-4\nK_pdot: -1.0e-5\n")
+    vehicle.write_text("I_x: 1.0e-2\nK_pdot: -1.0e-3\n")
     mission = tmp_path / "m.yaml"
     mission.write_text("waypoints: [[0, 0, 0], [8, 0, 2], [8, 6, 1]]\n")
     out = tmp_path / "out"
@@ -217,8 +221,10 @@ def test_diverging_plant_stops_with_an_error_and_a_written_log(tmp_path, capsys)
 
 @pytest.mark.parametrize("kwargs, field", [
     ({"waypoints": [[0, 0, 0]]}, "waypoints"),
-    ({"waypoints": [[0, 0], [1, 1]]}, "waypoints"),
-    ({"waypoints": [[0, 0, 0], [1, np.nan, 0]]}, "waypoints"),
+    # Mission runs make_mission's checks: the field names the bad point or coordinate
+    ({"waypoints": [[0, 0], [1, 1]]}, "waypoints[0]"),
+    ({"waypoints": [[0, 0, 0], [1, np.nan, 0]]}, "waypoints[1][1]"),
+    ({"waypoints": [[0, 0, 0], [1, 0, -0.5]]}, "waypoints[1][2]"),
     ({"waypoints": [[0, 0, 0], [1, 0, 0]], "acceptance_radius_m": 0.0}, "acceptance_radius_m"),
     ({"waypoints": [[0, 0, 0], [1, 0, 0]], "lookahead_m": -2.0}, "lookahead_m"),
 ])

@@ -109,6 +109,7 @@ def test_yaml_errors_give_line_and_reason():
 def test_make_mission_accepts_1000_waypoints_list_and_array():
     rng = np.random.default_rng(0)
     wp = np.cumsum(rng.uniform(-5.0, 5.0, size=(1000, 3)), axis=0)
+    wp[:, 2] = np.abs(wp[:, 2])  # depths: z >= 0
     m_list = make_mission(wp.tolist())
     m_array = make_mission(wp)
     assert m_list.waypoints.shape == (1000, 3)
