@@ -40,7 +40,7 @@ from hypothesis import strategies as st
 from auvpf import cli, controllers, simulation
 from auvpf import experiments as ex
 from auvpf.controllers import METHODS
-from auvpf.inputs import InputError, load_yaml_text
+from auvpf.inputs import DECIMAL_NUMBER, InputError, load_yaml_text, parse_finite_float
 from auvpf.missions import MISSION_KEYS
 from auvpf.vehicle import (
     ADDED_MASS_PARAMETERS,
@@ -148,13 +148,11 @@ def _run_argv(**options) -> list[str]:
 
 # ---------------------------------------------------------------------- value strategies
 class _Dumper(yaml.SafeDumper):
-    """Quotes strings that auvpf's YAML reader would take for numbers (``1e3``)."""
+    """Quotes strings that auvpf's YAML reader would take for numbers (``1e3``, ``09``)."""
 
 
-_Dumper.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
-    list("-+0123456789."))
+_Dumper.add_implicit_resolver("tag:yaml.org,2002:float", DECIMAL_NUMBER,
+                              list("-+0123456789."))
 
 
 def _dump(data) -> str:
@@ -181,10 +179,22 @@ not_a_name = st.one_of(st.booleans(), st.none(), st.integers(), st.floats(),
 not_a_mapping = st.one_of(st.lists(st.integers(), max_size=3), st.integers(), st.floats(),
                           st.text(min_size=1, max_size=20), st.booleans())
 
-#: YAML tokens that never make a valid number.
+#: YAML tokens that never make a valid number (also the non-decimal forms YAML 1.1 reads as
+#: numbers: hex, octal, binary, digit separators, sexagesimal; and non-ASCII digits).
 BAD_TOKENS = ["1e400", "-1e999", "1.0e+400", ".nan", ".inf", "-.inf", "nan", "inf", "yes", "no",
               "on", "off", "true", "null", "~", "'1'", '"2"', "0x1g", "1..2", "[]", "{}", "1 2",
-              "!!str 3", "*undefined"]
+              "!!str 3", "*undefined", "0x10", "0o17", "0b11", "1_000", "1_0.5", "1:30",
+              "-1:30:00", "１０", "٣", "+.inf", "!!int 0x10", "!!float 1_0", "!!int 1.5"]
+
+
+#: The number grammar, written again for the oracles: ASCII sign, digits, fraction, exponent.
+_ORACLE_NUMBER = re.compile(r"\A[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?\Z", re.ASCII)
+
+
+def _oracle_float(text: str) -> float | None:
+    """``text`` as a float if it is a plain ASCII decimal (surrounding whitespace allowed)."""
+    text = text.strip(" \t\n\r\f\v")
+    return float(text) if _ORACLE_NUMBER.match(text) else None
 
 
 # ---------------------------------------------------------------------- mission files
@@ -277,14 +287,12 @@ def _csv(rows) -> str:
 
 
 def _good_cell(text: str) -> bool:
-    try:
-        value = float(text.strip())
-    except ValueError:
-        return False
-    return math.isfinite(value) and abs(value) <= 1e6
+    value = _oracle_float(text.strip())
+    return value is not None and math.isfinite(value) and abs(value) <= 1e6
 
 
-bad_cell = st.one_of(st.sampled_from(["1e400", "nan", "-inf", "true", "", " ", "1,5", "2e6"]),
+bad_cell = st.one_of(st.sampled_from(["1e400", "nan", "-inf", "true", "", " ", "1,5", "2e6",
+                                      "１", "1_0", "0x10", "٣", "1:30", "Infinity"]),
                      st.text(max_size=10).filter(lambda s: not _good_cell(s)))
 
 
@@ -413,9 +421,8 @@ def _oracle_current(text: str) -> bool:
     parts = [p.strip() for p in text.split(",")]
     if len(parts) != 2:
         return False
-    try:
-        vx, vy = float(parts[0]), float(parts[1])
-    except ValueError:
+    vx, vy = _oracle_float(parts[0]), _oracle_float(parts[1])
+    if vx is None or vy is None:
         return False
     return math.isfinite(vx) and math.isfinite(vy) and math.hypot(vx, vy) < TOP_SPEED
 
@@ -423,7 +430,9 @@ def _oracle_current(text: str) -> bool:
 number_text = st.one_of(st.floats().map(repr), st.integers(-5, 5).map(str),
                         st.floats(-2.0, 2.0).map(lambda v: f"{v:.3g}"),
                         st.sampled_from(["1e400", "-1e400", "nan", "inf", "-inf", "", " ", "1_0",
-                                         "0x1", "1,0", "½", "١"]))
+                                         "0x1", "1,0", "½", "١", "１", "０.５", "1_000", "0x10",
+                                         "0o17", "0b11", "1:30", "Infinity", "+nan", ".5",
+                                         "5.", "1E-1", "017", "\u2212" "1"]))
 current_text = st.one_of(
     st.text(max_size=16),
     st.lists(number_text, min_size=1, max_size=4).map(",".join))
@@ -524,6 +533,41 @@ def test_fuzz_argument_lists(argv, capsys, no_runs):
         VALID["argument lists"] += 1
         return
     _assert_rejected((reached, rc, out, err, before, after))
+
+
+#: Number-like text: ASCII and other digits, separators, signs, exponents, letters of hex.
+number_like = st.text(alphabet=st.sampled_from(list("0123456789+-._:eExXoObBinfaINF ")
+                                               + ["１", "٣", "½", "\u2212", "０"]),
+                      min_size=1, max_size=8)
+
+
+@fuzz(400)
+@given(text=st.one_of(number_like, st.from_regex(_ORACLE_NUMBER, fullmatch=True)))
+def test_fuzz_number_grammar(text):
+    # the YAML reader and parse_finite_float agree with the oracle on what is a number
+    EXAMPLES["number grammar"] += 1
+    expected = _oracle_float(text)
+    try:
+        got = parse_finite_float(text, "s", "f")
+    except InputError:
+        got = None
+    if expected is not None and math.isfinite(expected):
+        VALID["number grammar"] += 1
+        assert got == expected, text
+    else:
+        assert got is None, text
+    try:
+        value = load_yaml_text(f"a: {text}\n", "x.yaml")
+    except InputError:
+        return  # not valid YAML at all (a stray ':' or '- '): no number either
+    value = value.get("a") if isinstance(value, dict) else None
+    is_number = isinstance(value, int | float) and not isinstance(value, bool)
+    plain = text.strip(" ")
+    if is_number:  # only the decimal grammar (and YAML's .inf / .nan spellings) are numbers
+        assert _ORACLE_NUMBER.match(plain) or plain.lower().lstrip("+-") in (".inf", ".nan"), \
+            text
+    elif _ORACLE_NUMBER.match(plain):
+        raise AssertionError(f"{text!r} is a decimal number but YAML read {value!r}")
 
 
 # ---------------------------------------------------------------------- subprocess smoke
