@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import csv
 import importlib.util
-import io
 import json
 import os
 import re
@@ -236,8 +235,8 @@ BAD_INPUTS = {
     "current non-numeric": ({}, ["--current", "0.1,east"], ["--current", "VY", "east"]),
     "current non-finite": ({}, ["--current", "nan,0"], ["--current", "VX", "finite"]),
     "current too fast": ({}, ["--current", "1.0,0.5"], ["--current", "speed", "1.048"]),
-    "current too fast for vehicle": ({"v.yaml": "T_max: 0.5\n"},
-                                     ["--vehicle", "{tmp}/v.yaml", "--current", "0.05,0.05"],
+    "current too fast for vehicle": ({"v.yaml": "T_max: 0.8\n"},
+                                     ["--vehicle", "{tmp}/v.yaml", "--current", "0.1,0.1"],
                                      ["--current", "speed", "v.yaml"]),
     "vehicle unknown key": ({"v.yaml": "X_uu: 3\n"}, ["--vehicle", "{tmp}/v.yaml"],
                             ["v.yaml", "X_uu", "unknown"]),

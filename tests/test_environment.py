@@ -6,7 +6,8 @@ A ``--out`` that cannot be used is refused before anything is simulated (exit co
 ``--out`` in use by another run is refused at once (exit code 1); a full disk or a stdout that
 cannot be written is exit code 1.
 
-Runs are tiny (a 3 m, 2-waypoint mission that completes in a few seconds of simulated time). Subprocess tests run
+Runs are tiny (a 3 m, 2-waypoint mission that completes in 10 s of simulated time).
+Subprocess tests run
 ``python -m auvpf`` where the fault is in the process itself (file descriptors, encodings,
 interpreter shutdown).
 """

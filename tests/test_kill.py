@@ -132,7 +132,7 @@ def _staging_folders(folder: Path) -> list[Path]:
 def _previous_outputs(mission_file: Path, out: Path) -> dict[str, str]:
     """A complete earlier run in ``out`` (in-process, half a second of simulated time)."""
     assert cli.main(["run", "--mission", str(mission_file), "--method", "los",
-                     "--out", str(out), "--max-time", "0.5"]) == cli.EXIT_INCOMPLETE  # written, not completed
+                     "--out", str(out), "--max-time", "0.5"]) == cli.EXIT_INCOMPLETE
     assert {p.name for p in out.iterdir()} == OUTPUTS
     return _digest(out)
 
