@@ -15,25 +15,74 @@ anticlockwise).
 
 The ``results`` and ``summaries`` mappings are keyed by the legend label (e.g.
 ``"Proposed"``, ``"LOS"``); the simulation's method names ``"proposed"`` and ``"los"`` are
-shown as ``"Proposed"`` and ``"LOS"`` (:func:`auvpf.controllers.method_label`), other keys as they are. Their
-insertion order fixes the colour of each method, the same in every figure. Files are saved
-with :func:`auvpf.io.save_figure_atomic` (temporary file, then :func:`os.replace`).
+shown as ``"Proposed"`` and ``"LOS"`` (:func:`auvpf.controllers.method_label`), other
+keys as they are. Their insertion order fixes the colour of each method, the same in every
+figure. Files are saved with :func:`auvpf.io.save_figure_atomic` (temporary file, then
+:func:`os.replace`).
+
+The ocean current of the runs (``result.current``) is stated in the titles (``current
+[V_c^x, V_c^y] m/s``, north and east, as ``--current`` takes it) and drawn as arrows in the
+3D and horizontal views. Waypoint numbers are thinned to at most
+:data:`MAX_WAYPOINT_LABELS` on long missions, so a 10,000-waypoint plot stays readable and
+fast.
+
+Backend
+-------
+Nothing here imports :mod:`matplotlib.pyplot` or needs a GUI backend. An invalid
+``MPLBACKEND`` in the environment makes ``import matplotlib`` itself raise; when that is
+the only problem, this module imports matplotlib as if ``MPLBACKEND`` were unset (the
+variable is restored afterwards, so child processes and the user see it unchanged) and
+saves figures as usual.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import os
+import sys
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
-from matplotlib.lines import Line2D
-from matplotlib.ticker import MaxNLocator
 
-from .controllers import method_label
-from .fossen import ssa
-from .io import save_figure_atomic
+
+def _import_matplotlib():
+    """Import :mod:`matplotlib`, tolerating an invalid ``MPLBACKEND`` (see the module notes).
+
+    matplotlib validates ``MPLBACKEND`` while it is imported and raises ``ValueError`` for
+    an unknown name, although a bare :class:`~matplotlib.figure.Figure` saved by the Agg
+    canvas never uses the backend. Only that case is handled: the half-imported matplotlib
+    modules are dropped and the import is repeated with the variable hidden, then restored.
+    Any other error propagates.
+    """
+    before = set(sys.modules)
+    try:
+        import matplotlib
+    except ValueError as exc:
+        backend = os.environ.get("MPLBACKEND")
+        if not backend or "backend" not in str(exc):
+            raise
+        for name in set(sys.modules) - before:
+            if name == "matplotlib" or name.startswith(("matplotlib.", "mpl_toolkits")):
+                del sys.modules[name]
+        del os.environ["MPLBACKEND"]
+        try:
+            import matplotlib
+        finally:
+            os.environ["MPLBACKEND"] = backend
+    return matplotlib
+
+
+_import_matplotlib()
+
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
+from mpl_toolkits.mplot3d import proj3d  # noqa: E402
+
+from .controllers import method_label  # noqa: E402
+from .fossen import ssa  # noqa: E402
+from .io import save_figure_atomic  # noqa: E402
 
 if TYPE_CHECKING:
     from .missions import Mission
@@ -48,7 +97,18 @@ DOF_ORDER = ("surge", "heave", "pitch", "yaw")
 #: Colour-blind-safe colours (Okabe-Ito), assigned to methods in insertion order.
 METHOD_COLORS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9")
 
+#: Most waypoints numbered in a trajectory figure; longer missions are thinned evenly
+#: (``WP_0`` and the last waypoint always numbered, the path's markers thinned alike).
+MAX_WAYPOINT_LABELS = 25
+
+#: Names of the files :func:`write_run_figures` writes, in order.
+RUN_FIGURES = ("trajectory.png", "trajectory_views.png", "time_series.png")
+
+#: Course transitions drawn in the time series at most (more would be a grey wash).
+MAX_TRANSITION_LINES = 100
+
 _PATH_COLOR = "0.25"
+_CURRENT_COLOR = "#882255"
 _FONT_LABEL = 10
 _FONT_TICK = 9
 _FONT_LEGEND = 9
@@ -129,21 +189,354 @@ def _padded_limits(lo: float, hi: float, min_span: float) -> tuple[float, float]
 
 
 # --------------------------------------------------------------------------------------
-# trajectory (Figs. 3-4)
+# waypoint numbers, start and end
 # --------------------------------------------------------------------------------------
 
-def _label_offsets(xy: np.ndarray) -> np.ndarray:
-    """Unit vectors pointing from the centroid of the points ``xy`` (n, 2) to each point.
+def labelled_waypoints(n_waypoints: int, limit: int = MAX_WAYPOINT_LABELS) -> np.ndarray:
+    """Indices of the waypoints that get a number (and a marker) in the trajectory figures.
 
-    Used to push waypoint numbers outward, away from the path; a point at the centroid
-    gets ``(0, 1)`` (label above).
+    All of ``0 ... n_waypoints - 1`` up to ``limit`` waypoints; beyond, ``limit`` indices
+    spread evenly over the mission, always including ``0`` (``WP_0``) and the last one.
+
+    Parameters
+    ----------
+    n_waypoints : int
+        Number of waypoints ``N_w + 1``.
+    limit : int, optional
+        Most indices returned (at least 2), default :data:`MAX_WAYPOINT_LABELS`.
+
+    Returns
+    -------
+    numpy.ndarray
+        Increasing ``int`` indices.
     """
-    d = xy - xy.mean(axis=0)
+    if n_waypoints <= limit:
+        return np.arange(n_waypoints)
+    return np.unique(np.round(np.linspace(0, n_waypoints - 1, max(limit, 2))).astype(int))
+
+
+def _label_offsets(xy: np.ndarray, centre: np.ndarray | None = None) -> np.ndarray:
+    """Unit vectors pointing from ``centre`` (default: the centroid of ``xy``) to each point.
+
+    Used to push waypoint numbers outward, away from the path; a point at the centre gets
+    ``(0, 1)`` (label above).
+    """
+    d = xy - (xy.mean(axis=0) if centre is None else centre)
     norm = np.linalg.norm(d, axis=1)
     out = np.tile([0.0, 1.0], (len(xy), 1))
     ok = norm > 1e-9 * max(1.0, float(np.max(norm, initial=0.0)))
     out[ok] = d[ok] / norm[ok, None]
     return out
+
+
+def _thinning_note(n_waypoints: int, labelled: np.ndarray) -> str:
+    return "" if len(labelled) == n_waypoints else \
+        f" ({len(labelled)} of {n_waypoints} waypoints numbered)"
+
+
+def _start_end_markers(ax, wps: np.ndarray, three_d: bool) -> None:
+    """Mark ``WP_0`` (filled triangle) and the last waypoint (larger open square, drawn
+    below, so both show when they coincide); two lines labelled for the legend."""
+    last = len(wps) - 1
+    for k, marker, size, face, label, z in (
+            (0, "^", 8.0, "black", "start (WP$_0$)", 7),
+            (last, "s", 10.0, "none", f"end (WP$_{{{last}}}$)", 6)):
+        coords = (wps[k:k + 1, 1], wps[k:k + 1, 0]) + ((wps[k:k + 1, 2],) if three_d else ())
+        ax.plot(*coords, linestyle="none", marker=marker, markersize=size,
+                markerfacecolor=face, markeredgecolor="black", markeredgewidth=1.3,
+                label=label, zorder=z)
+
+
+# --------------------------------------------------------------------------------------
+# the ocean current
+# --------------------------------------------------------------------------------------
+
+def _format_speed(value: float) -> str:
+    return f"{value + 0.0:.4g}"
+
+
+def _run_current(results: Mapping[str, SimulationResult]):
+    """The current field shared by all runs, or ``None`` (no runs, none given, or differing)."""
+    fields = [getattr(r, "current", None) for r in results.values()]
+    fields = [f for f in fields if f is not None]
+    if not fields:
+        return None
+
+    def key(f):
+        describe = getattr(f, "describe", None)
+        return repr(describe()) if callable(describe) else id(f)
+
+    return fields[0] if len({key(f) for f in fields}) == 1 else None
+
+
+class _CurrentSamples:
+    """The current sampled over the mission area at ``t = 0``.
+
+    Attributes
+    ----------
+    points : numpy.ndarray
+        ``(k, 3)`` NED positions (m) of the samples (one for a constant field).
+    velocity : numpy.ndarray
+        ``(k, 3)`` current ``[V_c^x, V_c^y, V_c^z]`` (m/s, NED) there.
+    uniform : bool
+        The field declares ``is_constant`` (one arrow stands for all of it).
+    text : str
+        For a title: ``"current [0.0417, 0.0963] m/s"`` (north, east; the down component
+        too when it is not zero), or for other fields ``"current <kind>, 0.02-0.11 m/s"``.
+    """
+
+    def __init__(self, field, wps: np.ndarray, grid: int = 4):
+        lo, hi = wps.min(axis=0), wps.max(axis=0)
+        depth = float(np.median(wps[:, 2]))
+        self.uniform = bool(getattr(field, "is_constant", False))
+        if self.uniform:
+            points = np.array([[0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), depth]])
+        else:
+            fractions = (np.arange(grid) + 0.5) / grid
+            north = lo[0] + fractions * (hi[0] - lo[0])
+            east = lo[1] + fractions * (hi[1] - lo[1])
+            nn, ee = np.meshgrid(np.unique(north), np.unique(east), indexing="ij")
+            points = np.column_stack((nn.ravel(), ee.ravel(), np.full(nn.size, depth)))
+        velocity = np.array([np.asarray(field.velocity(pt, 0.0), dtype=float).reshape(3)
+                             for pt in points])
+        ok = np.all(np.isfinite(velocity), axis=1)
+        self.points, self.velocity = points[ok], velocity[ok]
+        speed = np.linalg.norm(self.velocity, axis=1)
+        if self.uniform and len(self.velocity):
+            v = self.velocity[0]
+            comps = v if v[2] != 0.0 else v[:2]
+            self.text = f"current [{', '.join(_format_speed(c) for c in comps)}] m/s"
+        else:
+            describe = getattr(field, "describe", None)
+            kind = describe().get("kind") if callable(describe) else None
+            kind = kind or type(field).__name__
+            span = (f"{_format_speed(speed.min())}-{_format_speed(speed.max())} m/s"
+                    if len(speed) else "no finite samples")
+            self.text = f"current {kind}, {span}"
+
+    @property
+    def speed(self) -> np.ndarray:
+        """Magnitudes (m/s) of :attr:`velocity`."""
+        return np.linalg.norm(self.velocity, axis=1)
+
+
+def _current_samples(results, wps) -> _CurrentSamples | None:
+    field = _run_current(results)
+    return None if field is None else _CurrentSamples(field, wps)
+
+
+def _title(base: str, mission, current: _CurrentSamples | None, *parts: str | None) -> str:
+    """``"<base> (<parts>, <mission> mission, <current>)"``, leaving out what is missing."""
+    name = getattr(mission, "name", None)
+    items = [*parts, f"{name} mission" if name else None,
+             current.text if current is not None else None]
+    items = [i for i in items if i]
+    return f"{base} ({', '.join(items)})" if items else base
+
+
+def _occupied_points(wps: np.ndarray, tracks: list[np.ndarray], limit: int = 1500):
+    """NED points (``(m, 3)``) on the path (densified) and the tracks, subsampled."""
+    per_segment = max(2, limit // max(len(wps) - 1, 1))
+    s = np.linspace(0.0, 1.0, per_segment)[None, :, None]
+    path = (wps[:-1, None, :] + s * (wps[1:, None, :] - wps[:-1, None, :])).reshape(-1, 3)
+    pts = [path] + [t for t in tracks if len(t)]
+    pts = [p[:: max(1, len(p) // limit)] for p in pts]
+    allp = np.vstack(pts)
+    return allp[np.all(np.isfinite(allp), axis=1)]
+
+
+def _project(ax, ned: np.ndarray) -> np.ndarray:
+    """Screen-plane (projected) coordinates ``(n, 2)`` of NED points in a 3D axes."""
+    px, py, _ = proj3d.proj_transform(ned[:, 1], ned[:, 0], ned[:, 2], ax.get_proj())
+    return np.column_stack((px, py))
+
+
+def _draw_current_3d(ax, current: _CurrentSamples, occupied: np.ndarray, hull: np.ndarray,
+                     xlim, ylim, zlim) -> None:
+    """Arrows of the current in the 3D axes (plot axes: east, north, depth), ``gid="current"``.
+
+    A constant field is one arrow of fixed length (15 % of the larger horizontal span of the
+    axes) labelled with its speed, put where it is farthest on the screen from the path,
+    the tracks and the waypoint numbers (``occupied``, NED, m) inside the box's projected
+    ``hull``; a non-uniform field is drawn at its samples, lengths proportional to speed
+    (the fastest 12 % of the span, labelled). Call after the view is set.
+    """
+    speed = current.speed
+    if len(speed) == 0 or float(speed.max()) == 0.0:
+        return
+    span = max(xlim[1] - xlim[0], ylim[1] - ylim[0])
+    v = current.velocity
+    if current.uniform:
+        length = 0.15 * span
+        vec = (length * v[0] / speed[0])[None, :]
+        fr = np.linspace(0.12, 0.88, 9)
+        zs = (zlim[0] + 0.1 * (zlim[1] - zlim[0]), float(current.points[0, 2]),
+              zlim[1] - 0.1 * (zlim[1] - zlim[0]))
+        cand = np.array([[xlim[0] + a * (xlim[1] - xlim[0]),
+                          ylim[0] + b * (ylim[1] - ylim[0]), z]
+                         for a in fr for b in fr for z in zs])
+        occ = _project(ax, occupied)
+        size = float(np.max(np.ptp(hull, axis=0)))
+        screen = _project(ax, cand)
+        screen_vec = _project(ax, cand + 0.5 * vec) - _project(ax, cand - 0.5 * vec)
+        # the label below the arrow on the screen: keep that clear too
+        occ = np.vstack((occ, occ + [0.0, 0.05 * size]))
+
+        def in_box(samples):        # the arrow and, under its middle, the label
+            flat = np.vstack((samples.reshape(-1, 2),
+                              samples[:, samples.shape[1] // 2] - [0.0, 0.06 * size]))
+            inside = _inside(flat, hull, 0.04 * size)
+            return (inside[:-len(samples)].reshape(len(samples), -1).all(axis=1)
+                    & inside[-len(samples):])
+
+        # one vector for all candidates: a perspective changes it little across the box
+        best = _freest(screen, np.median(screen_vec, axis=0), occ, in_box)
+        centre = cand[best]
+        tails = centre[None, :] - 0.5 * vec
+        label_at = centre
+        label = f"{speed[0]:.3g} m/s"
+    else:
+        scale = 0.12 * span / float(speed.max())
+        tails, vec = current.points, scale * v
+        fastest = int(np.argmax(speed))
+        label_at = tails[fastest] + vec[fastest]
+        label = f"{speed[fastest]:.3g} m/s"
+    q = ax.quiver(tails[:, 1], tails[:, 0], tails[:, 2], vec[:, 1], vec[:, 0], vec[:, 2],
+                  color=_CURRENT_COLOR, linewidth=2.0, arrow_length_ratio=0.35)
+    q.set_gid("current")
+    # the label a little below the arrow's middle on the screen
+    M = ax.get_proj()
+    px, py, pz = proj3d.proj_transform(label_at[1:2], label_at[0:1], label_at[2:3], M)
+    size = float(np.max(np.ptp(hull, axis=0)))
+    x, y, z = proj3d.inv_transform(px, py - 0.025 * size, pz, np.linalg.inv(M))
+    ax.text(float(x[0]), float(y[0]), float(z[0]), f"current\n{label}", fontsize=8,
+            color=_CURRENT_COLOR, ha="center", va="top", gid="current", linespacing=1.1)
+
+
+def _freest(candidates: np.ndarray, vec: np.ndarray, occupied: np.ndarray,
+            allowed=None) -> int:
+    """Index of the candidate centre (``(k, d)``) whose arrow ``centre +- vec / 2`` (and a
+    label below it) lies farthest from the ``occupied`` points; ``allowed(samples)`` may
+    veto candidates (``(k, s, d) -> (k,) bool``)."""
+    along = np.linspace(-0.5, 0.5, 7)
+    samples = candidates[:, None, :] + along[None, :, None] * vec[None, None, :]
+    if len(occupied) == 0:
+        return 0
+    d2 = ((samples[:, :, None, :] - occupied[None, None, :, :]) ** 2).sum(axis=-1)
+    clearance = d2.min(axis=(1, 2))
+    if allowed is not None:
+        clearance = np.where(allowed(samples), clearance, -1.0)
+    return int(np.argmax(clearance))
+
+
+def _draw_current_plan(ax, current: _CurrentSamples, occupied: np.ndarray) -> None:
+    """The current in the horizontal view (east right, north up, equal scale), with
+    ``gid="current"``: a constant field is one arrow (12 % of the larger span of the
+    axes) where it is farthest from ``occupied`` (``(m, 2)`` plot points: east, north),
+    labelled ``"current\\n<speed> m/s"``; another field is a quiver of its samples to
+    scale, with a key above the axes. Nothing for a zero current. Call after the limits."""
+    speed = current.speed
+    if len(speed) == 0 or float(speed.max()) == 0.0:
+        return
+    xlim, ylim = ax.get_xlim(), ax.get_ylim()
+    span = max(xlim[1] - xlim[0], ylim[1] - ylim[0])
+    v = current.velocity
+    if current.uniform:
+        vec = 0.12 * span * np.array([v[0, 1], v[0, 0]]) / float(np.hypot(v[0, 0], v[0, 1]))
+        fr = np.linspace(0.15, 0.85, 11)
+        cand = np.array([[xlim[0] + a * (xlim[1] - xlim[0]), ylim[0] + b * (ylim[1] - ylim[0])]
+                         for a in fr for b in fr])
+        # the label sits under the arrow: keep that clear too
+        below = np.array([0.0, -0.06 * span])
+        pts = np.vstack((occupied, occupied - below))
+        centre = cand[_freest(cand, vec, pts)]
+        arrow = ax.annotate("", xy=tuple(centre + 0.5 * vec), xytext=tuple(centre - 0.5 * vec),
+                            arrowprops={"arrowstyle": "-|>", "color": _CURRENT_COLOR,
+                                        "linewidth": 2.0, "mutation_scale": 14,
+                                        "shrinkA": 0.0, "shrinkB": 0.0}, zorder=4)
+        arrow.set_gid("current")
+        ax.annotate(f"current\n{speed[0]:.3g} m/s", tuple(centre),
+                    xytext=(0.0, -0.02 * span), textcoords="offset fontsize",
+                    fontsize=8, color=_CURRENT_COLOR, ha="center", va="top", gid="current",
+                    linespacing=1.1)
+        return
+    scale = float(speed.max()) / (0.12 * span)      # m/s per m of arrow
+    p = current.points
+    q = ax.quiver(p[:, 1], p[:, 0], v[:, 1], v[:, 0], color=_CURRENT_COLOR, angles="xy",
+                  scale_units="xy", scale=scale, width=0.006, zorder=4)
+    q.set_gid("current")
+    key = ax.quiverkey(q, 0.98, 1.02, float(speed.max()),
+                       f"current {speed.max():.3g} m/s", labelpos="W",
+                       coordinates="axes", color=_CURRENT_COLOR,
+                       fontproperties={"size": _FONT_LEGEND - 1})
+    key.set_gid("current")
+
+
+# --------------------------------------------------------------------------------------
+# trajectory (Figs. 3-4)
+# --------------------------------------------------------------------------------------
+
+def _convex_hull(points: np.ndarray) -> np.ndarray:
+    """Counter-clockwise convex hull (``(h, 2)``) of 2D points (monotone chain)."""
+    pts = sorted(set(map(tuple, np.round(points, 12))))
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower, upper = [], []
+    for pt in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], pt) <= 0:
+            lower.pop()
+        lower.append(pt)
+    for pt in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], pt) <= 0:
+            upper.pop()
+        upper.append(pt)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def _inside(points: np.ndarray, hull: np.ndarray, margin: float) -> np.ndarray:
+    """Whether each point (``(n, 2)``) lies inside the CCW ``hull``, ``margin`` from its edges."""
+    a, b = hull, np.roll(hull, -1, axis=0)
+    edge = b - a
+    length = np.linalg.norm(edge, axis=1)
+    rel = points[:, None, :] - a[None, :, :]
+    signed = (edge[None, :, 0] * rel[..., 1] - edge[None, :, 1] * rel[..., 0]) / length
+    return np.all(signed >= margin, axis=1)
+
+
+def _label_positions_3d(ax, wps: np.ndarray, index: np.ndarray):
+    """Positions (plot axes east, north, depth) for the numbers of waypoints ``index``.
+
+    Returns the positions (``(k, 3)``) and the projected box of the axes (a convex polygon
+    in screen-plane coordinates).
+
+    Each number is put a small distance on the screen away from its waypoint, outward from
+    the projected centroid of the path; if that would leave the projected box of the axes
+    (where the tick labels are), a quarter turn either way or inward instead. Computed with
+    the axes' projection as set (limits, box aspect, view), so call it after those.
+    """
+    M = ax.get_proj()
+    east, north, depth = wps[:, 1], wps[:, 0], wps[:, 2]
+    px, py, pz = proj3d.proj_transform(east, north, depth, M)
+    proj = np.column_stack((px, py))
+    corners = np.array([[x, y, z] for x in ax.get_xlim() for y in ax.get_ylim()
+                        for z in ax.get_zlim()])
+    cx, cy, _ = proj3d.proj_transform(corners[:, 0], corners[:, 1], corners[:, 2], M)
+    hull = _convex_hull(np.column_stack((cx, cy)))
+    size = float(np.max(np.ptp(hull, axis=0)))
+    step, margin = 0.045 * size, 0.03 * size
+    outward = _label_offsets(proj[index], centre=proj.mean(axis=0))
+    turn = np.column_stack((-outward[:, 1], outward[:, 0]))
+    chosen = proj[index] - step * outward                       # fallback: inward
+    placed = np.zeros(len(index), dtype=bool)
+    for direction in (outward, turn, -turn):
+        cand = proj[index] + step * direction
+        ok = ~placed & _inside(cand, hull, margin)
+        chosen[ok] = cand[ok]
+        placed |= ok
+    x, y, z = proj3d.inv_transform(chosen[:, 0], chosen[:, 1], pz[index], np.linalg.inv(M))
+    return np.column_stack((x, y, z)), hull
 
 
 def trajectory_figure(results: Mapping[str, SimulationResult], mission: Mission, *,
@@ -152,34 +545,53 @@ def trajectory_figure(results: Mapping[str, SimulationResult], mission: Mission,
     """3D vehicle trajectories of one or more methods on a mission (the paper's Figs. 3-4).
 
     The path is drawn as straight lines between the waypoints, with the waypoints as
-    markers numbered ``0 ... N_w`` (``WP_0`` is the start). Each method's trajectory is one
-    line labelled by its key in ``results``. Axes: east ``y`` (m) to the right, north ``x``
-    (m) into the picture, depth ``z`` (m) increasing downward (inverted axis), so the
-    picture is not mirrored (see the module docstring). The box aspect follows the data
-    ranges (equal scale on all three axes, except that no axis is drawn shorter than a
-    third of the longest).
+    markers numbered ``0 ... N_w`` (``WP_0`` is the start; on missions of more than
+    :data:`MAX_WAYPOINT_LABELS` waypoints only those of :func:`labelled_waypoints` are
+    marked and numbered). The numbers stay inside the box of the axes, clear of the tick
+    labels. ``WP_0`` and the last waypoint carry start and end markers. Each method's
+    trajectory is one line labelled by its key in ``results``. The runs' current
+    (``result.current``, when all runs share one) is drawn as arrows (see below) and
+    stated in the title. Axes: east ``y`` (m) to the right, north ``x`` (m) into the
+    picture, depth ``z`` (m) increasing downward (inverted axis), so the picture is not
+    mirrored (see the module docstring). The box aspect follows the data ranges (equal
+    scale on all three axes, except that no axis is drawn shorter than a third of the
+    longest).
+
+    The current: a field with ``is_constant`` is one horizontal arrow in the freest spot of
+    the box on the screen, of fixed length (15 % of the larger horizontal span), labelled
+    with its speed (m/s); any other field is sampled with
+    ``current.velocity(position, t=0)`` on a 4 x 4 grid over the waypoints' horizontal
+    extent at that depth, arrows to scale (the fastest 12 % of the span, labelled).
 
     Parameters
     ----------
     results : Mapping[str, SimulationResult]
-        Legend label -> run; only ``result.log`` (columns ``x``, ``y``, ``z`` in m, NED) is
-        used. May be empty (path only).
+        Legend label -> run; uses ``result.log`` (columns ``x``, ``y``, ``z`` in m, NED)
+        and ``result.current`` if present. May be empty (path only).
     mission : Mission
         Provides ``waypoints`` (``(N_w + 1, 3)``, m, NED) and ``name``.
     title : str or None, optional
-        Figure title; default ``"Vehicle trajectory (<mission name> mission)"``.
+        Figure title; default ``"Vehicle trajectory (<mission name> mission, current [vx,
+        vy] m/s)"``.
     elev, azim : float, optional
         Viewing elevation and azimuth (deg) of the 3D axes (matplotlib's ``view_init``).
 
     Returns
     -------
     matplotlib.figure.Figure
-        One 3D axes; ``ax.lines[0]`` is the path, then one line per method in order. The
-        legend is a figure legend below the axes (``fig.legends[0]``).
+        One 3D axes; ``ax.lines[0]`` is the path, then one line per method in order, then
+        the start and the end marker. The current's arrows and their label have
+        ``gid == "current"``. The legend is a figure legend below the axes
+        (``fig.legends[0]``).
+
+    Notes
+    -----
+    The numbers are placed for the given view; rotating the saved figure interactively
+    keeps them beside their waypoints only approximately.
     """
     wps = np.asarray(mission.waypoints, dtype=float)
-    points = [wps] + [_positions(r.log) for r in results.values()]
-    allp = np.vstack(points)
+    tracks = [_positions(r.log) for r in results.values()]
+    allp = np.vstack([wps] + tracks)
     allp = allp[np.all(np.isfinite(allp), axis=1)]
     lo, hi = allp.min(axis=0), allp.max(axis=0)
     longest = float(np.max(hi - lo))
@@ -189,6 +601,8 @@ def trajectory_figure(results: Mapping[str, SimulationResult], mission: Mission,
     xlim = _padded_limits(lo[0], hi[0], min_span)   # north -> plot y
     zlim = _padded_limits(lo[2], hi[2], min_span)   # depth -> plot z, inverted
     spans = np.array([ylim[1] - ylim[0], xlim[1] - xlim[0], zlim[1] - zlim[0]])
+    labelled = labelled_waypoints(len(wps))
+    current = _current_samples(results, wps)
 
     # a taller figure for a tall box, so that neither leaves wide empty margins
     tallness = spans[2] / max(spans[0], spans[1])
@@ -196,21 +610,26 @@ def trajectory_figure(results: Mapping[str, SimulationResult], mission: Mission,
     ax = fig.add_subplot(projection="3d")
     ax.plot(wps[:, 1], wps[:, 0], wps[:, 2], color=_PATH_COLOR, linestyle="--",
             linewidth=1.2, marker="o", markersize=4.5, markerfacecolor="white",
-            markeredgewidth=1.1, label="Path (waypoints)", zorder=3)
-    for i, (label, pos) in enumerate(zip(results, points[1:], strict=True)):
+            markeredgewidth=1.1, markevery=labelled.tolist(), label="Path (waypoints)",
+            zorder=3)
+    for i, (label, pos) in enumerate(zip(results, tracks, strict=True)):
         ax.plot(pos[:, 1], pos[:, 0], pos[:, 2], color=_method_color(i), linewidth=1.6,
                 label=_display(label))
+    _start_end_markers(ax, wps, three_d=True)
 
     ax.set_xlim(*ylim)
     ax.set_ylim(*xlim)
     ax.set_zlim(zlim[1], zlim[0])
     ax.set_box_aspect(tuple(spans))
+    ax.view_init(elev=elev, azim=azim)
 
-    # waypoint numbers, pushed horizontally outward from the path's centre
-    shift = 0.06 * longest * _label_offsets(wps[:, :2])
-    for k, ((x, y, z), (sx, sy)) in enumerate(zip(wps, shift, strict=True)):
-        ax.text(y + sy, x + sx, z, str(k), fontsize=8, color="black", ha="center",
-                va="center", zorder=5)
+    label_at, hull = _label_positions_3d(ax, wps, labelled)
+    for k, (x, y, z) in zip(labelled, label_at, strict=True):
+        ax.text(x, y, z, str(k), fontsize=8, color="black", ha="center", va="center",
+                zorder=5)
+    if current is not None:
+        occupied = np.vstack((_occupied_points(wps, tracks), label_at[:, [1, 0, 2]]))
+        _draw_current_3d(ax, current, occupied, hull, xlim, ylim, zlim)
 
     ax.set_xlabel("east y (m)", fontsize=_FONT_LABEL, labelpad=4)
     ax.set_ylabel("north x (m)", fontsize=_FONT_LABEL, labelpad=4)
@@ -218,12 +637,11 @@ def trajectory_figure(results: Mapping[str, SimulationResult], mission: Mission,
     for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
         axis.set_major_locator(MaxNLocator(nbins=5, steps=[1, 2, 2.5, 5, 10]))
     _style_axes(ax)
-    ax.view_init(elev=elev, azim=azim)
-    fig.legend(loc="outside lower center", ncols=min(len(results) + 1, 4),
-               fontsize=_FONT_LEGEND, frameon=False)
+    fig.legend(handles=ax.get_lines(), loc="outside lower center",
+               ncols=min(len(results) + 3, 4), fontsize=_FONT_LEGEND, frameon=False)
     fig.suptitle(title if title is not None else
-                 f"Vehicle trajectory ({getattr(mission, 'name', 'mission')} mission)",
-                 fontsize=_FONT_TITLE)
+                 _title("Vehicle trajectory", mission, current)
+                 + _thinning_note(len(wps), labelled), fontsize=_FONT_TITLE)
     return fig
 
 
@@ -232,48 +650,46 @@ def trajectory_views_figure(results: Mapping[str, SimulationResult], mission: Mi
     """Companion of :func:`trajectory_figure`: horizontal view and depth over time.
 
     Left: the horizontal plane (east ``y`` right, north ``x`` up, equal scale, m) with the
-    path, the numbered waypoints and each method's track. Right: each method's depth ``z``
-    (m, increasing downward) over time (s), with the depth of the path at the vehicle's
-    projection on its active segment (:func:`path_depth_at_vehicle`) dashed in the same
-    colour; the gap between the two is the vertical path-following error that the paper
-    discusses for the proposed method far from the waypoints.
+    path, the numbered waypoints (thinned as in :func:`trajectory_figure`; waypoints on
+    top of each other share one number, ``"1, 7"``), start and end markers, each method's
+    track, and the runs' current: for a constant field an arrow toward where it flows, put
+    where it is farthest from the path, the tracks and the numbers, labelled with its
+    speed (``"current 0.105 m/s"``; nothing for no current); for any other field arrows
+    to scale at its samples (``current.velocity(position, t=0)``, 4 x 4 grid, median
+    waypoint depth) with a key.
+    Right: each method's depth ``z`` (m, increasing downward) over time (s), with the depth
+    of the path at the vehicle's projection on its active segment
+    (:func:`path_depth_at_vehicle`) dashed in the same colour; the gap between the two is
+    the vertical path-following error that the paper discusses for the proposed method far
+    from the waypoints.
 
     Parameters
     ----------
     results : Mapping[str, SimulationResult]
         Legend label -> run (uses ``log`` columns ``t`` in s, ``x``, ``y``, ``z`` in m,
-        ``target``).
+        ``target``, and ``current`` if present).
     mission : Mission
         Provides ``waypoints`` (m, NED) and ``name``.
     title : str or None, optional
-        Figure title; default ``"Vehicle trajectory (<mission name> mission)"``.
+        Figure title; default ``"Vehicle trajectory (<mission name> mission, current [vx,
+        vy] m/s)"``.
 
     Returns
     -------
     matplotlib.figure.Figure
-        Two axes: ``(horizontal, depth)``.
+        Two axes: ``(horizontal, depth)``. In the horizontal one, ``lines`` are the path,
+        one track per method, the start and the end marker; the current's artists have
+        ``gid == "current"``.
     """
     wps = np.asarray(mission.waypoints, dtype=float)
+    labelled = labelled_waypoints(len(wps))
+    current = _current_samples(results, wps)
     fig = _new_figure(9.0, 4.4)
     ax_h, ax_d = fig.subplots(1, 2, width_ratios=(1.0, 1.25))
 
     ax_h.plot(wps[:, 1], wps[:, 0], color=_PATH_COLOR, linestyle="--", linewidth=1.2,
               marker="o", markersize=4.5, markerfacecolor="white", markeredgewidth=1.1,
-              label="Path (waypoints)", zorder=3)
-    # waypoints on top of each other in the horizontal plane share one label ("1, 7")
-    groups: dict[int, list[int]] = {}
-    tol = 1e-6 * max(1.0, float(np.ptp(wps[:, :2])))
-    for k in range(len(wps)):
-        first = next((g for g in groups if np.allclose(wps[g, :2], wps[k, :2], atol=tol)),
-                     k)
-        groups.setdefault(first, []).append(k)
-    heads = np.array(list(groups))
-    directions = _label_offsets(wps[heads, :2])
-    for head, (dx, dy) in zip(heads, directions, strict=True):
-        ax_h.annotate(", ".join(str(k) for k in groups[head]), (wps[head, 1], wps[head, 0]),
-                      xytext=(7.0 * dy, 7.0 * dx), textcoords="offset points", fontsize=8,
-                      ha="left" if dy > 0.3 else ("right" if dy < -0.3 else "center"),
-                      va="bottom" if dx > 0.3 else ("top" if dx < -0.3 else "center"))
+              markevery=labelled.tolist(), label="Path (waypoints)", zorder=3)
     for i, (label, result) in enumerate(results.items()):
         log = result.log
         color = _method_color(i)
@@ -281,6 +697,26 @@ def trajectory_views_figure(results: Mapping[str, SimulationResult], mission: Mi
         ax_d.plot(log["t"], log["z"], color=color, linewidth=1.4)
         ax_d.plot(log["t"], path_depth_at_vehicle(log, wps), color=color, linewidth=1.0,
                   linestyle="--")
+    _start_end_markers(ax_h, wps, three_d=False)
+
+    # waypoints on top of each other in the horizontal plane share one label ("1, 7"),
+    # listing the numbered ones only
+    tol = 1e-6 * max(1.0, float(np.ptp(wps[:, :2])))
+    _, group = np.unique(np.round(wps[:, :2] / tol).astype(np.int64), axis=0,
+                         return_inverse=True)
+    group = group.ravel()
+    members: dict[int, list[int]] = {}
+    for k in labelled:
+        members.setdefault(int(group[k]), []).append(int(k))
+    heads = np.array([ks[0] for ks in members.values()])
+    directions = _label_offsets(wps[heads, :2], centre=wps[:, :2].mean(axis=0))
+    for ks, (dx, dy) in zip(members.values(), directions, strict=True):
+        head = ks[0]
+        ax_h.annotate(", ".join(map(str, ks)), (wps[head, 1], wps[head, 0]),
+                      xytext=(7.0 * dy, 7.0 * dx), textcoords="offset points", fontsize=8,
+                      ha="left" if dy > 0.3 else ("right" if dy < -0.3 else "center"),
+                      va="bottom" if dx > 0.3 else ("top" if dx < -0.3 else "center"),
+                      annotation_clip=False)
     # room for the waypoint numbers: pad by 10 % of the larger span on every side
     horiz = np.vstack([wps[:, :2]] + [_positions(r.log)[:, :2] for r in results.values()])
     horiz = horiz[np.all(np.isfinite(horiz), axis=1)]
@@ -290,7 +726,14 @@ def trajectory_views_figure(results: Mapping[str, SimulationResult], mission: Mi
     ax_h.set_aspect("equal", adjustable="box")
     ax_h.set_xlabel("east y (m)", fontsize=_FONT_LABEL)
     ax_h.set_ylabel("north x (m)", fontsize=_FONT_LABEL)
-    ax_h.set_title("Horizontal plane", fontsize=_FONT_LABEL)
+    ax_h.set_title("Horizontal plane" + _thinning_note(len(wps), labelled),
+                   fontsize=_FONT_LABEL)
+    if current is not None:
+        # where the numbers are, roughly (they are offset in points, not in metres)
+        heads_xy = wps[heads][:, [1, 0]]
+        label_xy = heads_xy + 0.3 * pad * directions[:, [1, 0]]
+        occupied = _occupied_points(wps, [_positions(r.log) for r in results.values()])
+        _draw_current_plan(ax_h, current, np.vstack((occupied[:, [1, 0]], label_xy)))
 
     ax_d.invert_yaxis()
     ax_d.set_xlabel("time t (s)", fontsize=_FONT_LABEL)
@@ -306,9 +749,8 @@ def trajectory_views_figure(results: Mapping[str, SimulationResult], mission: Mi
         ax.grid(True, linewidth=0.4, alpha=0.5)
         _style_axes(ax)
     fig.legend(handles=ax_h.get_lines(), loc="outside lower center",
-               ncols=min(len(results) + 1, 4), fontsize=_FONT_LEGEND, frameon=False)
-    fig.suptitle(title if title is not None else
-                 f"Vehicle trajectory ({getattr(mission, 'name', 'mission')} mission)",
+               ncols=min(len(results) + 3, 5), fontsize=_FONT_LEGEND, frameon=False)
+    fig.suptitle(title if title is not None else _title("Vehicle trajectory", mission, current),
                  fontsize=_FONT_TITLE)
     return fig
 
@@ -332,13 +774,32 @@ def _dof_energies(label: str, summary: Mapping) -> tuple[list[float], float]:
     return values, total
 
 
+def energy_label(value_J: float) -> str:
+    """Text of a bar of :func:`energy_by_dof_figure`: the energy (J) with a sensible precision.
+
+    Whole joules from 10 J up (``"1221"``), one decimal below (``"2.0"``), ``"<0.1"`` for
+    a positive value below 0.1 J, ``"0"`` for zero; so a near-zero bar reads as near zero
+    rather than as a rounded whole number.
+    """
+    value = float(value_J)
+    if value == 0.0:
+        return "0"
+    if abs(value) >= 10.0:
+        return f"{value:.0f}"
+    if abs(value) >= 0.1:
+        return f"{value:.1f}"
+    return "<0.1" if value > 0.0 else ">-0.1"
+
+
 def energy_by_dof_figure(summaries: Mapping[str, Mapping], *, title: str | None = None) -> Figure:
     """Grouped bars of the propulsion energy per degree of freedom (the paper's Fig. 5).
 
     One group per DOF (surge, heave, pitch, yaw, from :func:`auvpf.metrics.energy_by_dof`:
     surge from ``T1 + T2``, yaw from ``T1 - T2``, heave from ``T3 + T4``, pitch from
-    ``T3 - T4``), one bar per method, each bar labelled with its value; the legend gives
-    each method's total energy.
+    ``T3 - T4``), one bar per method, each bar labelled with its value
+    (:func:`energy_label`) just above its top; labels of bars lower than 2 % of the tallest
+    (which look like no bar) are drawn in their method's colour so that they read as that
+    bar's value. The legend gives each method's total energy.
 
     Parameters
     ----------
@@ -354,7 +815,8 @@ def energy_by_dof_figure(summaries: Mapping[str, Mapping], *, title: str | None 
     -------
     matplotlib.figure.Figure
         One axes; ``ax.containers[i]`` holds the bars of the ``i``-th method, in
-        :data:`DOF_ORDER`, with heights in J.
+        :data:`DOF_ORDER`, with heights in J; ``ax.texts`` holds the value labels
+        (annotations anchored at each bar's top centre), method by method.
 
     Raises
     ------
@@ -374,7 +836,11 @@ def energy_by_dof_figure(summaries: Mapping[str, Mapping], *, title: str | None 
         offset = (i - 0.5 * (n - 1)) * width
         bars = ax.bar(group + offset, values, width=width * 0.95, color=_method_color(i),
                       label=f"{label} (total {total:.1f} J)", zorder=2)
-        ax.bar_label(bars, fmt="{:.0f}", fontsize=8, padding=2)
+        texts = ax.bar_label(bars, labels=[energy_label(v) for v in values], fontsize=8,
+                             padding=2)
+        for text, value in zip(texts, values, strict=True):
+            if value < 0.02 * ymax:
+                text.set_color(_method_color(i))
     ax.set_xticks(group, [d.capitalize() for d in DOF_ORDER], fontsize=_FONT_LABEL)
     ax.set_xlabel("degree of freedom", fontsize=_FONT_LABEL)
     ax.set_ylabel("energy (J)", fontsize=_FONT_LABEL)
@@ -403,17 +869,19 @@ def time_series_figure(result: SimulationResult, *, title: str | None = None) ->
     relative heave velocity ``w_r`` (m/s), pitch ``theta`` (deg), vertical thrusts
     ``T3, T4`` (N). Setpoints are dashed. Yaw is unwrapped and its setpoint drawn at the
     nearest multiple of 360 deg to the actual yaw, so the gap is the true heading error.
-    Thin grey lines mark course transitions; the thrust limits ``+-T_max`` are dotted when
-    ``result.vehicle`` provides them.
+    Thin grey lines mark course transitions (one collection per axes; left out when there
+    are more than :data:`MAX_TRANSITION_LINES`); the thrust limits ``+-T_max`` are dotted
+    when ``result.vehicle`` provides them.
 
     Parameters
     ----------
     result : SimulationResult
         Uses ``log`` (columns ``t``, ``u_r``, ``u_r_s``, ``w_r``, ``w_r_s``, ``theta``,
         ``theta_s``, ``psi``, ``psi_s``, ``T1`` ... ``T4``, ``target``) and, if present,
-        ``vehicle.T_max`` (N), ``method`` and ``mission.name``.
+        ``vehicle.T_max`` (N), ``method``, ``mission.name`` and ``current``.
     title : str or None, optional
-        Figure title; default ``"Tracking (<method>, <mission> mission)"``.
+        Figure title; default ``"Tracking (<method>, <mission> mission, current [vx, vy]
+        m/s)"``.
 
     Returns
     -------
@@ -455,16 +923,19 @@ def time_series_figure(result: SimulationResult, *, title: str | None = None) ->
     axes[0, 1].set_title("Vertical plane (heave, pitch)", fontsize=_FONT_LABEL)
     switches = _switch_times(log)
     for ax in axes.flat:
-        for ts in switches:
-            ax.axvline(ts, color="0.75", linewidth=0.6, zorder=0)
+        if 0 < len(switches) <= MAX_TRANSITION_LINES:
+            ax.vlines(switches, 0.0, 1.0, transform=ax.get_xaxis_transform(), colors="0.75",
+                      linewidth=0.6, zorder=0, gid="transitions")
         ax.grid(True, linewidth=0.4, alpha=0.5)
         _style_axes(ax)
     if title is None:
         method = getattr(result, "method", None)
-        method = _display(method) if method else None
-        mission = getattr(getattr(result, "mission", None), "name", None)
-        parts = [p for p in (method, f"{mission} mission" if mission else None) if p]
-        title = f"Tracking ({', '.join(parts)})" if parts else "Tracking"
+        mission = getattr(result, "mission", None)
+        current = None
+        if getattr(result, "current", None) is not None and mission is not None:
+            current = _CurrentSamples(result.current,
+                                      np.asarray(mission.waypoints, dtype=float))
+        title = _title("Tracking", mission, current, _display(method) if method else None)
     fig.suptitle(title, fontsize=_FONT_TITLE)
     return fig
 
@@ -560,3 +1031,54 @@ def plot_energy_by_dof(summaries: Mapping[str, Mapping], path: Path | str, *,
 def plot_time_series(result: SimulationResult, path: Path | str, *, dpi: int = DPI) -> Path:
     """Save :func:`time_series_figure` of ``result`` to ``path`` (atomic)."""
     return save_figure(time_series_figure(result), path, dpi=dpi)
+
+
+def write_run_figures(result: SimulationResult, path_for: Callable[[str], Path | str], *,
+                      dpi: int = DPI) -> list[Path]:
+    """Write the three figures of one run: the files :data:`RUN_FIGURES`, in that order.
+
+    * ``trajectory.png``: :func:`trajectory_figure` (3D view);
+    * ``trajectory_views.png``: :func:`trajectory_views_figure` (horizontal plane, depth);
+    * ``time_series.png``: :func:`time_series_figure` (setpoints, thrusts).
+
+    The run is shown under its method's name (``{result.method: result}``) on
+    ``result.mission``; the figures state ``result.current``. Each file is saved with
+    :func:`save_figure` (atomic, PNG, ``dpi``) to the path ``path_for(name)`` returns;
+    ``path_for`` is called once per file, just before that file is written.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run (``log``, ``mission``, ``method``, ``vehicle``, ``current``).
+    path_for : callable
+        ``name -> path`` (``pathlib.Path`` or ``str``) of the file to write, whose folder
+        exists; e.g. ``OutputSet.path`` inside ``with OutputSet(out_dir) as out:`` (the
+        figures are then published with the set's other files, or not at all) or
+        ``lambda name: folder / name``.
+    dpi : int, optional
+        Resolution, default :data:`DPI` (200).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The paths written (as ``path_for`` returned them), in the order of
+        :data:`RUN_FIGURES`.
+
+    Raises
+    ------
+    Exception
+        Whatever drawing or saving raises (e.g. :class:`auvpf.io.OutputError`); the files
+        written before stay, which an :class:`auvpf.io.OutputSet` then discards.
+
+    Examples
+    --------
+    >>> with OutputSet(out_dir) as out:                       # doctest: +SKIP
+    ...     write_run_figures(result, out.path)
+    """
+    results = {result.method: result}
+    makers = {
+        "trajectory.png": lambda: trajectory_figure(results, result.mission),
+        "trajectory_views.png": lambda: trajectory_views_figure(results, result.mission),
+        "time_series.png": lambda: time_series_figure(result),
+    }
+    return [save_figure(makers[name](), path_for(name), dpi=dpi) for name in RUN_FIGURES]
