@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import matplotlib.colors as mcolors
@@ -14,7 +16,7 @@ import pytest
 from auvpf import plots
 from auvpf.currents import ConstantCurrent
 from auvpf.fossen import ssa
-from auvpf.missions import inspection, make_mission
+from auvpf.missions import inspection, lawnmower, make_mission
 from auvpf.simulation import LOG_DTYPE, SimulationResult
 from auvpf.vehicle import default_vehicle
 
@@ -27,8 +29,10 @@ def mission():
                         name="synthetic")
 
 
-def fake_result(mission, offset_m: float, method: str, n: int = 120) -> SimulationResult:
+def fake_result(mission, offset_m: float, method: str, n: int = 120,
+                current=None) -> SimulationResult:
     """A run that moves along the mission's path, shifted east by ``offset_m``."""
+    current = ConstantCurrent(0.0417, 0.0963) if current is None else current
     wps = mission.waypoints
     log = np.zeros(n, dtype=LOG_DTYPE)
     s = np.linspace(0.0, mission.n_segments, n)          # path parameter, segment units
@@ -48,7 +52,7 @@ def fake_result(mission, offset_m: float, method: str, n: int = 120) -> Simulati
     log["feasible"] = True
     return SimulationResult(
         log=log, mission=mission, vehicle=default_vehicle(), method=method,
-        current=ConstantCurrent(0.0417, 0.0963), current_estimate=ConstantCurrent(0.0417, 0.0963),
+        current=current, current_estimate=current,
         completed=True, waypoints_reached=mission.n_segments, missed_waypoints=0,
         travel_time_s=float(log["t"][-1]), termination="completed", solver_fallbacks=0,
         infeasible_setpoints=0, dt=0.5)
@@ -144,8 +148,9 @@ def test_missing_directory_raises(tmp_path):
 def test_trajectory_has_path_and_one_line_per_method(results, mission):
     fig = plots.trajectory_figure(results, mission)
     (ax,) = fig.axes
-    assert len(ax.lines) == 1 + len(results)
-    assert [line.get_label() for line in ax.lines] == ["Path (waypoints)", "Proposed", "LOS"]
+    assert len(ax.lines) == 1 + len(results) + 2
+    assert [line.get_label() for line in ax.lines] == ["Path (waypoints)", "Proposed", "LOS",
+                                                       "start (WP$_0$)", "end (WP$_{2}$)"]
     # east on the first plot axis, north on the second, depth on the third
     east, north, depth = ax.lines[0].get_data_3d()
     wps = mission.waypoints
@@ -156,9 +161,17 @@ def test_trajectory_has_path_and_one_line_per_method(results, mission):
     np.testing.assert_allclose(np.column_stack((north, east, depth)),
                                np.column_stack((log["x"], log["y"], log["z"])))
     # waypoints numbered 0 .. N_w
-    assert sorted(t.get_text() for t in ax.texts) == [str(k) for k in range(len(wps))]
+    numbers = [t.get_text() for t in ax.texts if t.get_gid() != "current"]
+    assert sorted(numbers) == [str(k) for k in range(len(wps))]
     legend_texts = [t.get_text() for t in fig.legends[0].get_texts()]
-    assert legend_texts == ["Path (waypoints)", "Proposed", "LOS"]
+    assert legend_texts == ["Path (waypoints)", "Proposed", "LOS", "start (WP$_0$)",
+                            "end (WP$_{2}$)"]
+    # start and end markers sit on WP_0 and the last waypoint
+    start, end = ax.lines[-2:]
+    east, north, depth = start.get_data_3d()
+    np.testing.assert_allclose([north[0], east[0], depth[0]], wps[0])
+    east, north, depth = end.get_data_3d()
+    np.testing.assert_allclose([north[0], east[0], depth[0]], wps[-1])
 
 
 def test_trajectory_depth_axis_inverted_and_labelled(results, mission):
@@ -180,8 +193,8 @@ def test_trajectory_box_aspect_follows_data(results, mission):
 
 def test_trajectory_path_only_and_title(mission):
     fig = plots.trajectory_figure({}, mission)
-    assert len(fig.axes[0].lines) == 1
-    assert "synthetic" in fig.get_suptitle()
+    assert len(fig.axes[0].lines) == 1 + 2          # path, start, end
+    assert fig.get_suptitle() == "Vehicle trajectory (synthetic mission)"   # no current
 
 
 def test_views_figure(results):
@@ -194,7 +207,7 @@ def test_views_figure(results):
     # WP0, WP6 and WP12 coincide in the horizontal plane: one label for the three
     labels = {t.get_text() for t in ax_h.texts}
     assert "0, 6, 12" in labels and "1, 7" in labels
-    assert len(ax_h.lines) == 2 and len(ax_d.lines) == 2
+    assert len(ax_h.lines) == 2 + 2 and len(ax_d.lines) == 2    # + start and end markers
 
 
 def test_path_depth_at_vehicle():
@@ -247,7 +260,7 @@ def test_simulation_method_names_shown_as_display_names(mission):
     res = {"proposed": fake_result(mission, 0.0, "proposed"),
            "los": fake_result(mission, 0.1, "los")}
     (ax,) = plots.trajectory_figure(res, mission).axes
-    assert [ln.get_label() for ln in ax.lines[1:]] == ["Proposed", "LOS"]
+    assert [ln.get_label() for ln in ax.lines[1:3]] == ["Proposed", "LOS"]
     fig = plots.energy_by_dof_figure({"los": SUMMARIES["LOS"], "other": SUMMARIES["LOS"]})
     texts = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert texts == ["LOS (total 3053.7 J)", "other (total 3053.7 J)"]
@@ -256,7 +269,7 @@ def test_simulation_method_names_shown_as_display_names(mission):
 def test_method_colours_agree_between_figures(results, mission):
     (ax3d,) = plots.trajectory_figure(results, mission).axes
     (axbar,) = plots.energy_by_dof_figure(SUMMARIES).axes
-    for line, container in zip(ax3d.lines[1:], axbar.containers, strict=True):
+    for line, container in zip(ax3d.lines[1:3], axbar.containers, strict=True):
         assert mcolors.same_color(line.get_color(), container[0].get_facecolor())
 
 
@@ -283,7 +296,8 @@ def test_time_series_setpoints_and_thrusts(results):
         levels = sorted(ln.get_ydata()[0] for ln in ax.lines[2:4])
         assert levels == pytest.approx([-t_max, t_max])
     assert ax_th.get_ylabel() == "thrust (N)" and ax_th.get_xlabel() == "time t (s)"
-    assert fig.get_suptitle() == "Tracking (Proposed, synthetic mission)"
+    assert fig.get_suptitle() == \
+        "Tracking (Proposed, synthetic mission, current [0.0417, 0.0963] m/s)"
 
 
 def test_time_series_without_vehicle(results):
@@ -296,11 +310,14 @@ def test_time_series_without_vehicle(results):
     bare.log = log
     fig = plots.time_series_figure(bare)
     assert fig.get_suptitle() == "Tracking"
-    # no thrust limits without a vehicle: besides T1, T2 only the course-transition line
+    # no thrust limits without a vehicle: besides T1, T2 no line
     others = [ln for ln in fig.axes[4].lines if not ln.get_label().startswith("$T")]
-    assert len(others) == 1
-    assert np.ptp(others[0].get_xdata()) == 0.0     # vertical, at the transition
-    assert others[0].get_xdata()[0] == log["t"][np.flatnonzero(np.diff(log["target"]))[0] + 1]
+    assert others == []
+    # the course transitions: one collection of vertical lines per axes
+    (transitions,) = [c for c in fig.axes[4].collections if c.get_gid() == "transitions"]
+    (segment,) = transitions.get_segments()
+    assert np.ptp(segment[:, 0]) == 0.0     # vertical, at the transition
+    assert segment[0, 0] == log["t"][np.flatnonzero(np.diff(log["target"]))[0] + 1]
 
 
 # -- no global state ------------------------------------------------------------------------
@@ -316,3 +333,262 @@ def test_import_and_plotting_leave_pyplot_and_backend_alone(tmp_path):
         "assert matplotlib.get_backend() == 'svg', matplotlib.get_backend()\n")
     subprocess.run([sys.executable, "-c", code, str(tmp_path / "t.png")], check=True)
     assert (tmp_path / "t.png").read_bytes()[:8] == PNG_MAGIC
+
+
+# -- the current ----------------------------------------------------------------------------
+
+CURRENT_TITLE = "current [0.0417, 0.0963] m/s"
+
+
+def current_artists(ax):
+    return [a for a in (*ax.collections, *ax.texts) if a.get_gid() == "current"]
+
+
+def test_3d_view_draws_the_current_arrow_and_titles_it(results, mission):
+    fig = plots.trajectory_figure(results, mission)
+    (ax,) = fig.axes
+    assert fig.get_suptitle() == f"Vehicle trajectory (synthetic mission, {CURRENT_TITLE})"
+    (quiver,) = [c for c in ax.collections if c.get_gid() == "current"]
+    segments = np.asarray(quiver._segments3d)       # plot axes: east, north, depth
+    assert len(segments) == 3                       # one arrow: shaft and two head lines
+    shaft, head = segments[0], segments[1]
+    # the tip is the end of the shaft that the head lines start from
+    tip_first = min(np.linalg.norm(head - shaft[0], axis=1)) < 1e-9
+    tip, tail = (shaft[0], shaft[1]) if tip_first else (shaft[1], shaft[0])
+    direction = tip - tail
+    np.testing.assert_allclose(direction / np.linalg.norm(direction),
+                               np.array([0.0963, 0.0417, 0.0]) / math.hypot(0.0417, 0.0963),
+                               atol=1e-9)
+    (label,) = [t for t in ax.texts if t.get_gid() == "current"]
+    assert label.get_text() == "current\n0.105 m/s"
+
+
+def test_plan_view_draws_the_current_arrow(results, mission):
+    fig = plots.trajectory_views_figure(results, mission)
+    ax_h = fig.axes[0]
+    assert fig.get_suptitle() == f"Vehicle trajectory (synthetic mission, {CURRENT_TITLE})"
+    arrow, label = current_artists(ax_h)
+    assert label.get_text() == "current\n0.105 m/s"
+    # the arrow points where the current flows: east right, north up
+    (x1, y1), (x0, y0) = arrow.xy, arrow.xyann
+    np.testing.assert_allclose(np.array([x1 - x0, y1 - y0]) / math.hypot(x1 - x0, y1 - y0),
+                               np.array([0.0963, 0.0417]) / math.hypot(0.0417, 0.0963))
+    # inside the axes
+    (xl, xh), (yl, yh) = ax_h.get_xlim(), ax_h.get_ylim()
+    assert xl < min(x0, x1) and max(x0, x1) < xh and yl < min(y0, y1) and max(y0, y1) < yh
+
+
+class Whirl:
+    """A non-uniform field: rotation about (10, 5), speed 0.01 m/s per m of radius."""
+
+    def velocity(self, position, t):
+        dx, dy = position[0] - 10.0, position[1] - 5.0
+        return np.array([-0.01 * dy, 0.01 * dx, 0.0])
+
+
+def test_non_uniform_current_is_sampled_over_the_mission_area(mission):
+    res = {"Proposed": fake_result(mission, 0.0, "proposed", current=Whirl())}
+    fig = plots.trajectory_views_figure(res, mission)
+    (quiver,) = [c for c in fig.axes[0].collections if c.get_gid() == "current"]
+    assert len(quiver.U) == 16                      # 4 x 4 samples over the waypoints
+    east, north = quiver.X, quiver.Y
+    field = np.array([Whirl().velocity((n, e, 0.0), 0.0) for n, e in zip(north, east, strict=True)])
+    np.testing.assert_allclose(quiver.U, field[:, 1])      # east component on plot x
+    np.testing.assert_allclose(quiver.V, field[:, 0])
+    assert 0.0 <= east.min() and east.max() <= 10.0 and 0.0 <= north.min() <= north.max() <= 20
+    assert "current Whirl," in fig.get_suptitle() and "m/s" in fig.get_suptitle()
+    (ax3d,) = plots.trajectory_figure(res, mission).axes
+    (q3d,) = [c for c in ax3d.collections if c.get_gid() == "current"]
+    assert len(q3d._segments3d) == 3 * 16           # shaft and two head lines per arrow
+
+
+def test_zero_current_is_stated_without_an_arrow(mission):
+    res = {"LOS": fake_result(mission, 0.0, "los", current=ConstantCurrent(0.0, 0.0))}
+    fig = plots.trajectory_figure(res, mission)
+    assert fig.get_suptitle() == "Vehicle trajectory (synthetic mission, current [0, 0] m/s)"
+    assert current_artists(fig.axes[0]) == []
+    assert current_artists(plots.trajectory_views_figure(res, mission).axes[0]) == []
+
+
+def test_runs_under_different_currents_get_no_single_current(mission):
+    res = {"A": fake_result(mission, 0.0, "los"),
+           "B": fake_result(mission, 0.0, "los", current=ConstantCurrent(0.1, 0.0))}
+    fig = plots.trajectory_figure(res, mission)
+    assert "current" not in fig.get_suptitle()
+    assert current_artists(fig.axes[0]) == []
+
+
+# -- waypoint numbers -----------------------------------------------------------------------
+
+def rendered(fig):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    return canvas.get_renderer()
+
+
+def test_3d_numbers_stay_inside_the_box_clear_of_tick_labels():
+    m = lawnmower()
+    res = {"proposed": fake_result(m, 0.3, "proposed", n=400)}
+    fig = plots.trajectory_figure(res, m)
+    (ax,) = fig.axes
+    renderer = rendered(fig)
+    numbers = [t for t in ax.texts if t.get_gid() != "current"]
+    assert sorted(int(t.get_text()) for t in numbers) == list(range(len(m.waypoints)))
+    ticks = [t for axis in (ax.xaxis, ax.yaxis, ax.zaxis)
+             for t in axis.get_ticklabels() if t.get_visible() and t.get_text()]
+    assert ticks
+    for number in numbers:
+        box = number.get_window_extent(renderer)
+        for tick in ticks:
+            assert not box.overlaps(tick.get_window_extent(renderer)), \
+                (number.get_text(), tick.get_text())
+    # and the numbers are inside the box that the panes span
+    corners = np.array([[x, y, z] for x in ax.get_xlim() for y in ax.get_ylim()
+                        for z in ax.get_zlim()])
+    from mpl_toolkits.mplot3d import proj3d
+    px, py, _ = proj3d.proj_transform(*corners.T, ax.get_proj())
+    hull = plots._convex_hull(np.column_stack((px, py)))
+    at3 = np.array([number.get_position_3d() for number in numbers])  # east, north, depth
+    qx, qy, _ = proj3d.proj_transform(*at3.T, ax.get_proj())
+    at = np.column_stack((qx, qy))
+    assert np.all(plots._inside(at, hull, 0.0))
+
+
+def test_plan_numbers_inside_the_axes():
+    m = lawnmower()
+    fig = plots.trajectory_views_figure({"los": fake_result(m, 0.0, "los")}, m)
+    renderer = rendered(fig)
+    ax_h = fig.axes[0]
+    frame = ax_h.get_window_extent(renderer)
+    numbers = [t for t in ax_h.texts if t.get_gid() != "current"]
+    assert len(numbers) == len(m.waypoints)
+    for number in numbers:
+        box = number.get_window_extent(renderer)
+        assert frame.x0 <= box.x0 and box.x1 <= frame.x1, number.get_text()
+        assert frame.y0 <= box.y0 and box.y1 <= frame.y1, number.get_text()
+
+
+def test_labelled_waypoints_thinned_evenly():
+    np.testing.assert_array_equal(plots.labelled_waypoints(7), np.arange(7))
+    np.testing.assert_array_equal(plots.labelled_waypoints(25), np.arange(25))
+    idx = plots.labelled_waypoints(1000)
+    assert len(idx) == plots.MAX_WAYPOINT_LABELS == 25
+    assert idx[0] == 0 and idx[-1] == 999
+    steps = np.diff(idx)
+    assert steps.min() >= 41 and steps.max() <= 42
+
+
+def long_mission(n_waypoints):
+    """A spiral survey of ``n_waypoints`` waypoints, about 200 m across, 0-10 m deep."""
+    k = np.arange(n_waypoints)
+    theta = 0.25 * k
+    r = 5.0 + 95.0 * k / n_waypoints
+    return make_mission(np.column_stack((r * np.cos(theta), r * np.sin(theta),
+                                         5.0 + 5.0 * np.sin(0.01 * k))), name="long")
+
+
+@pytest.mark.parametrize("n_waypoints", [1_000, 10_000])
+def test_long_missions_thinned_and_fast(tmp_path, n_waypoints):
+    m = long_mission(n_waypoints)
+    result = fake_result(m, 0.1, "proposed", n=2 * n_waypoints)
+    start = time.perf_counter()
+    paths = plots.write_run_figures(result, lambda name: tmp_path / name)
+    elapsed = time.perf_counter() - start
+    assert [p.name for p in paths] == list(plots.RUN_FIGURES)
+    # three figures rendered and saved: about 3 s (1,000) and 6 s (10,000) on one idle core
+    assert elapsed < 20.0, elapsed
+    last = str(n_waypoints - 1)
+    fig = plots.trajectory_figure({"proposed": result}, m)
+    (ax,) = fig.axes
+    numbers = [t.get_text() for t in ax.texts if t.get_gid() != "current"]
+    assert len(numbers) == 25 and "0" in numbers and last in numbers
+    assert len(ax.lines[0].get_markevery()) == 25          # markers thinned too
+    assert ax.lines[0].get_data_3d()[0].size == n_waypoints   # but the path is whole
+    assert fig.get_suptitle() == (f"Vehicle trajectory (long mission, {CURRENT_TITLE}, "
+                                  f"25 of {n_waypoints} waypoints numbered)")
+    views = plots.trajectory_views_figure({"proposed": result}, m)
+    ax_h = views.axes[0]
+    plan_numbers = [n for t in ax_h.texts if t.get_gid() != "current"
+                    for n in t.get_text().split(", ")]
+    assert len(plan_numbers) == 25 and "0" in plan_numbers and last in plan_numbers
+    assert len(ax_h.lines[0].get_markevery()) == 25
+    # time series: too many course transitions to draw
+    ts = plots.time_series_figure(result)
+    assert not [c for ax in ts.axes for c in ax.collections if c.get_gid() == "transitions"]
+
+
+# -- energy labels --------------------------------------------------------------------------
+
+def test_energy_label_precision():
+    assert [plots.energy_label(v) for v in (1821.4, 10.0, 9.96, 2.04, 0.1, 0.04, 0.0)] == \
+        ["1821", "10", "10.0", "2.0", "0.1", "<0.1", "0"]
+
+
+def test_tiny_bar_labelled_just_above_it_in_its_colour():
+    summaries = {"proposed": {"energy_by_dof_J": {"surge": 1221.0, "yaw": 1818.6,
+                                                  "heave": 517.6, "pitch": 2.0}},
+                 "los": SUMMARIES["LOS"]}
+    fig = plots.energy_by_dof_figure(summaries)
+    (ax,) = fig.axes
+    labels = ax.texts[:4]                            # the first method's, in DOF_ORDER
+    texts = [t.get_text() for t in labels]
+    assert texts == ["1221", "518", "2.0", "1819"]
+    pitch_bar = ax.containers[0][plots.DOF_ORDER.index("pitch")]
+    pitch = labels[plots.DOF_ORDER.index("pitch")]
+    # anchored at the top centre of its bar, a few points above it, inside the axes
+    assert pitch.xy == pytest.approx((pitch_bar.get_x() + pitch_bar.get_width() / 2, 2.0))
+    assert pitch.get_va() == "bottom" and 0.0 < pitch.xyann[1] <= 4.0
+    assert mcolors.same_color(pitch.get_color(), plots.METHOD_COLORS[0])
+    assert mcolors.same_color(labels[0].get_color(), "black")
+    renderer = rendered(fig)
+    box, frame = pitch.get_window_extent(renderer), ax.get_window_extent(renderer)
+    bar_top = ax.transData.transform((0.0, 2.0))[1]
+    assert frame.y0 < box.y0 and bar_top <= box.y0 <= bar_top + 10.0
+
+
+# -- the three figures of a run -------------------------------------------------------------
+
+def test_write_run_figures_writes_three_pngs(tmp_path, results):
+    asked = []
+
+    def path_for(name):
+        asked.append(name)
+        return str(tmp_path / name)
+
+    paths = plots.write_run_figures(results["Proposed"], path_for)
+    assert asked == ["trajectory.png", "trajectory_views.png", "time_series.png"]
+    assert paths == [tmp_path / n for n in asked]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(asked)
+    for p in paths:
+        assert p.read_bytes()[:8] == PNG_MAGIC and p.stat().st_size > 10_000
+
+
+# -- an invalid MPLBACKEND ------------------------------------------------------------------
+
+def run_with_backend(backend, code, *args):
+    env = {**os.environ, "MPLBACKEND": backend}
+    return subprocess.run([sys.executable, "-c", code, *args], env=env, capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_invalid_mplbackend_does_not_stop_plotting(tmp_path):
+    code = (
+        "import os, sys\n"
+        "import auvpf.plots as p\n"
+        "from auvpf.missions import lawnmower\n"
+        "p.plot_trajectory({}, lawnmower(), sys.argv[1])\n"
+        "assert 'matplotlib.pyplot' not in sys.modules\n"
+        "assert os.environ['MPLBACKEND'] == 'nonexistent'\n")
+    done = run_with_backend("nonexistent", code, str(tmp_path / "t.png"))
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr and "Warning" not in done.stderr
+    assert (tmp_path / "t.png").read_bytes()[:8] == PNG_MAGIC
+
+
+def test_valid_mplbackend_still_respected():
+    done = run_with_backend("svg", "import auvpf.plots, matplotlib\n"
+                                   "print(matplotlib.get_backend())\n")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "svg"

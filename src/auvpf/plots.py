@@ -231,7 +231,7 @@ def _label_offsets(xy: np.ndarray, centre: np.ndarray | None = None) -> np.ndarr
 
 def _thinning_note(n_waypoints: int, labelled: np.ndarray) -> str:
     return "" if len(labelled) == n_waypoints else \
-        f" ({len(labelled)} of {n_waypoints} waypoints numbered)"
+        f"{len(labelled)} of {n_waypoints} waypoints numbered"
 
 
 def _start_end_markers(ax, wps: np.ndarray, three_d: bool) -> None:
@@ -325,11 +325,13 @@ def _current_samples(results, wps) -> _CurrentSamples | None:
     return None if field is None else _CurrentSamples(field, wps)
 
 
-def _title(base: str, mission, current: _CurrentSamples | None, *parts: str | None) -> str:
-    """``"<base> (<parts>, <mission> mission, <current>)"``, leaving out what is missing."""
+def _title(base: str, mission, current: _CurrentSamples | None, *parts: str | None,
+           note: str = "") -> str:
+    """``"<base> (<parts>, <mission> mission, <current>, <note>)"``, leaving out what is
+    missing."""
     name = getattr(mission, "name", None)
     items = [*parts, f"{name} mission" if name else None,
-             current.text if current is not None else None]
+             current.text if current is not None else None, note]
     items = [i for i in items if i]
     return f"{base} ({', '.join(items)})" if items else base
 
@@ -418,12 +420,14 @@ def _freest(candidates: np.ndarray, vec: np.ndarray, occupied: np.ndarray,
     """Index of the candidate centre (``(k, d)``) whose arrow ``centre +- vec / 2`` (and a
     label below it) lies farthest from the ``occupied`` points; ``allowed(samples)`` may
     veto candidates (``(k, s, d) -> (k,) bool``)."""
+    from scipy.spatial import cKDTree
+
     along = np.linspace(-0.5, 0.5, 7)
     samples = candidates[:, None, :] + along[None, :, None] * vec[None, None, :]
     if len(occupied) == 0:
         return 0
-    d2 = ((samples[:, :, None, :] - occupied[None, None, :, :]) ** 2).sum(axis=-1)
-    clearance = d2.min(axis=(1, 2))
+    distance, _ = cKDTree(occupied).query(samples.reshape(-1, samples.shape[-1]))
+    clearance = distance.reshape(samples.shape[:2]).min(axis=1)
     if allowed is not None:
         clearance = np.where(allowed(samples), clearance, -1.0)
     return int(np.argmax(clearance))
@@ -456,7 +460,7 @@ def _draw_current_plan(ax, current: _CurrentSamples, occupied: np.ndarray) -> No
                                         "shrinkA": 0.0, "shrinkB": 0.0}, zorder=4)
         arrow.set_gid("current")
         ax.annotate(f"current\n{speed[0]:.3g} m/s", tuple(centre),
-                    xytext=(0.0, -0.02 * span), textcoords="offset fontsize",
+                    xytext=(0.0, -0.6), textcoords="offset fontsize",
                     fontsize=8, color=_CURRENT_COLOR, ha="center", va="top", gid="current",
                     linespacing=1.1)
         return
@@ -640,8 +644,8 @@ def trajectory_figure(results: Mapping[str, SimulationResult], mission: Mission,
     fig.legend(handles=ax.get_lines(), loc="outside lower center",
                ncols=min(len(results) + 3, 4), fontsize=_FONT_LEGEND, frameon=False)
     fig.suptitle(title if title is not None else
-                 _title("Vehicle trajectory", mission, current)
-                 + _thinning_note(len(wps), labelled), fontsize=_FONT_TITLE)
+                 _title("Vehicle trajectory", mission, current,
+                        note=_thinning_note(len(wps), labelled)), fontsize=_FONT_TITLE)
     return fig
 
 
@@ -726,7 +730,8 @@ def trajectory_views_figure(results: Mapping[str, SimulationResult], mission: Mi
     ax_h.set_aspect("equal", adjustable="box")
     ax_h.set_xlabel("east y (m)", fontsize=_FONT_LABEL)
     ax_h.set_ylabel("north x (m)", fontsize=_FONT_LABEL)
-    ax_h.set_title("Horizontal plane" + _thinning_note(len(wps), labelled),
+    note = _thinning_note(len(wps), labelled)
+    ax_h.set_title(f"Horizontal plane ({note})" if note else "Horizontal plane",
                    fontsize=_FONT_LABEL)
     if current is not None:
         # where the numbers are, roughly (they are offset in points, not in metres)
