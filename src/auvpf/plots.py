@@ -310,7 +310,7 @@ class _CurrentSamples:
             describe = getattr(field, "describe", None)
             kind = describe().get("kind") if callable(describe) else None
             kind = kind or type(field).__name__
-            span = (f"{_format_speed(speed.min())}-{_format_speed(speed.max())} m/s"
+            span = (f"{speed.min():.3g}-{speed.max():.3g} m/s"
                     if len(speed) else "no finite samples")
             self.text = f"current {kind}, {span}"
 
@@ -438,7 +438,8 @@ def _draw_current_plan(ax, current: _CurrentSamples, occupied: np.ndarray) -> No
     ``gid="current"``: a constant field is one arrow (12 % of the larger span of the
     axes) where it is farthest from ``occupied`` (``(m, 2)`` plot points: east, north),
     labelled ``"current\\n<speed> m/s"``; another field is a quiver of its samples to
-    scale, with a key above the axes. Nothing for a zero current. Call after the limits."""
+    scale, the scale stated in the axes title. Nothing for a zero current. Call after the
+    limits and the title."""
     speed = current.speed
     if len(speed) == 0 or float(speed.max()) == 0.0:
         return
@@ -469,11 +470,9 @@ def _draw_current_plan(ax, current: _CurrentSamples, occupied: np.ndarray) -> No
     q = ax.quiver(p[:, 1], p[:, 0], v[:, 1], v[:, 0], color=_CURRENT_COLOR, angles="xy",
                   scale_units="xy", scale=scale, width=0.006, zorder=4)
     q.set_gid("current")
-    key = ax.quiverkey(q, 0.98, 1.02, float(speed.max()),
-                       f"current {speed.max():.3g} m/s", labelpos="W",
-                       coordinates="axes", color=_CURRENT_COLOR,
-                       fontproperties={"size": _FONT_LEGEND - 1})
-    key.set_gid("current")
+    # the scale in the title (a key arrow would crowd a narrow axes)
+    ax.set_title(f"{ax.get_title()}\ncurrent arrows to scale, longest {speed.max():.3g} m/s",
+                 fontsize=_FONT_LABEL)
 
 
 # --------------------------------------------------------------------------------------
@@ -660,7 +659,7 @@ def trajectory_views_figure(results: Mapping[str, SimulationResult], mission: Mi
     where it is farthest from the path, the tracks and the numbers, labelled with its
     speed (``"current 0.105 m/s"``; nothing for no current); for any other field arrows
     to scale at its samples (``current.velocity(position, t=0)``, 4 x 4 grid, median
-    waypoint depth) with a key.
+    waypoint depth), the longest speed in the axes title.
     Right: each method's depth ``z`` (m, increasing downward) over time (s), with the depth
     of the path at the vehicle's projection on its active segment
     (:func:`path_depth_at_vehicle`) dashed in the same colour; the gap between the two is
