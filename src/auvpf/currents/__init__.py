@@ -1,0 +1,73 @@
+"""Ocean current fields: the plant and the controller ask for the earth-frame current.
+
+A current field (:class:`CurrentField`) gives ``velocity(position, t)`` -- the current
+``[V_c^x, V_c^y, V_c^z]`` (m/s, NED) at ``position`` (m, NED, mission frame) and time ``t``
+(s since the mission start) --, its spatial Jacobian ``gradient(position, t)`` (``dV_i/dx_j``,
+1/s), its partial time derivative ``time_derivative(position, t)`` (m/s^2), ``describe()``
+(JSON-able) and ``is_constant`` (True only when the same everywhere and always).
+
+The paper assumes a constant, irrotational, horizontal current (its assumptions i-ii), for
+which eq. 1 in relative velocities is exact: :class:`ConstantCurrent`. The other fields break
+some of these assumptions (each docstring says which):
+
+* :mod:`.analytic` -- :class:`TidalCurrent`, :class:`ShearCurrent`, :class:`CylinderFlow`,
+  :class:`GaussMarkovCurrent`, :class:`SumCurrent`;
+* :mod:`.grid` -- :class:`GriddedCurrent`, its arrays :class:`GridArrays` and the compiled
+  kernel :func:`grid_current`;
+* :mod:`.netcdf` -- CF-convention NetCDF reader and a sample writer (need xarray, netCDF4);
+* :mod:`.files` -- YAML specs by ``kind`` and :func:`load_current_field`.
+"""
+
+from .analytic import (
+    ConstantCurrent,
+    CurrentField,
+    CylinderFlow,
+    GaussMarkovCurrent,
+    ShearCurrent,
+    SumCurrent,
+    TidalConstituent,
+    TidalCurrent,
+    parse_current,
+)
+from .files import field_from_spec, load_current_field
+from .grid import (
+    GridArrays,
+    GriddedCurrent,
+    TangentPlane,
+    bbox_of,
+    grid_current,
+    make_grid_arrays,
+)
+
+
+def check_covers(field, bbox_ned_m, duration_s, margin_m: float = 0.0, source=None) -> None:
+    """Check that every gridded part of ``field`` covers the mission (see
+    :meth:`GriddedCurrent.check_covers`); analytic fields cover everything."""
+    if isinstance(field, SumCurrent):
+        for part in field.fields:
+            check_covers(part, bbox_ned_m, duration_s, margin_m, source)
+    elif callable(getattr(field, "check_covers", None)):
+        field.check_covers(bbox_ned_m, duration_s, margin_m, source)
+
+
+def open_netcdf_current(*args, **kwargs):
+    """:func:`auvpf.currents.netcdf.open_netcdf_current` (imports xarray on first use)."""
+    from .netcdf import open_netcdf_current as _open
+
+    return _open(*args, **kwargs)
+
+
+def write_sample_netcdf(*args, **kwargs):
+    """:func:`auvpf.currents.netcdf.write_sample_netcdf` (imports xarray on first use)."""
+    from .netcdf import write_sample_netcdf as _write
+
+    return _write(*args, **kwargs)
+
+
+__all__ = [
+    "ConstantCurrent", "CurrentField", "CylinderFlow", "GaussMarkovCurrent", "GridArrays",
+    "GriddedCurrent", "ShearCurrent", "SumCurrent", "TangentPlane", "TidalConstituent",
+    "TidalCurrent", "bbox_of", "check_covers", "field_from_spec", "grid_current",
+    "load_current_field", "make_grid_arrays", "open_netcdf_current", "parse_current",
+    "write_sample_netcdf",
+]

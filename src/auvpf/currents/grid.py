@@ -1,0 +1,424 @@
+"""Gridded currents in the mission frame: the array bundle, the compiled kernel, the field.
+
+A gridded current is held as :class:`GridArrays`: plain NumPy axes in the mission's metric
+frame (``x_m`` north and ``y_m`` east of the origin, ``z_m`` depth, ``t_s`` s since the
+mission start) and the velocities ``(nt, nz, nx, ny, 3)`` in NED. :func:`grid_current` is
+the compiled kernel (trilinear in space, linear in time) that returns the velocity, its
+spatial Jacobian and its time derivative in one pass; the compiled plant can call it at every
+RK4 stage. :class:`GriddedCurrent` wraps it as a current field.
+
+Interpolation conventions (all documented choices):
+
+* the derivatives are those of the interpolant itself, cell by cell (so they are exact
+  derivatives of what ``velocity`` returns, discontinuous across cell faces);
+* above the shallowest level (``z < z_m[0]``) the shallowest value is held (zero vertical
+  shear there); an axis with a single point (one depth level, one time) is uniform along it;
+* outside the grid otherwise -- north, east, deeper than the deepest level, before the first
+  or after the last time -- everything is NaN (the run ends: the vehicle left the data);
+* if any corner of the cell (8 in space, times 2 in time) is NaN -- land, a structure, the
+  sea floor --, the result is NaN rather than an average of the wet corners, so that a
+  coast or a pier never smears into the neighbouring water.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+from dataclasses import dataclass
+from typing import ClassVar, NamedTuple
+
+import numpy as np
+from numba import njit
+
+from ..inputs import InputError, as_finite_float
+from ._common import EARTH_RADIUS_M, as_positive
+
+
+class GridArrays(NamedTuple):
+    """A gridded current in the mission frame, ready for the compiled kernel.
+
+    Attributes
+    ----------
+    x_m, y_m : numpy.ndarray
+        North and east axes (m from the mission origin), strictly increasing, >= 2 points.
+    z_m : numpy.ndarray
+        Depth axis (m, positive down), strictly increasing; one point = uniform in depth.
+    t_s : numpy.ndarray
+        Time axis (s since the mission start), strictly increasing; one point = steady.
+    velocity_mps : numpy.ndarray
+        ``(nt, nz, nx, ny, 3)`` current ``[V_N, V_E, V_D]`` (m/s), C-contiguous float64;
+        NaN where there is no water.
+    x_uniform, y_uniform, z_uniform, t_uniform : bool
+        The axis is (nearly) evenly spaced: the cell is found by index arithmetic (then
+        corrected against the axis), else by binary search.
+    """
+
+    x_m: np.ndarray
+    y_m: np.ndarray
+    z_m: np.ndarray
+    t_s: np.ndarray
+    velocity_mps: np.ndarray
+    x_uniform: bool
+    y_uniform: bool
+    z_uniform: bool
+    t_uniform: bool
+
+
+def make_grid_arrays(x_m, y_m, z_m, t_s, velocity_mps, source: str = "grid") -> GridArrays:
+    """Check and pack the axes and velocities into a :class:`GridArrays`.
+
+    Raises
+    ------
+    InputError
+        An axis not 1-D, not finite or not strictly increasing; fewer than 2 points north or
+        east; ``velocity_mps`` not of shape ``(nt, nz, nx, ny, 3)``.
+    """
+    axes = {}
+    for name, values, least in (("x_m", x_m, 2), ("y_m", y_m, 2), ("z_m", z_m, 1),
+                                ("t_s", t_s, 1)):
+        a = np.ascontiguousarray(values, dtype=np.float64)
+        if a.ndim != 1 or a.size < least:
+            raise InputError(source, name, f"expected a 1-D axis of at least {least} points, "
+                                           f"got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise InputError(source, name, "axis values are not all finite")
+        if a.size > 1 and not np.all(np.diff(a) > 0):
+            raise InputError(source, name, "axis is not strictly increasing")
+        axes[name] = a
+    vel = np.ascontiguousarray(velocity_mps, dtype=np.float64)
+    shape = (axes["t_s"].size, axes["z_m"].size, axes["x_m"].size, axes["y_m"].size, 3)
+    if vel.shape != shape:
+        raise InputError(source, "velocity_mps", f"expected shape (nt, nz, nx, ny, 3) = "
+                                                 f"{shape}, got {vel.shape}")
+    return GridArrays(axes["x_m"], axes["y_m"], axes["z_m"], axes["t_s"], vel,
+                      *(is_uniform(axes[n]) for n in ("x_m", "y_m", "z_m", "t_s")))
+
+
+def is_uniform(axis: np.ndarray, rtol: float = 1e-3) -> bool:
+    """Steps equal within ``rtol`` (a hint for the kernel; it corrects the guess anyway)."""
+    if axis.size < 3:
+        return True
+    steps = np.diff(axis)
+    return bool(np.max(np.abs(steps - steps.mean())) <= rtol * steps.mean())
+
+
+# ---------------------------------------------------------------------- compiled kernel
+@njit(cache=True)
+def _locate(axis, uniform, q, hold_before):
+    """Cell of ``q`` on ``axis``: ``(i0, i1, w, inv_step, inside)``.
+
+    ``q = (1 - w) axis[i0] + w axis[i1]`` and ``d/dq = inv_step * (f[i1] - f[i0])``. A single
+    point is uniform (``i0 = i1``, ``inv_step = 0``). Before the first point the first value
+    is held if ``hold_before`` (``w = 0``, ``inv_step = 0``), else ``inside`` is False (also
+    after the last point and for NaN).
+    """
+    n = axis.shape[0]
+    if n == 1:
+        return 0, 0, 0.0, 0.0, q == q
+    if q < axis[0] and hold_before:
+        return 0, 1, 0.0, 0.0, True
+    if not (q >= axis[0] and q <= axis[n - 1]):
+        return 0, 1, 0.0, 0.0, False
+    if uniform:
+        i = int((q - axis[0]) * (n - 1) / (axis[n - 1] - axis[0]))
+        if i > n - 2:
+            i = n - 2
+        while i > 0 and q < axis[i]:
+            i -= 1
+        while i < n - 2 and q >= axis[i + 1]:
+            i += 1
+    else:
+        i = np.searchsorted(axis, q, side="right") - 1
+        if i > n - 2:
+            i = n - 2
+    inv = 1.0 / (axis[i + 1] - axis[i])
+    return i, i + 1, (q - axis[i]) * inv, inv, True
+
+
+@njit(cache=True)
+def grid_current(g, position, t):
+    """Current, Jacobian and time derivative of a gridded field at one point (compiled).
+
+    Parameters
+    ----------
+    g : GridArrays
+        The grid in the mission frame.
+    position : numpy.ndarray
+        ``(3,)`` NED position (m) in the mission frame (z = depth).
+    t : float
+        Time (s since the mission start).
+
+    Returns
+    -------
+    velocity : numpy.ndarray
+        ``(3,)`` current ``[V_N, V_E, V_D]`` (m/s): trilinear in space, linear in time.
+    gradient : numpy.ndarray
+        ``(3, 3)`` Jacobian ``J[i, j] = dV_i/dx_j`` (1/s) of the interpolant in its cell.
+    time_derivative : numpy.ndarray
+        ``(3,)`` ``dV/dt`` (m/s^2) of the interpolant at a fixed point.
+
+    All three are NaN outside the grid (bar the held layer above the shallowest level) and
+    when any corner of the space-time cell is NaN (see the module docstring).
+    """
+    v = np.full(3, np.nan)
+    J = np.full((3, 3), np.nan)
+    dvdt = np.full(3, np.nan)
+    x0, x1, wx, sx, okx = _locate(g.x_m, g.x_uniform, position[0], False)
+    y0, y1, wy, sy, oky = _locate(g.y_m, g.y_uniform, position[1], False)
+    z0, z1, wz, sz, okz = _locate(g.z_m, g.z_uniform, position[2], True)
+    t0, t1, wt, st, okt = _locate(g.t_s, g.t_uniform, t, False)
+    if not (okx and oky and okz and okt):
+        return v, J, dvdt
+    V = g.velocity_mps
+    val = np.zeros((2, 3))   # per time slice: value
+    dx = np.zeros((2, 3))    # per time slice: d/dx, d/dy, d/dz
+    dy = np.zeros((2, 3))
+    dz = np.zeros((2, 3))
+    for a in range(2):
+        it = t0 if a == 0 else t1
+        for b in range(2):
+            iz = z0 if b == 0 else z1
+            fz = 1.0 - wz if b == 0 else wz
+            gz = -sz if b == 0 else sz
+            for c in range(2):
+                ix = x0 if c == 0 else x1
+                fx = 1.0 - wx if c == 0 else wx
+                gx = -sx if c == 0 else sx
+                for d in range(2):
+                    iy = y0 if d == 0 else y1
+                    fy = 1.0 - wy if d == 0 else wy
+                    gy = -sy if d == 0 else sy
+                    for k in range(3):
+                        corner = V[it, iz, ix, iy, k]
+                        if corner != corner:
+                            return v, J, dvdt
+                        val[a, k] += fz * fx * fy * corner
+                        dx[a, k] += fz * gx * fy * corner
+                        dy[a, k] += fz * fx * gy * corner
+                        dz[a, k] += gz * fx * fy * corner
+    for k in range(3):
+        v[k] = (1.0 - wt) * val[0, k] + wt * val[1, k]
+        J[k, 0] = (1.0 - wt) * dx[0, k] + wt * dx[1, k]
+        J[k, 1] = (1.0 - wt) * dy[0, k] + wt * dy[1, k]
+        J[k, 2] = (1.0 - wt) * dz[0, k] + wt * dz[1, k]
+        dvdt[k] = st * (val[1, k] - val[0, k])
+    return v, J, dvdt
+
+
+# ---------------------------------------------------------------------- the frame
+@dataclass(frozen=True)
+class TangentPlane:
+    """The mission frame on the globe: equirectangular projection about an origin.
+
+    ``x = R (lat - lat0)``, ``y = R cos(lat0) (lon - lon0)`` (angles in rad, ``R`` the WGS-84
+    mean radius 6 371 008.8 m), with ``lon - lon0`` wrapped to [-180, 180) deg so that files
+    in 0..360 and in -180..180 both work. The error against the true geodesic grows as
+    (distance / R)^2 times the distance (sub-metre over tens of km), well below the grid
+    spacing of any ocean model; the file's u and v are taken as east and north on the plane.
+
+    Parameters
+    ----------
+    lat_deg, lon_deg : float
+        Origin (deg N, deg E); ``|lat| < 89.9`` (the projection degenerates at a pole).
+    """
+
+    lat_deg: float
+    lon_deg: float
+
+    def __post_init__(self):
+        lat = as_finite_float(self.lat_deg, "origin", "latitude")
+        lon = as_finite_float(self.lon_deg, "origin", "longitude")
+        if abs(lat) >= 89.9:
+            raise InputError("origin", "latitude", f"expected |latitude| < 89.9 deg, got {lat:g}")
+        if not -360.0 <= lon <= 360.0:
+            raise InputError("origin", "longitude", f"expected -360..360 deg, got {lon:g}")
+        object.__setattr__(self, "lat_deg", lat)
+        object.__setattr__(self, "lon_deg", (lon + 180.0) % 360.0 - 180.0)
+
+    def north_m(self, lat_deg):
+        """Metres north of the origin of latitudes (deg)."""
+        return EARTH_RADIUS_M * np.radians(np.asarray(lat_deg, dtype=float) - self.lat_deg)
+
+    def east_m(self, lon_deg):
+        """Metres east of the origin of longitudes (deg, any convention)."""
+        rel = (np.asarray(lon_deg, dtype=float) - self.lon_deg + 180.0) % 360.0 - 180.0
+        return EARTH_RADIUS_M * math.cos(math.radians(self.lat_deg)) * np.radians(rel)
+
+    def latitude(self, x_m):
+        """Latitude (deg) of metres north."""
+        return self.lat_deg + np.degrees(np.asarray(x_m, dtype=float) / EARTH_RADIUS_M)
+
+    def longitude(self, y_m, convention_360: bool = False):
+        """Longitude (deg E) of metres east, in -180..180 or 0..360."""
+        lon = self.lon_deg + np.degrees(np.asarray(y_m, dtype=float) / (
+            EARTH_RADIUS_M * math.cos(math.radians(self.lat_deg))))
+        return lon % 360.0 if convention_360 else (lon + 180.0) % 360.0 - 180.0
+
+
+def as_datetime64(value, source: str, field: str = "start_time") -> np.datetime64:
+    """A time (datetime, numpy.datetime64, ISO 8601 string) as UTC ``datetime64[ns]``."""
+    if isinstance(value, np.datetime64):
+        if np.isnat(value):
+            raise InputError(source, field, "not a time (NaT)")
+        return value.astype("datetime64[ns]")
+    if isinstance(value, str):
+        try:
+            value = _dt.datetime.fromisoformat(value.strip())
+        except ValueError:
+            raise InputError(source, field, f"expected an ISO 8601 time such as "
+                                            f"2024-05-01T06:00:00Z, got {value!r}") from None
+    if isinstance(value, _dt.date) and not isinstance(value, _dt.datetime):
+        value = _dt.datetime(value.year, value.month, value.day)
+    if not isinstance(value, _dt.datetime):
+        raise InputError(source, field, f"expected a time (ISO 8601 string or datetime), "
+                                        f"got {type(value).__name__}")
+    if value.tzinfo is not None:
+        value = value.astimezone(_dt.UTC).replace(tzinfo=None)
+    return np.datetime64(value, "ns")
+
+
+def _iso(t: np.datetime64) -> str:
+    return str(np.datetime_as_string(t, unit="s")) + "Z"
+
+
+# ---------------------------------------------------------------------- coverage
+def as_bbox(bbox_ned_m, source: str) -> np.ndarray:
+    """``bbox_ned_m`` as a ``(2, 3)`` array: rows ``[min x, min y, min z]``, ``[max ...]``."""
+    b = np.asarray(bbox_ned_m, dtype=float)
+    if b.shape != (2, 3) or not np.all(np.isfinite(b)) or np.any(b[0] > b[1]):
+        raise InputError(source, "bbox_ned_m", f"expected [[min x, min y, min z], [max x, "
+                                               f"max y, max z]] (m, finite, min <= max), "
+                                               f"got {bbox_ned_m!r}")
+    return b
+
+
+def check_axes_cover(x_m, y_m, z_m, t_s, frame: TangentPlane, start_time, bbox_ned_m,
+                     duration_s, margin_m: float, source: str,
+                     convention_360: bool = False) -> None:
+    """Raise :class:`InputError` unless the axes cover the mission's box and time.
+
+    The box (grown by ``margin_m`` north, east and down) must lie within the latitude,
+    longitude and depth axes (above the shallowest level is fine: it is held); the time
+    ``0..duration_s`` must lie within ``t_s``. An axis of one point (uniform) always covers.
+    The message names the axis and both extents, in degrees, metres or UTC times.
+    """
+    margin = as_positive(margin_m, source, "margin_m", allow_zero=True)
+    if bbox_ned_m is not None:
+        lo, hi = as_bbox(bbox_ned_m, source)
+        lo, hi = lo - margin, hi + margin
+        if not (x_m[0] <= lo[0] and hi[0] <= x_m[-1]):
+            raise InputError(source, "latitude", _spans(
+                frame.latitude([lo[0], hi[0]]), frame.latitude([x_m[0], x_m[-1]]), "deg N"))
+        if not (y_m[0] <= lo[1] and hi[1] <= y_m[-1]):
+            lon = frame.longitude([lo[1], hi[1]], convention_360)
+            grid = frame.longitude([y_m[0], y_m[-1]], convention_360)
+            raise InputError(source, "longitude", _spans(lon, grid, "deg E"))
+        if len(z_m) > 1 and hi[2] > z_m[-1]:
+            raise InputError(source, "depth", f"the mission reaches {hi[2]:.6g} m (margin "
+                                              f"{margin:g} m included) but the file covers "
+                                              f"{z_m[0]:.6g}..{z_m[-1]:.6g} m")
+    if duration_s is not None and len(t_s) > 1:
+        duration = as_positive(duration_s, source, "duration_s", allow_zero=True)
+        if not (t_s[0] <= 0.0 and duration <= t_s[-1]):
+            def at(s):
+                return _iso(start_time + np.timedelta64(int(round(s * 1e9)), "ns"))
+            raise InputError(source, "time", f"the mission spans {at(0.0)}..{at(duration)} "
+                                             f"({duration:g} s) but the file covers "
+                                             f"{at(t_s[0])}..{at(t_s[-1])}")
+
+
+def _spans(mission, grid, unit: str) -> str:
+    return (f"the mission spans {mission[0]:.5f}..{mission[1]:.5f} {unit} but the file "
+            f"covers {grid[0]:.5f}..{grid[1]:.5f} {unit}")
+
+
+# ---------------------------------------------------------------------- the field
+@dataclass(frozen=True, eq=False)
+class GriddedCurrent:
+    """A current field interpolated from a grid (a NetCDF forecast, a model run, a sample).
+
+    None of the paper's assumptions holds in general: it varies in space and time, has
+    vorticity and may have a vertical component. ``velocity``, ``gradient`` and
+    ``time_derivative`` wrap the compiled :func:`grid_current` (see the module docstring for
+    the interpolation, the held surface layer and NaN).
+
+    Parameters
+    ----------
+    arrays : GridArrays
+        The grid in the mission frame.
+    frame : TangentPlane
+        The mission origin on the globe (for messages in degrees).
+    start_time : numpy.datetime64 or None
+        The mission's ``t = 0`` (UTC); None for a steady grid.
+    source : str
+        Where the grid came from (the file name in messages).
+    info : dict
+        Provenance for ``describe()`` (variables, units, file extents); JSON-able.
+    convention_360 : bool
+        The file's longitudes are 0..360 (messages use its convention).
+    """
+
+    arrays: GridArrays
+    frame: TangentPlane
+    start_time: np.datetime64 | None = None
+    source: str = "grid"
+    info: dict | None = None
+    convention_360: bool = False
+    kind: ClassVar[str] = "netcdf"
+    is_constant: ClassVar[bool] = False
+
+    def __post_init__(self):
+        if not isinstance(self.arrays, GridArrays):
+            raise InputError(self.source, "arrays", "expected GridArrays (make_grid_arrays)")
+        if not isinstance(self.frame, TangentPlane):
+            raise InputError(self.source, "frame", "expected a TangentPlane")
+
+    def velocity(self, position: np.ndarray, t: float) -> np.ndarray:
+        return grid_current(self.arrays, np.asarray(position, dtype=float), float(t))[0]
+
+    def gradient(self, position: np.ndarray, t: float) -> np.ndarray:
+        return grid_current(self.arrays, np.asarray(position, dtype=float), float(t))[1]
+
+    def time_derivative(self, position: np.ndarray, t: float) -> np.ndarray:
+        return grid_current(self.arrays, np.asarray(position, dtype=float), float(t))[2]
+
+    def check_covers(self, bbox_ned_m, duration_s: float | None, margin_m: float = 0.0,
+                     source: str | None = None) -> None:
+        """Raise :class:`InputError` unless the loaded grid covers the mission.
+
+        Parameters
+        ----------
+        bbox_ned_m : array_like
+            ``[[min x, min y, min z], [max x, max y, max z]]`` of the mission (m, NED).
+        duration_s : float or None
+            The mission's time limit (s); None skips the time check.
+        margin_m : float
+            Grown on every side of the box (m), e.g. the acceptance radius plus an overshoot.
+        source : str or None
+            Name in the message; default the file's.
+        """
+        g = self.arrays
+        check_axes_cover(g.x_m, g.y_m, g.z_m, g.t_s, self.frame, self.start_time, bbox_ned_m,
+                         duration_s, margin_m, self.source if source is None else source,
+                         self.convention_360)
+
+    def describe(self) -> dict:
+        g = self.arrays
+        out = {"kind": self.kind, "path": self.source,
+               "origin_deg": [self.frame.lat_deg, self.frame.lon_deg],
+               "start_time": None if self.start_time is None else _iso(self.start_time),
+               "grid_points": {"time": len(g.t_s), "depth": len(g.z_m), "north": len(g.x_m),
+                               "east": len(g.y_m)},
+               "loaded_extent_m": {"north": [float(g.x_m[0]), float(g.x_m[-1])],
+                                   "east": [float(g.y_m[0]), float(g.y_m[-1])],
+                                   "depth": [float(g.z_m[0]), float(g.z_m[-1])]},
+               "loaded_time_s": [float(g.t_s[0]), float(g.t_s[-1])]}
+        if self.info:
+            out.update(self.info)
+        return out
+
+
+def bbox_of(points) -> np.ndarray:
+    """The ``(2, 3)`` NED bounding box of ``points`` (n, 3), m: e.g. a mission's waypoints."""
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    return np.stack([p.min(axis=0), p.max(axis=0)])
