@@ -351,8 +351,9 @@ class CylinderFlow:
     Cauchy-Riemann equations ``dV_x/dx = A = -dV_y/dy`` (no divergence) and
     ``dV_x/dy = dV_y/dx = -B`` (no curl). Nothing depends on depth.
 
-    Inside the cylinder (``r < a``) there is no water: every method returns NaN there (the
-    run ends with that reason).
+    Inside the cylinder (``r < a``, less a relative 1e-12 so that points computed on the wall
+    count as water) there is no water: every method returns NaN there (the run ends with
+    that reason).
 
     Parameters
     ----------
@@ -379,7 +380,7 @@ class CylinderFlow:
     def _zeta(self, position) -> complex | None:
         zeta = complex(float(position[0]) - self.center_m[0],
                        float(position[1]) - self.center_m[1])
-        return None if abs(zeta) < self.radius_m else zeta
+        return None if abs(zeta) < self.radius_m * (1.0 - 1e-12) else zeta
 
     def velocity(self, position: np.ndarray, t: float) -> np.ndarray:
         zeta = self._zeta(position)

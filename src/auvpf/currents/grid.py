@@ -233,7 +233,8 @@ class TangentPlane:
         if not -360.0 <= lon <= 360.0:
             raise InputError("origin", "longitude", f"expected -360..360 deg, got {lon:g}")
         object.__setattr__(self, "lat_deg", lat)
-        object.__setattr__(self, "lon_deg", (lon + 180.0) % 360.0 - 180.0)
+        object.__setattr__(self, "lon_deg", lon if -180.0 <= lon < 180.0
+                           else (lon + 180.0) % 360.0 - 180.0)
 
     def north_m(self, lat_deg):
         """Metres north of the origin of latitudes (deg)."""
