@@ -17,6 +17,7 @@ from auvpf.currents import (  # noqa: E402 (after the optional-dependency skip)
     TidalCurrent,
     check_covers,
     grid_current,
+    grid_current_into,
     load_current_field,
     make_grid_arrays,
     open_netcdf_current,
@@ -253,9 +254,19 @@ def test_the_kernel_runs_inside_compiled_code(tmp_path):
             total += grid_current(g, points[i], t)[0][0]
         return total
 
+    @njit
+    def in_place(g, p, t):
+        v, J, dvdt = np.empty(3), np.empty((3, 3)), np.empty(3)
+        ok = grid_current_into(g, p, t, v, J, dvdt)
+        return ok, v
+
     f = open_netcdf_current(cmems_file(tmp_path / "c.nc"), ORIGIN)
     points = np.zeros((10, 3))
     assert north_speed_sum(f.arrays, points, 10.0) == pytest.approx(10 * np.float32(0.0417))
+    ok, v = in_place(f.arrays, np.array([10.0, 20.0, 3.0]), 100.0)
+    assert ok and v[1] == pytest.approx(np.float32(0.0963))
+    ok, v = in_place(f.arrays, np.array([1e5, 20.0, 3.0]), 100.0)  # off the grid
+    assert not ok and np.all(np.isnan(v))
 
 
 # ---------------------------------------------------------------------- NaN

@@ -13,7 +13,7 @@ some of these assumptions (each docstring says which):
 * :mod:`.analytic` -- :class:`TidalCurrent`, :class:`ShearCurrent`, :class:`CylinderFlow`,
   :class:`GaussMarkovCurrent`, :class:`SumCurrent`;
 * :mod:`.grid` -- :class:`GriddedCurrent`, its arrays :class:`GridArrays` and the compiled
-  kernel :func:`grid_current`;
+  kernels :func:`grid_current` and :func:`grid_current_into` (in place);
 * :mod:`.netcdf` -- CF-convention NetCDF reader and a sample writer (need xarray, netCDF4);
 * :mod:`.files` -- YAML specs by ``kind`` and :func:`load_current_field`.
 """
@@ -36,6 +36,7 @@ from .grid import (
     TangentPlane,
     bbox_of,
     grid_current,
+    grid_current_into,
     make_grid_arrays,
 )
 
@@ -68,6 +69,6 @@ __all__ = [
     "ConstantCurrent", "CurrentField", "CylinderFlow", "GaussMarkovCurrent", "GridArrays",
     "GriddedCurrent", "ShearCurrent", "SumCurrent", "TangentPlane", "TidalConstituent",
     "TidalCurrent", "bbox_of", "check_covers", "field_from_spec", "grid_current",
-    "load_current_field", "make_grid_arrays", "open_netcdf_current", "parse_current",
-    "write_sample_netcdf",
+    "grid_current_into", "load_current_field", "make_grid_arrays", "open_netcdf_current",
+    "parse_current", "write_sample_netcdf",
 ]

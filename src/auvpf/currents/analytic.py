@@ -172,6 +172,7 @@ class TidalCurrent:
 
     mean_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
     constituents: tuple[TidalConstituent, ...] = ()
+    _harmonics: tuple = field(default=(), init=False, repr=False, compare=False)
     kind: ClassVar[str] = "tidal"
     is_constant: ClassVar[bool] = False
 
@@ -193,12 +194,16 @@ class TidalCurrent:
                                  f"(amplitude_mps, period_s, phase_deg), got {describe(c)}")
             out.append(c)
         object.__setattr__(self, "constituents", tuple(out))
+        amp = np.array([c.amplitude_mps for c in out], dtype=float).reshape(-1, 3)
+        omega = np.array([2.0 * math.pi / c.period_s for c in out], dtype=float)
+        phase = np.radians(np.array([c.phase_deg for c in out], dtype=float))
+        for a in (amp, omega, phase):
+            a.flags.writeable = False
+        object.__setattr__(self, "_harmonics", (amp, omega, phase))
 
     def _arrays(self):
-        amp = np.array([c.amplitude_mps for c in self.constituents]).reshape(-1, 3)
-        omega = np.array([2.0 * math.pi / c.period_s for c in self.constituents])
-        phase = np.radians([c.phase_deg for c in self.constituents])
-        return amp, omega, phase
+        """Amplitudes ``(k, 3)`` (m/s), angular frequencies ``(k,)`` (rad/s), phases (rad)."""
+        return self._harmonics
 
     def velocity(self, position: np.ndarray, t: float) -> np.ndarray:
         """``mean + sum A cos(omega t + phi)`` (m/s, NED), the same at every position."""
@@ -413,6 +418,9 @@ class CylinderFlow:
 # ---------------------------------------------------------------------- Gauss-Markov
 #: Time steps per lazily generated block of a Gauss-Markov series.
 GAUSS_MARKOV_BLOCK = 4096
+#: Most blocks generated (about 100 MB; 48 days at ``dt_s = 1``): a guard against a query at
+#: an absurd time filling the memory.
+GAUSS_MARKOV_MAX_BLOCKS = 1024
 
 
 @dataclass(frozen=True)
@@ -426,7 +434,8 @@ class GaussMarkovCurrent:
     variance between points is a little lower, by at most ``(1 - phi) / 2``); before ``t = 0``
     the first value is held.
 
-    The series is generated lazily in blocks of :data:`GAUSS_MARKOV_BLOCK` steps; block ``b``
+    The series is generated lazily in blocks of :data:`GAUSS_MARKOV_BLOCK` steps (at most
+    :data:`GAUSS_MARKOV_MAX_BLOCKS`, a ``ValueError`` beyond); block ``b``
     draws its innovations from ``SeedSequence(seed, spawn_key=(b,))`` and starts from the end
     of block ``b - 1``, so the same seed gives the same series whatever the order of the
     queries. The generated blocks are a memo of that deterministic series, not state.
@@ -473,6 +482,9 @@ class GaussMarkovCurrent:
 
     def _block(self, b: int) -> np.ndarray:
         """Deviations ``V'`` at the grid points ``b N .. (b + 1) N`` (``N + 1`` rows, m/s)."""
+        if b >= GAUSS_MARKOV_MAX_BLOCKS:
+            raise ValueError(f"GaussMarkovCurrent: t beyond the longest series generated "
+                             f"({GAUSS_MARKOV_MAX_BLOCKS * GAUSS_MARKOV_BLOCK * self.dt_s:g} s)")
         while len(self._blocks) <= b:
             k = len(self._blocks)
             rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(k,)))
@@ -500,6 +512,8 @@ class GaussMarkovCurrent:
         return block[i], block[i + 1], s - k
 
     def velocity(self, position: np.ndarray, t: float) -> np.ndarray:
+        if not math.isfinite(t):
+            return np.full(3, np.nan)
         left, right, w = self._piece(t)
         return np.asarray(self.mean_mps) + (1.0 - w) * left + w * right
 
@@ -509,6 +523,8 @@ class GaussMarkovCurrent:
 
     def time_derivative(self, position: np.ndarray, t: float) -> np.ndarray:
         """Slope of the linear piece at ``t`` (m/s^2); zero before ``t = 0``."""
+        if not math.isfinite(t):
+            return np.full(3, np.nan)
         if t < 0.0:
             return np.zeros(3)
         left, right, _ = self._piece(t)

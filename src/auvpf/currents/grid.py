@@ -136,6 +136,71 @@ def _locate(axis, uniform, q, hold_before):
 
 
 @njit(cache=True)
+def grid_current_into(g, position, t, velocity, gradient, time_derivative):
+    """:func:`grid_current` writing into caller-owned arrays (no allocation in a hot loop).
+
+    ``velocity`` (3,), ``gradient`` (3, 3) and ``time_derivative`` (3,) are overwritten; the
+    return value is False (and the outputs NaN) where the field is undefined.
+    """
+    velocity[:] = np.nan
+    gradient[:, :] = np.nan
+    time_derivative[:] = np.nan
+    x0, x1, wx, sx, okx = _locate(g.x_m, g.x_uniform, position[0], False)
+    y0, y1, wy, sy, oky = _locate(g.y_m, g.y_uniform, position[1], False)
+    z0, z1, wz, sz, okz = _locate(g.z_m, g.z_uniform, position[2], True)
+    t0, t1, wt, st, okt = _locate(g.t_s, g.t_uniform, t, False)
+    if not (okx and oky and okz and okt):
+        return False
+    V = g.velocity_mps
+    v0 = v1 = v2 = 0.0          # value
+    dt0 = dt1 = dt2 = 0.0       # d/dt
+    J00 = J01 = J02 = J10 = J11 = J12 = J20 = J21 = J22 = 0.0
+    for a in range(2):
+        it = t0 if a == 0 else t1
+        ft = 1.0 - wt if a == 0 else wt
+        gt = -st if a == 0 else st
+        for b in range(2):
+            iz = z0 if b == 0 else z1
+            fz = 1.0 - wz if b == 0 else wz
+            gz = -sz if b == 0 else sz
+            for c in range(2):
+                ix = x0 if c == 0 else x1
+                fx = 1.0 - wx if c == 0 else wx
+                gx = -sx if c == 0 else sx
+                for d in range(2):
+                    iy = y0 if d == 0 else y1
+                    fy = 1.0 - wy if d == 0 else wy
+                    gy = -sy if d == 0 else sy
+                    c0, c1, c2 = V[it, iz, ix, iy, 0], V[it, iz, ix, iy, 1], V[it, iz, ix, iy, 2]
+                    if c0 != c0 or c1 != c1 or c2 != c2:
+                        return False  # a dry corner: NaN, never an average of the wet ones
+                    w = ft * fz * fx * fy
+                    wdx, wdy, wdz = ft * fz * gx * fy, ft * fz * fx * gy, ft * gz * fx * fy
+                    wdt = gt * fz * fx * fy
+                    v0 += w * c0
+                    v1 += w * c1
+                    v2 += w * c2
+                    J00 += wdx * c0
+                    J01 += wdy * c0
+                    J02 += wdz * c0
+                    J10 += wdx * c1
+                    J11 += wdy * c1
+                    J12 += wdz * c1
+                    J20 += wdx * c2
+                    J21 += wdy * c2
+                    J22 += wdz * c2
+                    dt0 += wdt * c0
+                    dt1 += wdt * c1
+                    dt2 += wdt * c2
+    velocity[0], velocity[1], velocity[2] = v0, v1, v2
+    gradient[0, 0], gradient[0, 1], gradient[0, 2] = J00, J01, J02
+    gradient[1, 0], gradient[1, 1], gradient[1, 2] = J10, J11, J12
+    gradient[2, 0], gradient[2, 1], gradient[2, 2] = J20, J21, J22
+    time_derivative[0], time_derivative[1], time_derivative[2] = dt0, dt1, dt2
+    return True
+
+
+@njit(cache=True)
 def grid_current(g, position, t):
     """Current, Jacobian and time derivative of a gridded field at one point (compiled).
 
@@ -160,48 +225,10 @@ def grid_current(g, position, t):
     All three are NaN outside the grid (bar the held layer above the shallowest level) and
     when any corner of the space-time cell is NaN (see the module docstring).
     """
-    v = np.full(3, np.nan)
-    J = np.full((3, 3), np.nan)
-    dvdt = np.full(3, np.nan)
-    x0, x1, wx, sx, okx = _locate(g.x_m, g.x_uniform, position[0], False)
-    y0, y1, wy, sy, oky = _locate(g.y_m, g.y_uniform, position[1], False)
-    z0, z1, wz, sz, okz = _locate(g.z_m, g.z_uniform, position[2], True)
-    t0, t1, wt, st, okt = _locate(g.t_s, g.t_uniform, t, False)
-    if not (okx and oky and okz and okt):
-        return v, J, dvdt
-    V = g.velocity_mps
-    val = np.zeros((2, 3))   # per time slice: value
-    dx = np.zeros((2, 3))    # per time slice: d/dx, d/dy, d/dz
-    dy = np.zeros((2, 3))
-    dz = np.zeros((2, 3))
-    for a in range(2):
-        it = t0 if a == 0 else t1
-        for b in range(2):
-            iz = z0 if b == 0 else z1
-            fz = 1.0 - wz if b == 0 else wz
-            gz = -sz if b == 0 else sz
-            for c in range(2):
-                ix = x0 if c == 0 else x1
-                fx = 1.0 - wx if c == 0 else wx
-                gx = -sx if c == 0 else sx
-                for d in range(2):
-                    iy = y0 if d == 0 else y1
-                    fy = 1.0 - wy if d == 0 else wy
-                    gy = -sy if d == 0 else sy
-                    for k in range(3):
-                        corner = V[it, iz, ix, iy, k]
-                        if corner != corner:
-                            return v, J, dvdt
-                        val[a, k] += fz * fx * fy * corner
-                        dx[a, k] += fz * gx * fy * corner
-                        dy[a, k] += fz * fx * gy * corner
-                        dz[a, k] += gz * fx * fy * corner
-    for k in range(3):
-        v[k] = (1.0 - wt) * val[0, k] + wt * val[1, k]
-        J[k, 0] = (1.0 - wt) * dx[0, k] + wt * dx[1, k]
-        J[k, 1] = (1.0 - wt) * dy[0, k] + wt * dy[1, k]
-        J[k, 2] = (1.0 - wt) * dz[0, k] + wt * dz[1, k]
-        dvdt[k] = st * (val[1, k] - val[0, k])
+    v = np.empty(3)
+    J = np.empty((3, 3))
+    dvdt = np.empty(3)
+    grid_current_into(g, position, t, v, J, dvdt)
     return v, J, dvdt
 
 
