@@ -431,6 +431,8 @@ class GriddedCurrent:
                          self.convention_360)
 
     def describe(self) -> dict:
+        """Provenance (``summary.json``): the file, origin, start time, the loaded grid and
+        the file's variables, units and extents (not a spec to rebuild the field from)."""
         g = self.arrays
         out = {"kind": self.kind, "path": self.source,
                "origin_deg": [self.frame.lat_deg, self.frame.lon_deg],

@@ -331,6 +331,8 @@ def _dim_role(ds, dim, source: str) -> str | None:
     if (sn in ("depth", "height", "altitude", "height_above_mean_sea_level")
             or "positive" in attrs or axis == "z"):
         return "depth"
+    if axis in ("x", "y") and units.startswith("degree"):  # plain "degrees" with an axis
+        return "longitude" if axis == "x" else "latitude"
     return _by_name(str(dim))
 
 
