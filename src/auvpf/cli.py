@@ -53,12 +53,17 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TextIO
 
+import numpy as np
+
 from . import __version__
-from .inputs import InputError, check_path_text
+from .inputs import InputError, check_path_text, printable
 
 #: Longest simulated time (s) of one run, given by ``--max-time`` or derived from the path
 #: length; the simulation log is allocated for it (about 170 bytes per 0.1 s step).
 MAX_SIMULATED_TIME_S = 1e5
+#: Margin (m) beyond the mission's waypoints (plus the acceptance radius) that a current field
+#: must cover: room for the vehicle's overshoot at the turns.
+FIELD_MARGIN_M = 10.0
 #: Exit code of a run that ended without completing its mission (outputs written).
 EXIT_INCOMPLETE = 3
 #: Exit codes of a run ended by SIGINT and by SIGTERM.
@@ -107,18 +112,38 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser(
         "run", help="run one mission with one method",
-        description="Run one mission with one method under a constant current and write "
-                    "summary.json, trajectory.csv and trajectory.png.")
+        description="Run one mission with one method under a constant current or a current "
+                    "field and write summary.json, trajectory.csv (units in the header) and "
+                    "three figures: trajectory.png (3D), trajectory_views.png (plan view and "
+                    "depth) and time_series.png.")
     run.add_argument("--mission", required=True, metavar="lawnmower|inspection|FILE",
                      help="built-in mission name, or a YAML/CSV waypoint file")
     from .controllers import METHODS
 
     run.add_argument("--method", required=True, choices=METHODS,
-                     help="proposed (energy-optimal) or los (3D LOS benchmark)")
-    run.add_argument("--current", default="0,0", metavar="VX,VY",
+                     help="proposed (the paper's energy-optimal method) or los (its 3D LOS "
+                          "benchmark)")
+    run.add_argument("--current", default=None, metavar="VX,VY",
                      help="constant current, north and east components in m/s (default 0,0)")
+    run.add_argument("--current-field", default=None, metavar="FILE", dest="current_field",
+                     help="a current field instead: a YAML spec (kind: tidal, cylinder, shear, "
+                          "gauss_markov, constant, sum, netcdf) or a NetCDF file (CMEMS, "
+                          "HYCOM, ROMS z-levels)")
+    run.add_argument("--origin", default=None, metavar="LAT,LON",
+                     help="where the mission frame's origin is on the globe (deg), for a "
+                          "NetCDF field (default: the mission file's origin key)")
+    run.add_argument("--start-time", default=None, metavar="ISO8601", dest="start_time",
+                     help="the mission's start in the field's time (default: the file's first "
+                          "time)")
+    run.add_argument("--current-knowledge", default="local", choices=("local", "segment"),
+                     dest="current_knowledge",
+                     help="what the controller is told: the current at the vehicle (local, the "
+                          "paper's) or its mean over the rest of the active segment (segment)")
     run.add_argument("--vehicle", default=None, metavar="FILE",
                      help="vehicle parameter YAML (default: DROP-Sphere)")
+    run.add_argument("--controller-vehicle", default=None, metavar="FILE",
+                     dest="controller_vehicle",
+                     help="the vehicle the controller believes in (default: --vehicle)")
     run.add_argument("--out", default=os.path.join("results", "run"), metavar="DIR",
                      help="output folder (default: results/run)")
     run.add_argument("--max-time", default=None, metavar="S", dest="max_time",
@@ -247,7 +272,8 @@ def check_output_dir(path: str, source: str = "--out", names: Sequence[str] = ()
 
 
 #: The files ``auvpf run`` writes into ``--out``, and the fixed ones of ``auvpf table1``.
-RUN_OUTPUTS = ("summary.json", "trajectory.csv", "trajectory.png")
+RUN_OUTPUTS = ("summary.json", "trajectory.csv", "trajectory.png", "trajectory_views.png",
+               "time_series.png")
 TABLE1_OUTPUTS = ("table1.csv", "table1.md")
 
 
@@ -314,10 +340,10 @@ def _import_plots():
     from .io import OutputError
 
     try:
-        from .plots import plot_energy_by_dof, plot_trajectory
+        from .plots import plot_energy_by_dof, plot_trajectory, write_run_figures
     except ImportError as exc:
         raise OutputError(f"cannot make figures: {exc}; nothing written") from None
-    return plot_trajectory, plot_energy_by_dof
+    return plot_trajectory, plot_energy_by_dof, write_run_figures
 
 
 # ---------------------------------------------------------------------- progress
@@ -365,9 +391,8 @@ COMPILING_MESSAGE = "compiling kernels (once, about 25 s)"
 
 # ---------------------------------------------------------------------- commands
 def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
-    """``auvpf run``: one mission, one method; summary.json, trajectory.csv, trajectory.png."""
+    """``auvpf run``: one mission, one method; summary.json, trajectory.csv and the figures."""
     from .controllers import ControllerSettings, make_controller
-    from .currents import parse_current
     from .io import OutputSet
     from .metrics import summarize
     from .simulation import LOG_CSV_NAMES, SimulationSettings, log_with_units, simulate
@@ -376,28 +401,64 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     # validate everything first; nothing is created before this block is through
     vehicle = default_vehicle() if args.vehicle is None else \
         load_vehicle(check_path_text(args.vehicle, "--vehicle"))
+    controller_vehicle = vehicle if args.controller_vehicle is None else \
+        load_vehicle(check_path_text(args.controller_vehicle, "--controller-vehicle"))
     mission = _load_mission(args.mission)
-    current = parse_current(args.current, source="--current")
-    check_current_speed(current, vehicle, vehicle_source=args.vehicle)
     max_time = parse_max_time(args.max_time)
     check_time_limit(mission, max_time)
+    current = _current_argument(args, mission, vehicle, max_time)
     out_dir = prepare_output(args.out, names=RUN_OUTPUTS)  # checked, probed and locked
-    plot_trajectory, _ = _import_plots()
+    write_run_figures = _import_plots()[2]
 
-    controller = make_controller(args.method, vehicle, ControllerSettings().for_mission(mission))
+    controller = make_controller(args.method, controller_vehicle,
+                                 ControllerSettings().for_mission(mission))
     result = simulate(vehicle, mission, controller, current,
-                      settings=SimulationSettings(max_time_s=max_time))
+                      settings=SimulationSettings(max_time_s=max_time,
+                                                  current_knowledge=args.current_knowledge))
     summary = summarize(result)
+    if args.current_field is not None:
+        summary["current_field"]["file"] = args.current_field
 
     with OutputSet(out_dir) as out:
         out.write_json("summary.json", summary)
         out.write_csv("trajectory.csv", log_with_units(result.log), LOG_CSV_NAMES.values())
-        plot_trajectory({args.method: result}, mission, out.path("trajectory.png"))
+        write_run_figures(result, out.path)
     stdout.write(format_run_summary(summary, out_dir))
     if not result.completed:
         sys.stderr.write(f"error: {incomplete_reason(result)}; the outputs are in {out_dir}\n")
         return EXIT_INCOMPLETE
     return 0
+
+
+def _current_argument(args: argparse.Namespace, mission, vehicle, max_time: float | None):
+    """The run's current: ``--current`` (constant) or ``--current-field`` (checked to cover
+    the mission's box and time limit), not both."""
+    from .currents import ConstantCurrent, check_covers, load_current_field, parse_current
+    from .missions import parse_origin
+    from .simulation import default_max_time
+
+    if args.current_field is None:
+        for option, value in (("--origin", args.origin), ("--start-time", args.start_time)):
+            if value is not None:
+                raise InputError(option, "", "only used with --current-field")
+        if args.current is None:
+            return ConstantCurrent(0.0, 0.0)
+        current = parse_current(args.current, source="--current")
+        check_current_speed(current, vehicle, vehicle_source=args.vehicle)
+        return current
+    if args.current is not None:
+        raise InputError("--current", "", "give either --current or --current-field, not both")
+    path = check_path_text(args.current_field, "--current-field")
+    origin = mission.origin if args.origin is None else \
+        parse_origin(args.origin, "--origin", "LAT,LON")
+    duration = default_max_time(mission) if max_time is None else max_time
+    wps = mission.waypoints
+    bbox = np.array([wps.min(axis=0), wps.max(axis=0)])
+    margin = FIELD_MARGIN_M + mission.acceptance_radius_m
+    field = load_current_field(path, origin=origin, start_time=args.start_time,
+                               bbox_ned_m=bbox, duration_s=duration, margin_m=margin)
+    check_covers(field, bbox, duration, margin)
+    return field
 
 
 def incomplete_reason(result) -> str:
@@ -427,11 +488,23 @@ def format_run_summary(summary: dict, out_dir: Path | str) -> str:
     status = "completed" if summary["completed"] else f"NOT completed ({summary['termination']})"
     missed = summary.get("missed_waypoints", 0)
     missed_text = f", {missed} missed" if missed else ""
-    return (f"{summary['mission']} / {summary['method']} under current "
-            f"[{summary['current_x_mps']:g}, {summary['current_y_mps']:g}] m/s: {status}, "
+    if "current_x_mps" in summary:
+        current = f"current [{summary['current_x_mps']:g}, {summary['current_y_mps']:g}] m/s"
+    else:
+        field = summary.get("current_field") or {}
+        current = f"current field {printable(str(field.get('kind', '?')))}"
+        if field.get("file"):
+            current += f" ({printable(str(field['file']))})"
+    hotel = ""
+    if summary.get("hotel_energy_J"):
+        hotel = (f"\n  hotel         {num(summary['hotel_energy_J'], '.1f')} J, total "
+                 f"{num(summary['total_energy_J'], '.1f')} J")
+    return (f"{printable(str(summary['mission']))} / {summary['method']} under {current}: "
+            f"{status}, "
             f"{summary['waypoints_reached']} of {summary['waypoints_total']} waypoints reached"
             f"{missed_text} (WP_1..WP_{summary['waypoints_total']}; WP_0 is the start)\n"
-            f"  energy        {num(summary['energy_J'], '.1f')} J  ({dof_text})\n"
+            f"  energy        {num(summary['energy_J'], '.1f')} J propulsion ({dof_text})"
+            f"{hotel}\n"
             f"  travel time   {num(summary['travel_time_s'], '.1f')} s\n"
             f"  cross-track   {num(summary['cross_track_m'], '.4f')} m (3D, mean)\n"
             f"  steps         {summary['steps']}, solver fallbacks "
@@ -453,7 +526,7 @@ def cmd_table1(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
     jobs = parse_jobs(args.jobs)
     out_dir = prepare_output(args.out, names=TABLE1_OUTPUTS)  # checked, probed and locked
     paper = ex.load_paper_table()
-    plot_trajectory, plot_energy_by_dof = _import_plots()
+    plot_trajectory, plot_energy_by_dof, _ = _import_plots()
 
     def announce_compiling() -> None:
         stderr.write(COMPILING_MESSAGE + "\n")

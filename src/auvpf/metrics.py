@@ -105,6 +105,8 @@ def summarize(result: SimulationResult) -> dict:
     }
     out["total_energy_J"] = out["energy_J"] + out["hotel_energy_J"]
     out.update(current_columns(result.current))
+    if not getattr(result.current, "is_constant", False):
+        out["current_field"] = current_field_record(result.current)
     out["provenance"] = provenance(result)
     return out
 
@@ -114,6 +116,14 @@ def current_columns(current) -> dict:
     if getattr(current, "is_constant", False) and hasattr(current, "vx"):
         return {"current_x_mps": float(current.vx), "current_y_mps": float(current.vy)}
     return {}
+
+
+def current_field_record(current) -> dict:
+    """``kind``, ``file``, ``origin_deg`` and ``start_time`` of a current field (JSON-able)."""
+    describe = getattr(current, "describe", None)
+    d = describe() if callable(describe) else {"kind": type(current).__name__}
+    return {"kind": d.get("kind"), "file": d.get("path"), "origin_deg": d.get("origin_deg"),
+            "start_time": d.get("start_time")}
 
 
 def provenance(result: SimulationResult) -> dict:

@@ -8,7 +8,7 @@ import itertools
 import math
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +32,7 @@ from .inputs import (
 )
 
 #: Keys of a YAML mission file.
-MISSION_KEYS = frozenset({"name", "waypoints", "acceptance_radius_m", "lookahead_m"})
+MISSION_KEYS = frozenset({"name", "waypoints", "acceptance_radius_m", "lookahead_m", "origin"})
 #: Most waypoints a mission may have (1,000 are fine).
 MAX_WAYPOINTS = 100_000
 #: Largest waypoint coordinate (m) accepted: 1,000 km from the origin in any axis.
@@ -62,6 +62,9 @@ class Mission:
     name : str
     source : str
         Where the mission came from: a file path, ``"built-in"`` or ``""`` (the API).
+    origin : (float, float) or None
+        Latitude and longitude (deg, WGS-84) of the mission frame's origin on the globe, where
+        a gridded current field (ocean-model output) needs it; ``None``: not placed.
     """
 
     waypoints: np.ndarray
@@ -69,6 +72,7 @@ class Mission:
     lookahead_m: float = 2.0
     name: str = field(default="mission", compare=False)
     source: str = field(default="", compare=False)
+    origin: tuple[float, float] | None = field(default=None, compare=False)
 
     def __post_init__(self):
         # the same checks as make_mission (which passes checked values, the fast path here)
@@ -81,6 +85,8 @@ class Mission:
                                                   f"{describe(self.source)}")
         wp.setflags(write=False)
         object.__setattr__(self, "waypoints", wp)
+        if self.origin is not None:
+            object.__setattr__(self, "origin", parse_origin(self.origin, "Mission", "origin"))
 
     @property
     def n_segments(self) -> int:
@@ -181,7 +187,35 @@ def mission_from_mapping(data, source: str = "mission") -> Mission:
                          f"expected a list of [x, y, z] waypoints (m), got {describe(wps)}")
     kwargs = {key: data[key] for key in ("acceptance_radius_m", "lookahead_m") if key in data}
     name = data.get("name", _default_name(source))
-    return make_mission(wps, source=source, name=name, **kwargs)
+    mission = make_mission(wps, source=source, name=name, **kwargs)
+    if "origin" in data:
+        mission = replace(mission, origin=parse_origin(data["origin"], source, "origin"))
+    return mission
+
+
+def parse_origin(value, source: str, field: str = "origin") -> tuple[float, float]:
+    """``[lat, lon]`` (deg): latitude in [-90, 90], longitude in [-180, 360).
+
+    ``value`` is a sequence of two numbers, or the text ``"LAT,LON"`` (the CLI's ``--origin``).
+    """
+    if isinstance(value, str):
+        parts = [p.strip() for p in value.split(",")]
+        if len(parts) != 2:
+            raise InputError(source, field, f"expected LAT,LON in degrees, got {describe(value)}")
+        lat, lon = (parse_finite_float(p, source, f"{field}: {name}")
+                    for p, name in zip(parts, ("LAT", "LON"), strict=True))
+    else:
+        if isinstance(value, str | bytes | Mapping) or not hasattr(value, "__len__") \
+                or len(value) != 2:
+            raise InputError(source, field, f"expected [lat, lon] in degrees, got "
+                                            f"{describe(value)}")
+        lat = as_finite_float(value[0], source, f"{field}[0]")
+        lon = as_finite_float(value[1], source, f"{field}[1]")
+    if not -90.0 <= lat <= 90.0:
+        raise InputError(source, field, f"latitude {lat:g} deg is outside [-90, 90]")
+    if not -180.0 <= lon < 360.0:
+        raise InputError(source, field, f"longitude {lon:g} deg is outside [-180, 360)")
+    return (lat, lon)
 
 
 def _coordinate(value, source: str, field: str) -> float:
@@ -413,7 +447,9 @@ def resolve_mission(text, source: str = "--mission") -> Mission:
 
 def dump_mission_yaml(mission: Mission) -> str:
     """The mission as YAML text that :func:`load_mission` reads back."""
-    return yaml.safe_dump({"name": mission.name,
-                           "waypoints": mission.waypoints.tolist(),
-                           "acceptance_radius_m": mission.acceptance_radius_m,
-                           "lookahead_m": mission.lookahead_m}, sort_keys=False)
+    data = {"name": mission.name, "waypoints": mission.waypoints.tolist(),
+            "acceptance_radius_m": mission.acceptance_radius_m,
+            "lookahead_m": mission.lookahead_m}
+    if mission.origin is not None:
+        data["origin"] = list(mission.origin)
+    return yaml.safe_dump(data, sort_keys=False)

@@ -15,7 +15,9 @@ Outcomes (:attr:`SimulationResult.termination`):
 * ``missed_waypoints``: the path was flown to its end, but at least one waypoint was passed
   without coming within its radius (:func:`auvpf.missions.advance_target`);
 * ``timeout``: the time limit ran out first;
-* ``diverged``: the plant's state became non-finite or implausibly fast.
+* ``diverged``: the plant's state became non-finite or implausibly fast;
+* ``outside_current_field``: the current is not defined at the vehicle (land or a structure
+  in a gridded field, the inside of the cylinder flow, or the edge of the grid).
 
 Only ``completed`` sets :attr:`SimulationResult.completed`.
 
@@ -34,7 +36,8 @@ from numba import njit
 
 from .controllers import ControllerSettings, PathFollowingController, Segment
 from .currents import CurrentField
-from .fossen import rk4, sat
+from .currents.grid import GriddedCurrent, grid_current_into
+from .fossen import Rzyx, rk4, sat
 from .inputs import InputError, as_finite_float
 from .missions import Mission, advance_target
 from .vehicle import Vehicle, integrate_plant, plant_derivative_varying
@@ -49,13 +52,18 @@ THRUST_COLUMNS = ("T1", "T2", "T3", "T4")
 #: The stage-1 setpoints.
 SETPOINT_COLUMNS = ("u_r_s", "w_r_s", "theta_s", "psi_s")
 #: Columns of the simulation log.
-LOG_COLUMNS = ("t", *STATE_COLUMNS, *THRUST_COLUMNS, *SETPOINT_COLUMNS, "target", "feasible")
+#: The true current at the vehicle (NED).
+CURRENT_COLUMNS = ("V_c_x", "V_c_y", "V_c_z")
+#: Columns of the simulation log.
+LOG_COLUMNS = ("t", *STATE_COLUMNS, *THRUST_COLUMNS, *SETPOINT_COLUMNS, *CURRENT_COLUMNS,
+               "target", "feasible")
 #: SI unit of each log column (``""``: a count or a flag).
 LOG_UNITS = {
     "t": "s", "x": "m", "y": "m", "z": "m", "phi": "rad", "theta": "rad", "psi": "rad",
     "u_r": "m/s", "v_r": "m/s", "w_r": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s",
     "T1": "N", "T2": "N", "T3": "N", "T4": "N", "u_r_s": "m/s", "w_r_s": "m/s",
-    "theta_s": "rad", "psi_s": "rad", "target": "", "feasible": ""}
+    "theta_s": "rad", "psi_s": "rad", "V_c_x": "m/s", "V_c_y": "m/s", "V_c_z": "m/s",
+    "target": "", "feasible": ""}
 #: Suffix of each unit in the CSV header (``u_r`` -> ``u_r_mps``).
 UNIT_SUFFIXES = {"s": "_s", "m": "_m", "rad": "_rad", "m/s": "_mps", "rad/s": "_radps",
                  "N": "_N", "": ""}
@@ -67,11 +75,15 @@ LOG_DTYPE = np.dtype([(c, np.int32 if c == "target" else (np.bool_ if c == "feas
 LOG_BYTES_PER_STEP = LOG_DTYPE.itemsize + 8 * len(LOG_COLUMNS)
 #: Largest log a run may allocate (bytes): the time limit is refused above it.
 MAX_LOG_BYTES = 2 * 2**30
+#: What the controller may be told of the current (:attr:`SimulationSettings.current_knowledge`).
+CURRENT_KNOWLEDGE = ("local", "segment")
+#: Points over the rest of the segment averaged by ``current_knowledge="segment"``.
+SEGMENT_SAMPLES = 8
 #: What :func:`simulate` uses of a controller (a wrapper around one needs the same).
 CONTROLLER_PROTOCOL = ("step", "reset", "name", "dt", "settings", "solver_fallbacks",
                        "infeasible_setpoints")
 #: Outcomes of a run.
-TERMINATIONS = ("completed", "missed_waypoints", "timeout", "diverged")
+TERMINATIONS = ("completed", "missed_waypoints", "timeout", "diverged", "outside_current_field")
 
 
 def log_with_units(log: np.ndarray) -> np.ndarray:
@@ -104,17 +116,28 @@ class SimulationSettings:
         when the vehicle passes the plane through it normal to its segment without coming
         within the acceptance radius; see :func:`auvpf.missions.advance_target`. ``False``:
         the paper's 2 m rule alone (a vehicle that overshoots may orbit until the time limit).
+    current_knowledge : {"local", "segment"}
+        What the controller is told of the current: ``"local"``, the (estimated) current at
+        the vehicle (the paper's setting); ``"segment"``, its mean over the rest of the active
+        segment (:data:`SEGMENT_SAMPLES` points from the vehicle's position to the target
+        waypoint, at the present time), which is what eq. 8 assumes holds until the waypoint.
+        For a constant current both are the same.
     """
 
     substeps: int = 4
     max_time_s: float | None = None
     advance_when_passed: bool = True
+    current_knowledge: str = "local"
 
     def __post_init__(self):
         if isinstance(self.substeps, bool) or not isinstance(self.substeps, int | np.integer) \
                 or not 1 <= self.substeps <= 1000:
             raise InputError("SimulationSettings", "substeps",
                              f"expected a whole number from 1 to 1000, got {self.substeps!r}")
+        if self.current_knowledge not in CURRENT_KNOWLEDGE:
+            raise InputError("SimulationSettings", "current_knowledge",
+                             f"expected one of {', '.join(CURRENT_KNOWLEDGE)}, got "
+                             f"{self.current_knowledge!r}")
         if self.max_time_s is not None:
             value = as_finite_float(self.max_time_s, "SimulationSettings", "max_time_s")
             if value <= 0.0:
@@ -222,6 +245,8 @@ def _integrate(vehicle: Vehicle, x: np.ndarray, delivered: np.ndarray, current: 
     if getattr(current, "is_constant", False):
         ned = np.asarray(current.velocity(x[0:3], t), dtype=float)
         return integrate_plant(x, arrays, delivered, ned, dt, substeps)
+    if isinstance(current, GriddedCurrent):
+        return integrate_plant_grid(x, arrays, delivered, current.arrays, float(t), dt, substeps)
 
     def f(ts, xs, _args):
         pos = xs[0:3]
@@ -233,6 +258,28 @@ def _integrate(vehicle: Vehicle, x: np.ndarray, delivered: np.ndarray, current: 
     h = dt / substeps
     for i in range(substeps):
         x = rk4.py_func(f, t + i * h, x, h, None)
+    return x
+
+
+@njit(cache=True)
+def _plant_derivative_grid(t, x, args):
+    """:func:`auvpf.vehicle.plant_derivative_varying` with the current from a grid.
+
+    ``args = (plant record, thrusts, GridArrays, and three scratch arrays)``.
+    """
+    plant, thrusts, grid, v, grad, dvdt = args
+    grid_current_into(grid, x[0:3], t, v, grad, dvdt)
+    return plant_derivative_varying(t, x, (plant, thrusts, v, grad, dvdt))
+
+
+@njit(cache=True)
+def integrate_plant_grid(x, plant, thrusts, grid, t, dt, substeps):
+    """Integrate the plant in a gridded current over ``dt`` (s), ``substeps`` RK4 steps,
+    interpolating the grid at every stage (compiled end to end)."""
+    args = (plant, thrusts, grid, np.empty(3), np.empty((3, 3)), np.empty(3))
+    h = dt / substeps
+    for i in range(substeps):
+        x = rk4(_plant_derivative_grid, t + i * h, x, h, args)
     return x
 
 
@@ -328,6 +375,12 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
     states = np.empty((max_steps, len(STATE_COLUMNS)))
     thrust_log = np.empty((max_steps, len(THRUST_COLUMNS)))
     setpoint_log = np.empty((max_steps, len(SETPOINT_COLUMNS)))
+    current_log = np.empty((max_steps, len(CURRENT_COLUMNS)))
+    constant = bool(getattr(current, "is_constant", False))
+    segment_mean = settings.current_knowledge == "segment" \
+        and not getattr(estimate, "is_constant", False)
+    v_const = np.asarray(current.velocity(mission.waypoints[0], 0.0), dtype=float) \
+        if constant else None
     targets = np.empty(max_steps, dtype=np.int32)
     feasible = np.empty(max_steps, dtype=np.bool_)
     controller.reset()
@@ -354,14 +407,23 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
         if new_target != target:
             target = new_target
             segment = Segment(wps[target - 1], wps[target])
+        v_here = v_const if constant else np.asarray(current.velocity(x[0:3], t), dtype=float)
+        if not np.all(np.isfinite(v_here)):
+            termination = "outside_current_field"
+            break
         measured = x if navigation is None else navigation.measure(t, x)
-        out = controller.step(measured, estimate.velocity(x[0:3], t), segment)
+        if segment_mean:
+            told = segment_mean_current(estimate, x[0:3], segment.end, t)
+        else:
+            told = estimate.velocity(x[0:3], t)
+        out = controller.step(measured, told, segment)
         delivered = sat(np.asarray(out.thrusts, dtype=float), vehicle.T_max)
         sp = out.setpoints
         times[n] = t
         states[n] = x
         thrust_log[n] = delivered
         setpoint_log[n] = (sp.u_r, sp.w_r, sp.theta, sp.psi)
+        current_log[n] = v_here
         targets[n] = target
         feasible[n] = sp.feasible
         x = _integrate(vehicle, x, delivered, current, t, dt, settings.substeps)
@@ -369,11 +431,14 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
         t = round(n * dt, 9)
         if _diverged(x):
             termination = "diverged"
+            if not constant and not _current_defined_along(current, states[n - 1],
+                                                          current_log[n - 1], t - dt, dt):
+                termination = "outside_current_field"
             break
     log = np.zeros(n, dtype=LOG_DTYPE)
     log["t"] = times[:n]
     for group, names in ((states, STATE_COLUMNS), (thrust_log, THRUST_COLUMNS),
-                         (setpoint_log, SETPOINT_COLUMNS)):
+                         (setpoint_log, SETPOINT_COLUMNS), (current_log, CURRENT_COLUMNS)):
         for i, name in enumerate(names):
             log[name] = group[:n, i]
     log["target"] = targets[:n]
@@ -386,6 +451,40 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
         infeasible_setpoints=controller.infeasible_setpoints, dt=dt, settings=settings,
         controller_settings=controller.settings, max_time_s=float(max_time),
         controller_vehicle=getattr(controller, "vehicle", None))
+
+
+def segment_mean_current(field: CurrentField, position: np.ndarray, target: np.ndarray,
+                         t: float, samples: int = SEGMENT_SAMPLES) -> np.ndarray:
+    """Mean current (m/s, NED) over ``samples`` points from ``position`` to ``target`` (m) at
+    time ``t`` (s); points where the field is undefined (NaN) are left out (all NaN: NaN)."""
+    s = np.linspace(0.0, 1.0, samples)
+    total, count = np.zeros(3), 0
+    for f in s:
+        v = np.asarray(field.velocity(position + f * (target - position), t), dtype=float)
+        if np.all(np.isfinite(v)):
+            total += v
+            count += 1
+    return total / count if count else np.full(3, np.nan)
+
+
+def _current_defined_along(current, x, v, t, dt) -> bool:
+    """Whether the current is defined along the last step (its end estimated over ground).
+
+    Tells a plant that diverged because it flew into an undefined part of a current field
+    (NaN there) from one that diverged by itself.
+    """
+    R_x = np.asarray(x[0:3], dtype=float)
+    ground = _ground_velocity_ned(x) + v
+    for frac in (0.25, 0.5, 0.75, 1.0):
+        p = R_x + frac * dt * ground
+        if not np.all(np.isfinite(np.asarray(current.velocity(p, t + frac * dt), dtype=float))):
+            return False
+    return True
+
+
+def _ground_velocity_ned(x) -> np.ndarray:
+    """``R(Theta) v_r`` (m/s, NED): the velocity through the water in {n}."""
+    return Rzyx(x[3], x[4], x[5]) @ np.asarray(x[6:9], dtype=float)
 
 
 def _check_arguments(vehicle, mission, controller, current, current_estimate, settings):
