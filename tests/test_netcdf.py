@@ -30,13 +30,14 @@ ORIGIN = (43.2, 7.3)
 CMEMS_DEPTHS = [0.494, 1.541, 2.646, 3.819, 5.078, 6.441, 7.930, 9.573, 11.405, 13.467]
 
 
-def cmems_file(path, uo=0.0963, vo=0.0417, lat=None, lon=None, times=None):
+def cmems_file(path, uo=0.0963, vo=0.0417, lat=None, lon=None, times=None, depths=None):
     """A file laid out like a CMEMS product: float32 uo/vo (time, depth, latitude, longitude)."""
     lat = np.arange(43.15, 43.25001, 1 / 240) if lat is None else lat
     lon = np.arange(7.25, 7.35001, 1 / 240) if lon is None else lon
     times = (np.datetime64("2024-05-01T00:00") + np.arange(4) * np.timedelta64(1, "h")
              if times is None else times)
-    shape = (len(times), len(CMEMS_DEPTHS), len(lat), len(lon))
+    depths = CMEMS_DEPTHS if depths is None else depths
+    shape = (len(times), len(depths), len(lat), len(lon))
     attrs = {"units": "m s-1"}
     ds = xr.Dataset(
         {"uo": (("time", "depth", "latitude", "longitude"), np.full(shape, uo, np.float32),
@@ -44,7 +45,7 @@ def cmems_file(path, uo=0.0963, vo=0.0417, lat=None, lon=None, times=None):
          "vo": (("time", "depth", "latitude", "longitude"), np.full(shape, vo, np.float32),
                 {**attrs, "standard_name": "northward_sea_water_velocity"})},
         coords={"time": ("time", times, {"standard_name": "time", "axis": "T"}),
-                "depth": ("depth", np.array(CMEMS_DEPTHS, np.float32),
+                "depth": ("depth", np.array(depths, np.float32),
                           {"standard_name": "depth", "units": "m", "positive": "down"}),
                 "latitude": ("latitude", lat.astype(np.float32),
                              {"standard_name": "latitude", "units": "degrees_north"}),
@@ -55,13 +56,14 @@ def cmems_file(path, uo=0.0963, vo=0.0417, lat=None, lon=None, times=None):
     return path
 
 
-def hycom_file(path, water_u=0.125, water_v=-0.25, land=None):
+def hycom_file(path, water_u=0.125, water_v=-0.25, land=None, depth=None):
     """Like HYCOM: int16 water_u/water_v packed with scale_factor/add_offset/_FillValue,
     longitudes 0..360, time in hours since 2000-01-01, latitude north to south."""
     lat = np.arange(-33.5, -34.00001, -0.04)
     lon = np.arange(289.6, 290.40001, 0.08)  # 70.4..69.6 deg W
     times = np.datetime64("2024-01-10T00:00") + np.arange(3) * np.timedelta64(3, "h")
-    depth = np.array([0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0, 25.0, 30.0])
+    depth = np.array([0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0, 25.0, 30.0]) \
+        if depth is None else np.asarray(depth, dtype=float)
     shape = (len(times), len(depth), len(lat), len(lon))
     u, v = np.full(shape, water_u), np.full(shape, water_v)
     if land is not None:

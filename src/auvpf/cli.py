@@ -562,7 +562,7 @@ def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 
 
-def _join_negative_values(argv: list[str], options: Sequence[str] = ("--current",)
+def _join_negative_values(argv: list[str], options: Sequence[str] = ("--current", "--origin")
                           ) -> list[str]:
     """Turn ``--current -0.05,0.1`` into ``--current=-0.05,0.1``.
 
