@@ -389,3 +389,20 @@ def test_do_mpc_solves_the_same_problem(key):
     ref = reference.NonlinearPlaneMPC(V, PLANES[key]).solve_problem(problem)
     assert ref.success and elapsed_ns > 0
     np.testing.assert_allclose(move, ref.plan[0], atol=1e-6)
+
+
+def test_gridded_bench_current_equals_the_constant_one_and_times_both():
+    from auvpf.bench.timing import grid_like, time_closed_loop
+    from auvpf.currents import ConstantCurrent
+    from auvpf.missions import make_mission
+    from auvpf.vehicle import default_vehicle
+
+    v = default_vehicle()
+    mission = make_mission([[0, 0, 0], [4, 0, 1]])
+    current = ConstantCurrent(0.03, -0.02)
+    grid = grid_like(current, mission, spacing_m=2.0, margin_m=5.0)
+    np.testing.assert_allclose(grid.velocity(np.array([1.3, -0.7, 0.4]), 12.0),
+                               current.velocity(None, 0.0), atol=1e-15)
+    out = time_closed_loop(v, mission, "los", {"constant": current, "grid": grid}, repeats=1)
+    assert out["ratio"] > 0 and out["grid"]["wall_s"] > 0
+    assert out["grid"]["energy_J"] == pytest.approx(out["constant"]["energy_J"], rel=1e-9)

@@ -33,7 +33,9 @@ from .problems import PLANES, problems_from_log, transient_problems_from_log
 from .reference import casadi_model_mismatch, optional_module
 from .timing import (
     WAYPOINT_COUNTS,
+    grid_like,
     machine_info,
+    time_closed_loop,
     time_controller_steps,
     time_plant_steps,
     time_waypoint_scaling,
@@ -113,6 +115,10 @@ class _Results:
         write_json_atomic(self.path, self.data)
 
 
+def _median(row: dict) -> float:
+    return row["median"]
+
+
 # ---------------------------------------------------------------------- the suite
 def run_benchmarks(out_path: Path | str = DEFAULT_OUT, quick: bool = False,
                    progress: ProgressCallback | None = print, samples: int = 50,
@@ -187,8 +193,19 @@ def run_benchmarks(out_path: Path | str = DEFAULT_OUT, quick: bool = False,
         say(f"[bench] controller step: replaying {runs[method].steps} steps of {method} ...")
         data["controller_step_us"][method] = time_controller_steps(vehicle, runs[method],
                                                                    current)
-    say("[bench] plant step ...")
-    data["plant_step_us"] = {"constant": time_plant_steps(vehicle, runs["proposed"], current)}
+    say("[bench] plant step, constant and gridded current (in turn) ...")
+    grid = grid_like(current, mission)
+    steps = {"constant": [], "grid": []}
+    for _ in range(3):
+        for name, field in (("constant", current), ("grid", grid)):
+            steps[name].append(time_plant_steps(vehicle, runs["proposed"], field))
+    data["plant_step_us"] = {name: min(rows, key=_median) for name, rows in steps.items()}
+    data["plant_step_us"]["grid_ratio"] = \
+        data["plant_step_us"]["grid"]["median"] / data["plant_step_us"]["constant"]["median"]
+    say("[bench] whole lawnmower run, constant and gridded current ...")
+    data["gridded_run"] = time_closed_loop(vehicle, mission, "proposed",
+                                           {"constant": current, "grid": grid},
+                                           repeats=1 if quick else 3)
     data["lawnmower_runs"] = {m: {k: v for k, v in summarize(r).items()
                                   if k in ("energy_J", "travel_time_s", "cross_track_m",
                                            "completed", "steps", "solver_fallbacks")}
@@ -320,6 +337,17 @@ def format_results_table(results: dict) -> str:
     ps = (results.get("plant_step_us") or {}).get("constant") or {}
     lines.append(f"  {'plant, one 0.1 s period':<36}{_fmt(ps.get('median')):>10}"
                  f"{_fmt(ps.get('p99')):>10}{_fmt(ps.get('max')):>10}{ps.get('n', 0):>8}")
+    pg = (results.get("plant_step_us") or {}).get("grid") or {}
+    if pg:
+        lines.append(f"  {'plant, gridded current':<36}{_fmt(pg.get('median')):>10}"
+                     f"{_fmt(pg.get('p99')):>10}{_fmt(pg.get('max')):>10}{pg.get('n', 0):>8}")
+        lines.append(f"  gridded / constant plant step: "
+                     f"{_fmt(results['plant_step_us'].get('grid_ratio'), '.2f')}x")
+    gr = results.get("gridded_run") or {}
+    if gr:
+        lines.append(f"  lawnmower run, proposed: constant {_fmt(gr['constant']['wall_s'], '.2f')}"
+                     f" s, gridded {_fmt(gr['grid']['wall_s'], '.2f')} s "
+                     f"({_fmt(gr.get('ratio'), '.2f')}x)")
     lines.append("")
     if results.get("table1_wall_s") is None:
         lines.append("Table I, 20 runs, 2 processes: n/a")

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..controllers import Segment, make_controller
+from ..controllers import ControllerSettings, Segment, make_controller
 from ..currents import ConstantCurrent, CurrentField
 from ..metrics import summarize
 from ..missions import Mission, make_mission
@@ -207,6 +207,55 @@ def time_plant_steps(vehicle: Vehicle, result: SimulationResult,
     summary["dt_s"] = dt
     summary["substeps"] = substeps
     return summary
+
+
+# ---------------------------------------------------------------------- gridded currents
+def grid_like(current: CurrentField, mission: Mission, spacing_m: float = 2.0,
+              margin_m: float = 20.0, depths_m: Sequence[float] = (0.0, 10.0, 20.0, 40.0),
+              times_s: Sequence[float] = (0.0, 3600.0, 7200.0)):
+    """``current`` sampled on a grid over the mission's box, as a gridded field.
+
+    Axes every ``spacing_m`` (m) north and east, ``margin_m`` beyond the waypoints, at the
+    given depths (m) and times (s): the layout of an ocean model's output, so that the plant
+    runs the compiled trilinear-in-space, linear-in-time interpolation at every RK4 stage. A
+    uniform ``current`` gives a field equal to it everywhere (the same runs, the same numbers).
+    """
+    from ..currents.grid import GriddedCurrent, TangentPlane, make_grid_arrays
+
+    lo = mission.waypoints.min(axis=0) - margin_m
+    hi = mission.waypoints.max(axis=0) + margin_m
+    x = np.arange(lo[0], hi[0] + spacing_m, spacing_m)
+    y = np.arange(lo[1], hi[1] + spacing_m, spacing_m)
+    z, t = np.asarray(depths_m, dtype=float), np.asarray(times_s, dtype=float)
+    vel = np.empty((len(t), len(z), len(x), len(y), 3))
+    for it, tt in enumerate(t):
+        for iz, zz in enumerate(z):
+            for ix, xx in enumerate(x):
+                for iy, yy in enumerate(y):
+                    vel[it, iz, ix, iy] = current.velocity(np.array([xx, yy, zz]), tt)
+    arrays = make_grid_arrays(x, y, z, t, vel, source="bench grid")
+    return GriddedCurrent(arrays, TangentPlane(43.2, 7.3), source="bench grid")
+
+
+def time_closed_loop(vehicle: Vehicle, mission: Mission, method: str,
+                     currents: dict[str, CurrentField], repeats: int = 3) -> dict:
+    """Wall time (s) of ``simulate`` for one mission and method under each current, median
+    of ``repeats`` runs taken in turn (so that machine noise hits each current alike)."""
+    walls: dict[str, list[float]] = {name: [] for name in currents}
+    energies: dict[str, float] = {}
+    for _ in range(max(1, int(repeats))):
+        for name, current in currents.items():
+            ctrl = make_controller(method, vehicle, ControllerSettings().for_mission(mission))
+            start = time.perf_counter()
+            result = simulate(vehicle, mission, ctrl, current)
+            walls[name].append(time.perf_counter() - start)
+            energies[name] = summarize(result)["energy_J"]
+    out = {name: {"wall_s": float(np.median(w)), "walls_s": w, "energy_J": energies[name]}
+           for name, w in walls.items()}
+    names = list(currents)
+    if len(names) == 2:
+        out["ratio"] = out[names[1]]["wall_s"] / out[names[0]]["wall_s"]
+    return out
 
 
 # ---------------------------------------------------------------------- waypoint scaling
