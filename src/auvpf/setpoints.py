@@ -38,6 +38,14 @@ PITCH_LIMIT = math.radians(20.0)
 #: error at the end of a leg) 9b asks for an unbounded vertical speed; with the floor it asks
 #: for the depth to be made good over the last half metre.
 MIN_HORIZONTAL_DISTANCE = 0.5
+#: The relative surge setpoint of eq. 9 stays below this fraction of the vehicle's
+#: directional-stability speed (:attr:`Vehicle.directional_stability_speed`, 0.573 m/s for
+#: DROP-Sphere): above it a straight course is unstable in yaw, and a vehicle whose surge
+#: thrusters are near saturation has no differential thrust left to hold its heading (with a
+#: 20 W hotel load the energy-optimal speed is 0.67 m/s, and at the first turn the vehicle
+#: spun on the spot for the rest of the run, both thrusters at T_max). The paper's
+#: setpoints (0.1-0.4 m/s) never come near it.
+STABLE_SPEED_FRACTION = 0.9
 #: Coarse grid of the eq. 9 search: speeds x pitch angles, then local iterations.
 SEARCH_GRID_SPEED, SEARCH_GRID_PITCH, SEARCH_ITERATIONS = 24, 25, 200
 
@@ -61,6 +69,7 @@ STEADY_STATE_DTYPE = np.dtype([
     ("u_max", "f8"),  # top surge speed 2 T_max / X_u (m/s), Vehicle.max_surge_speed
     ("v_max", "f8"),  # upper end of the eq. 9 speed search (m/s), speed_limit()
     ("hotel_load", "f8"),  # hotel load P_hotel (W), Vehicle.hotel_load_W
+    ("u_stable", "f8"),  # highest relative surge setpoint (m/s), see STABLE_SPEED_FRACTION
 ])
 
 
@@ -70,7 +79,8 @@ def steady_state_params(v: Vehicle) -> np.ndarray:
         STEADY_STATE_DTYPE, X_u=v.X_u, Z_w=v.Z_w, W_minus_B=v.W - v.B,
         m11_minus_m33=v.Z_wdot - v.X_udot, restoring_z=v.restoring_moment_arm,
         restoring_x=v.x_g * v.W - v.x_b * v.B, l_1=v.l_1, alpha=v.alpha, T_max=v.T_max,
-        u_max=v.max_surge_speed, v_max=speed_limit(v), hotel_load=v.hotel_load_W)
+        u_max=v.max_surge_speed, v_max=speed_limit(v), hotel_load=v.hotel_load_W,
+        u_stable=STABLE_SPEED_FRACTION * v.directional_stability_speed)
 
 
 @njit(cache=True)
@@ -238,7 +248,8 @@ def _eq9_objective(sp, v_uw, theta, slope, current_speed, psi_cd):
     """``(E / d_xy, u_r, w_r, U_h)`` (eq. 8b per metre) at ``(V_uw, theta)`` under 9b; cost
     ``inf`` if infeasible.
 
-    Feasible: eq. 8 defined, ``U_h > 0`` (9c), every steady thrust within ``+-T_max``.
+    Feasible: eq. 8 defined, ``U_h > 0`` (9c), every steady thrust within ``+-T_max``, and
+    ``u_r`` below the directional-stability bound (:data:`STABLE_SPEED_FRACTION`).
     """
     u_h = _speed_towards_waypoint(v_uw, current_speed, psi_cd)
     if not (u_h > 1e-6):  # also catches NaN
@@ -248,7 +259,7 @@ def _eq9_objective(sp, v_uw, theta, slope, current_speed, psi_cd):
     u_r = cth * v_uw - sth * z_dot
     w_r = sth * v_uw + cth * z_dot
     t1, t2, t3, t4 = _steady_state_thrusts(sp, u_r, w_r, theta)
-    if not _within_limits(sp, t1, t2, t3, t4):
+    if not _within_limits(sp, t1, t2, t3, t4) or u_r > sp.u_stable:
         return math.inf, u_r, w_r, u_h
     return _energy(sp, _total_power(sp, t1, t2, t3, t4), u_h, 1.0), u_r, w_r, u_h
 
@@ -401,7 +412,11 @@ def _best_effort(sp, current_speed, psi_cd):
 
 @njit(cache=True)
 def _eq13_objective(sp, u_r, w_r, theta, current_speed, psi_cd):
-    """``E / d_xy`` (J/m) of eq. 13 at ``u_r``; ``inf`` if infeasible (thrust limits, 9c)."""
+    """``E / d_xy`` (J/m) of eq. 13 at ``u_r``; ``inf`` if infeasible (thrust limits, 9c).
+
+    The benchmark is left as the paper has it: no directional-stability bound (it would
+    change two Table I cells, where LOS flies faster than 0.52 m/s against the current).
+    """
     if not _within_limits(sp, *_steady_state_thrusts(sp, u_r, w_r, theta)):
         return math.inf
     e = _energy_estimate(sp, u_r, w_r, theta, current_speed, psi_cd, 1.0)

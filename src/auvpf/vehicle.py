@@ -15,6 +15,7 @@ T4 at ``x = +l_1``; the paper calls T3 "fore". The relabelling changes no energy
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from functools import cached_property
@@ -139,6 +140,23 @@ class Vehicle:
         """Top steady relative surge speed ``2 T_max / X_u`` (m/s), both horizontal thrusters
         at ``T_max`` on a level course."""
         return 2.0 * self.T_max / self.X_u
+
+    @property
+    def directional_stability_speed(self) -> float:
+        """Relative surge speed (m/s) above which straight-line motion is unstable in yaw.
+
+        The sway-yaw dynamics of eq. 1 linearised about a straight course at ``u_r``
+        (``m22 v_dot = -Y_v v - m11 u_r r``, ``m66 r_dot = -N_r r - (m22 - m11) u_r v``) are
+        stable while ``Y_v N_r > m11 (m22 - m11) u_r^2``: above
+        ``sqrt(Y_v N_r / (m11 (m22 - m11)))`` the Munk moment ``(m22 - m11) u_r v_r`` of a
+        body with more sway than surge added mass turns it away from its course faster than
+        the yaw damping brings it back, and only the thrusters' differential keeps the
+        heading. (DROP-Sphere: 0.573 m/s.) ``inf`` when ``m22 <= m11``.
+        """
+        m11, m22 = self.m - self.X_udot, self.m - self.Y_vdot
+        if m22 <= m11:
+            return math.inf
+        return math.sqrt(self.Y_v * self.N_r / (m11 * (m22 - m11)))
 
     @property
     def r_g(self) -> np.ndarray:
