@@ -297,3 +297,44 @@ def test_optimal_surge_setpoint_matches_dense_grid(w_r, theta, d_xy, uc, psi_cd)
     assert r.u_h > 0.0
     for t in _thrusts_from_plant_balance(r.u_r, w_r, theta):
         assert abs(t) <= V.T_max + 1e-9
+
+
+# ---------------------------------------------------------------------- hotel load
+def _closed_form_level_speed(v, hotel_W):
+    """argmin_u (P_surge(u) + P_heave + P_hotel) / u on a level path with no current.
+
+    Level, w_r = 0: T1 = T2 = X_u u / 2 and T3 = T4 = (B - W) / 2 (x_g W = x_b B), so
+    P = alpha X_u^2 u^2 / 2 + alpha (W - B)^2 / 2, and d/du (P + P_hotel) / u = 0 gives
+    u* = sqrt((alpha (W - B)^2 / 2 + P_hotel) / (alpha X_u^2 / 2)).
+    """
+    a = v.alpha
+    return math.sqrt((a * (v.W - v.B) ** 2 / 2.0 + hotel_W) / (a * v.X_u ** 2 / 2.0))
+
+
+@pytest.mark.parametrize("hotel_W", [0.0, 2.0, 5.0])
+def test_hotel_load_optimum_matches_the_closed_form(hotel_W):
+    v = default_vehicle().with_values(hotel_load_W=hotel_W)
+    sp = optimal_setpoints(v, 30.0, 0.0, 0.0, 0.0)
+    expected = _closed_form_level_speed(v, hotel_W)
+    assert sp.u_r == pytest.approx(expected, rel=0.01)
+    assert abs(sp.theta) < 1e-3 and abs(sp.w_r) < 1e-3
+    # hand value for 5 W: sqrt((0.4052 * 1.47^2 / 2 + 5) / (0.4052 * 15^2 / 2)) = 0.3454 m/s
+    if hotel_W == 5.0:
+        assert expected == pytest.approx(0.3454, abs=1e-4)
+
+
+def test_hotel_load_enters_the_energy_estimate():
+    v0, v20 = default_vehicle(), default_vehicle().with_values(hotel_load_W=20.0)
+    e0 = energy_estimate(v0, 0.3, 0.0, 0.0, 0.0, 0.0, 30.0)
+    e20 = energy_estimate(v20, 0.3, 0.0, 0.0, 0.0, 0.0, 30.0)
+    assert e20 - e0 == pytest.approx(20.0 * 30.0 / 0.3)  # P_hotel d / U_h
+
+
+def test_directional_stability_bound_of_the_optimum():
+    # DROP-Sphere: sqrt(Y_v N_r / (m11 (m22 - m11))) = sqrt(100 / (30.42 * 10)) = 0.5734 m/s
+    v = default_vehicle().with_values(hotel_load_W=20.0)
+    assert v.directional_stability_speed == pytest.approx(0.57335, abs=1e-4)
+    sp = optimal_setpoints(v, 30.0, 0.0, 0.0, 0.0)
+    # the unbounded optimum is 0.6696 m/s: the setpoint stops at 0.9 x 0.5734
+    assert _closed_form_level_speed(v, 20.0) == pytest.approx(0.6696, abs=1e-4)
+    assert sp.u_r == pytest.approx(0.9 * v.directional_stability_speed, rel=1e-3)
