@@ -197,8 +197,8 @@ def run_benchmarks(out_path: Path | str = DEFAULT_OUT, quick: bool = False,
     grid = grid_like(current, mission)
     steps = {"constant": [], "grid": []}
     for _ in range(3):
-        for name, field in (("constant", current), ("grid", grid)):
-            steps[name].append(time_plant_steps(vehicle, runs["proposed"], field))
+        for name, field_ in (("constant", current), ("grid", grid)):
+            steps[name].append(time_plant_steps(vehicle, runs["proposed"], field_))
     data["plant_step_us"] = {name: min(rows, key=_median) for name, rows in steps.items()}
     data["plant_step_us"]["grid_ratio"] = \
         data["plant_step_us"]["grid"]["median"] / data["plant_step_us"]["constant"]["median"]
