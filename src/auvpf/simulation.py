@@ -79,6 +79,8 @@ MAX_LOG_BYTES = 2 * 2**30
 CURRENT_KNOWLEDGE = ("local", "segment")
 #: Points over the rest of the segment averaged by ``current_knowledge="segment"``.
 SEGMENT_SAMPLES = 8
+#: Lowest speed over ground (m/s) at which the forecast along the segment is timed.
+MIN_FORECAST_SPEED = 0.05
 #: What :func:`simulate` uses of a controller (a wrapper around one needs the same).
 CONTROLLER_PROTOCOL = ("step", "reset", "name", "dt", "settings", "solver_fallbacks",
                        "infeasible_setpoints")
@@ -120,7 +122,8 @@ class SimulationSettings:
         What the controller is told of the current: ``"local"``, the (estimated) current at
         the vehicle (the paper's setting); ``"segment"``, its mean over the rest of the active
         segment (:data:`SEGMENT_SAMPLES` points from the vehicle's position to the target
-        waypoint, at the present time), which is what eq. 8 assumes holds until the waypoint.
+        waypoint, each at the time the vehicle gets there at its present speed towards the
+        target), which is what eq. 8 assumes holds until the waypoint.
         For a constant current both are the same.
     """
 
@@ -413,7 +416,10 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
             break
         measured = x if navigation is None else navigation.measure(t, x)
         if segment_mean:
-            told = segment_mean_current(estimate, x[0:3], segment.end, t)
+            along = float(np.dot(_ground_velocity_ned(x) + v_here, segment.end - x[0:3]))
+            dist = float(np.linalg.norm(segment.end - x[0:3]))
+            speed = max(along / dist, MIN_FORECAST_SPEED) if dist > 0.0 else MIN_FORECAST_SPEED
+            told = segment_mean_current(estimate, x[0:3], segment.end, t, speed)
         else:
             told = estimate.velocity(x[0:3], t)
         out = controller.step(measured, told, segment)
@@ -454,13 +460,20 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
 
 
 def segment_mean_current(field: CurrentField, position: np.ndarray, target: np.ndarray,
-                         t: float, samples: int = SEGMENT_SAMPLES) -> np.ndarray:
-    """Mean current (m/s, NED) over ``samples`` points from ``position`` to ``target`` (m) at
-    time ``t`` (s); points where the field is undefined (NaN) are left out (all NaN: NaN)."""
+                         t: float, speed: float = math.inf,
+                         samples: int = SEGMENT_SAMPLES) -> np.ndarray:
+    """Mean current (m/s, NED) of the forecast over the rest of the segment.
+
+    ``samples`` points evenly from ``position`` to ``target`` (m), each at the time the vehicle
+    gets there at ``speed`` (m/s, over ground towards the target; ``inf``: all at ``t``).
+    Points where the field is undefined (NaN) are left out (all of them: NaN).
+    """
     s = np.linspace(0.0, 1.0, samples)
+    dist = float(np.linalg.norm(target - position))
     total, count = np.zeros(3), 0
     for f in s:
-        v = np.asarray(field.velocity(position + f * (target - position), t), dtype=float)
+        when = t + (f * dist / speed if math.isfinite(speed) else 0.0)
+        v = np.asarray(field.velocity(position + f * (target - position), when), dtype=float)
         if np.all(np.isfinite(v)):
             total += v
             count += 1

@@ -334,13 +334,16 @@ def check_axes_cover(x_m, y_m, z_m, t_s, frame: TangentPlane, start_time, bbox_n
     if bbox_ned_m is not None:
         lo, hi = as_bbox(bbox_ned_m, source)
         lo, hi = lo - margin, hi + margin
-        if not (x_m[0] <= lo[0] and hi[0] <= x_m[-1]):
+        tol = 1e-6  # m: the round trip metres -> degrees -> metres of a file's own axes
+        if not (x_m[0] <= lo[0] + tol and hi[0] <= x_m[-1] + tol):
             raise InputError(source, "latitude", _spans(
-                frame.latitude([lo[0], hi[0]]), frame.latitude([x_m[0], x_m[-1]]), "deg N"))
-        if not (y_m[0] <= lo[1] and hi[1] <= y_m[-1]):
+                frame.latitude([lo[0], hi[0]]), frame.latitude([x_m[0], x_m[-1]]), "deg N",
+                (lo[0], hi[0]), (x_m[0], x_m[-1]), "north", margin))
+        if not (y_m[0] <= lo[1] + tol and hi[1] <= y_m[-1] + tol):
             lon = frame.longitude([lo[1], hi[1]], convention_360)
             grid = frame.longitude([y_m[0], y_m[-1]], convention_360)
-            raise InputError(source, "longitude", _spans(lon, grid, "deg E"))
+            raise InputError(source, "longitude", _spans(lon, grid, "deg E", (lo[1], hi[1]),
+                                                         (y_m[0], y_m[-1]), "east", margin))
         if len(z_m) > 1 and hi[2] > z_m[-1]:
             raise InputError(source, "depth", f"the mission reaches {hi[2]:.6g} m (margin "
                                               f"{margin:g} m included) but the file covers "
@@ -355,9 +358,14 @@ def check_axes_cover(x_m, y_m, z_m, t_s, frame: TangentPlane, start_time, bbox_n
                                              f"{at(t_s[0])}..{at(t_s[-1])}")
 
 
-def _spans(mission, grid, unit: str) -> str:
-    return (f"the mission spans {mission[0]:.5f}..{mission[1]:.5f} {unit} but the file "
-            f"covers {grid[0]:.5f}..{grid[1]:.5f} {unit}")
+def _spans(mission, grid, unit: str, mission_m=None, grid_m=None, direction: str = "",
+           margin: float = 0.0) -> str:
+    text = (f"the mission spans {mission[0]:.6f}..{mission[1]:.6f} {unit} but the file "
+            f"covers {grid[0]:.6f}..{grid[1]:.6f} {unit}")
+    if mission_m is not None and grid_m is not None:
+        text += (f" ({mission_m[0]:.1f}..{mission_m[1]:.1f} m {direction} of the origin, "
+                 f"margin {margin:g} m included, against {grid_m[0]:.1f}..{grid_m[1]:.1f} m)")
+    return text
 
 
 # ---------------------------------------------------------------------- the field
