@@ -344,7 +344,7 @@ def test_mission_outside_the_grid_in_space(tmp_path):
         open_netcdf_current(path, ORIGIN, bbox_ned_m=box)
     msg = str(info.value)
     assert msg.startswith(f"{path}: longitude: the mission spans 7.27")
-    assert "deg E but the file covers 7.25000..7.35000 deg E" in msg
+    assert "deg E but the file covers 7.250000..7.350000 deg E" in msg
     with pytest.raises(InputError) as info:
         open_netcdf_current(path, ORIGIN, bbox_ned_m=[[0, 0, 0], [10, 10, 20.0]])
     assert info.value.field == "depth" and "0.494..13.467 m" in info.value.message
