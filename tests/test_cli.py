@@ -112,7 +112,7 @@ SUMMARY_TYPES = {
 
 
 def _check_run_outputs(out, method, max_steps=None):
-    assert sorted(os.listdir(out)) == ["summary.json", "trajectory.csv", "trajectory.png"]
+    assert sorted(os.listdir(out)) == sorted(cli.RUN_OUTPUTS)  # summary, log, three figures
     summary = json.loads((out / "summary.json").read_text())
     for key, typ in SUMMARY_TYPES.items():
         assert isinstance(summary[key], typ), (key, summary[key])
@@ -151,9 +151,8 @@ def test_run_end_to_end(tmp_path, mission_file, plots, capsys):
     assert captured.err.startswith("error: the run did not complete: the time limit of 2 s")
     assert captured.err.count("\n") == 1
     # only the output folder, no staging leftovers
-    assert _listing(tmp_path) == ["out", "out/run", "out/run/summary.json",
-                                  "out/run/trajectory.csv", "out/run/trajectory.png",
-                                  "tiny.yaml"]
+    assert _listing(tmp_path) == ["out", "out/run"] + sorted(
+        f"out/run/{name}" for name in cli.RUN_OUTPUTS) + ["tiny.yaml"]
     if hasattr(plots, "CALLS"):
         (name, results, mission, path), = plots.CALLS
         assert name == "plot_trajectory" and list(results) == ["los"]
@@ -196,10 +195,10 @@ def test_run_replaces_previous_outputs(tmp_path, mission_file, plots):
 
 def test_run_failing_after_validation_writes_nothing(tmp_path, mission_file, plots,
                                                      monkeypatch):
-    def broken_plot(results, mission, path):
+    def broken_plot(result, path_for, **_kwargs):
         raise RuntimeError("plot failed")
 
-    monkeypatch.setattr(plots, "plot_trajectory", broken_plot)
+    monkeypatch.setattr(plots, "write_run_figures", broken_plot)
     out = tmp_path / "out"
     with pytest.raises(RuntimeError, match="plot failed"):
         cli.main(["run", "--mission", str(mission_file), "--method", "los", "--out", str(out),

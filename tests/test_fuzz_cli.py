@@ -457,10 +457,10 @@ def test_fuzz_current(text, capsys, no_runs):
 
 
 def _oracle_max_time(text: str) -> bool:
-    try:
-        value = float(text.strip())
-    except ValueError:
+    # plain ASCII decimal numbers only (no underscores, full-width digits, inf or nan)
+    if not _ORACLE_NUMBER.match(text.strip()):
         return False
+    value = float(text.strip())
     return math.isfinite(value) and 0.0 < value <= cli.MAX_SIMULATED_TIME_S
 
 
@@ -481,10 +481,10 @@ def test_fuzz_method(text, capsys, no_runs):
 
 
 def _oracle_jobs(text: str) -> bool:
-    try:
-        return int(text.strip()) >= 1
-    except ValueError:
+    # ASCII digits only, optionally signed +, surrounded by blanks or tabs, up to 6 digits
+    if not re.fullmatch(r"[ \t]*\+?[0-9]{1,6}[ \t]*", text):
         return False
+    return int(text.strip()) >= 1
 
 
 @fuzz(150)

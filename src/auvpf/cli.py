@@ -56,7 +56,7 @@ from typing import TextIO
 import numpy as np
 
 from . import __version__
-from .inputs import InputError, check_path_text, printable
+from .inputs import DECIMAL_NUMBER, InputError, check_path_text, printable
 
 #: Longest simulated time (s) of one run, given by ``--max-time`` or derived from the path
 #: length; the simulation log is allocated for it (about 170 bytes per 0.1 s step).
@@ -168,10 +168,10 @@ def parse_jobs(text: str | None, source: str = "--jobs") -> int:
 
     if text is None:
         return default_jobs()
-    try:
-        jobs = int(str(text).strip())
-    except ValueError:
-        raise InputError(source, "", f"expected a whole number >= 1, got {text!r}") from None
+    if not re.fullmatch(r"[ \t]*\+?[0-9]{1,6}[ \t]*", str(text)):
+        raise InputError(source, "", f"expected a whole number >= 1 (plain ASCII digits), got "
+                                     f"{printable(repr(text))}")
+    jobs = int(str(text).strip())
     if jobs < 1:
         raise InputError(source, "", f"expected a whole number >= 1, got {text!r}")
     return jobs
@@ -181,10 +181,10 @@ def parse_max_time(text: str | None, source: str = "--max-time") -> float | None
     """``--max-time``: seconds of simulated time, 0 < S <= :data:`MAX_SIMULATED_TIME_S`; or None."""
     if text is None:
         return None
-    try:
-        value = float(str(text).strip())
-    except ValueError:
-        raise InputError(source, "", f"expected a number of seconds, got {text!r}") from None
+    if not isinstance(text, str) or not DECIMAL_NUMBER.fullmatch(text.strip()):
+        raise InputError(source, "", f"expected a number of seconds (a plain decimal number "
+                                     f"such as 600 or 1e4), got {printable(repr(text))}")
+    value = float(text.strip())
     if not (math.isfinite(value) and 0.0 < value <= MAX_SIMULATED_TIME_S):
         raise InputError(source, "", f"expected a number of seconds > 0 and <= "
                                      f"{MAX_SIMULATED_TIME_S:g}, got {text!r}")
