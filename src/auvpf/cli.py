@@ -95,6 +95,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "optional extra: pip install 'auvpf[bench]').")
     bench.add_argument("--out", default=os.path.join("bench", "results.json"), metavar="FILE")
     bench.add_argument("--quick", action="store_true", help="skip Table I and the NMPC loop")
+
+    from .studies.command import add_parser as add_sweep_parser
+
+    add_sweep_parser(sub)
     return parser
 
 
@@ -479,6 +483,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             if args.command == "run":
                 return cmd_run(args, stdout)
+            if args.command == "sweep":
+                from .studies.command import cmd_sweep
+                return cmd_sweep(args, stdout, stderr)
             if args.command == "bench":
                 from .benchmark import main as bench_main
                 return bench_main(["--out", args.out] + ["--quick"] * args.quick)

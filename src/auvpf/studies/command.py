@@ -1,0 +1,97 @@
+"""``auvpf sweep SPEC --out DIR [--jobs N] [--dask ADDRESS|local]``.
+
+Everything is validated before anything is written: the spec (every key, file and number),
+the output folder (it must be new, empty, or hold this spec's sweep), every run's drawn
+controller model, and the Dask scheduler (connected with a short timeout). A bad input is one
+``error:`` line and exit code 2, with nothing written.
+
+Results are kept as they arrive (:mod:`auvpf.studies.store`): a sweep that is interrupted
+(SIGINT, SIGTERM, even SIGKILL) resumes where it stopped when run again; a finished sweep run
+again does nothing and says so.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from typing import TextIO
+
+from ..inputs import InputError, check_path_text
+
+#: Exit codes of a sweep ended by SIGINT and by SIGTERM (as ``auvpf run``).
+EXIT_SIGINT, EXIT_SIGTERM = 130, 143
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    """Add the ``sweep`` subcommand to ``sub`` (the CLI's subparsers)."""
+    p = sub.add_parser(
+        "sweep", help="run a Monte-Carlo sweep from a spec file into DIR/results.parquet",
+        description="Run the Cartesian product of a spec's missions, methods, currents and "
+                    "Monte-Carlo samples (with optional current-estimate, navigation and "
+                    "model errors); write DIR/results.parquet, DIR/summary.md and figures. "
+                    "An interrupted sweep resumes when run again.")
+    p.add_argument("spec", metavar="SPEC.yaml", help="sweep spec (YAML)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--jobs", default=None, metavar="N",
+                   help="worker processes (default: the number of cores)")
+    p.add_argument("--dask", default=None, metavar="ADDRESS|local",
+                   help="run on Dask: 'local' starts a local cluster of --jobs workers, "
+                        "tcp://HOST:8786 uses a running scheduler (needs auvpf[cluster])")
+    return p
+
+
+def parse_jobs(text: str | None) -> int:
+    """``--jobs``: a whole number >= 1; None: the number of cores."""
+    from .engine import default_jobs
+
+    if text is None:
+        return default_jobs()
+    try:
+        jobs = int(str(text).strip())
+    except ValueError:
+        raise InputError("--jobs", "", f"expected a whole number >= 1, got {text!r}") from None
+    if jobs < 1:
+        raise InputError("--jobs", "", f"expected a whole number >= 1, got {text!r}")
+    return jobs
+
+
+def cmd_sweep(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
+    """Run ``auvpf sweep``; returns the exit code (InputError propagates: exit 2)."""
+    from ..cli import Terminated, check_output_dir
+    from .engine import make_engine
+    from .runs import check_model_draws
+    from .spec import load_spec
+    from .sweep import SweepProgress, prepare, run_sweep
+
+    jobs = parse_jobs(args.jobs)
+    if args.dask is not None:
+        check_path_text(args.dask, "--dask")
+    spec = load_spec(check_path_text(args.spec, "SPEC"))
+    out_dir = check_output_dir(args.out)
+    store, runs, pending = prepare(spec, out_dir)
+    if not pending and store.results_complete(runs) and (out_dir / "summary.md").is_file():
+        stdout.write(f"nothing to do: all {len(runs)} runs of this spec are in "
+                     f"{store.results_path}\n")
+        return 0
+    check_model_draws(spec)
+    engine = make_engine(spec, jobs, args.dask) if pending else None
+    where = f"Dask ({args.dask})" if args.dask else (
+        f"{jobs} worker processes" if jobs > 1 else "this process")
+    stdout.write(f"sweep {spec.name}: {len(runs)} runs, {len(runs) - len(pending)} already "
+                 f"done, {len(pending)} to run on {where}\n")
+    stdout.flush()
+    progress = SweepProgress(stderr, len(runs), len(runs) - len(pending))
+    try:
+        outcome = run_sweep(spec, out_dir, jobs=jobs, dask=args.dask, progress=progress,
+                            engine=engine)
+    except (KeyboardInterrupt, Terminated) as exc:
+        sigint = isinstance(exc, KeyboardInterrupt)
+        kept = len(runs) - len(store.pending(runs))
+        stderr.write(f"\nerror: {'interrupted (SIGINT)' if sigint else 'terminated (SIGTERM)'}"
+                     f"; {kept} of {len(runs)} runs are kept in {store.parts_dir}; run the "
+                     f"same command again to resume\n")
+        return EXIT_SIGINT if sigint else EXIT_SIGTERM
+    done = os.path.join(str(out_dir), "")
+    stdout.write(f"ran {outcome.ran} runs in {outcome.wall_time_s:.1f} s; written to {done}: "
+                 f"results.parquet, summary.md, cases_*.png, savings_*.png\n")
+    return 0

@@ -1,0 +1,142 @@
+"""One run of a sweep: build the disturbances, simulate, summarise into a row.
+
+A run is exactly what ``auvpf run`` does (:func:`auvpf.simulation.simulate`, then
+:func:`auvpf.metrics.summarize`) with the spec's vehicle, mission, method and current, plus
+the run's uncertainty models (:mod:`auvpf.studies.uncertainty`); with no uncertainty the
+numbers are those of ``auvpf run`` to the bit.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from functools import lru_cache
+
+from ..controllers import make_controller
+from ..metrics import summarize
+from ..simulation import simulate
+from .spec import CurrentCase, Run, SweepSpec
+from .uncertainty import current_estimate_for_run, navigation_for_run, perturbed_vehicle
+
+#: Degrees of freedom of the energy split (``summarize()["energy_by_dof_J"]``).
+DOFS = ("surge", "heave", "pitch", "yaw")
+#: Columns of ``results.parquet`` (one row per run) and their Arrow types.
+COLUMNS: tuple[tuple[str, str], ...] = (
+    ("run", "int64"),  # position in the product order
+    ("mission", "string"),
+    ("method", "string"),
+    ("current", "string"),  # "[0.0417, 0.0963]" or a current-field file name
+    ("current_x_mps", "float64"),  # NaN for a current field
+    ("current_y_mps", "float64"),
+    ("sample", "int64"),
+    ("seed", "int64"),
+    ("energy_J", "float64"),
+    *((f"energy_{d}_J", "float64") for d in DOFS),
+    ("travel_time_s", "float64"),  # null if the path was not finished
+    ("cross_track_m", "float64"),  # null if no sample qualified
+    ("completed", "bool"),
+    ("termination", "string"),
+    ("waypoints_reached", "int64"),
+    ("missed_waypoints", "int64"),
+    ("waypoints_total", "int64"),
+    ("solver_fallbacks", "int64"),
+    ("infeasible_setpoints", "int64"),
+    ("steps", "int64"),
+    ("key", "string"),
+    ("disturbance_key", "string"),
+)
+COLUMN_NAMES = tuple(name for name, _ in COLUMNS)
+
+
+def arrow_schema():
+    """The :mod:`pyarrow` schema of :data:`COLUMNS`."""
+    import pyarrow as pa
+
+    return pa.schema([(name, pa.type_for_alias(kind)) for name, kind in COLUMNS])
+
+
+@lru_cache(maxsize=8)
+def _current_field(case: CurrentCase):
+    """The current field of a case, built once per process (a gridded file is loaded once)."""
+    return case.build()
+
+
+def _finite_or_none(value):
+    if value is None:
+        return None
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def simulate_run(spec: SweepSpec, run: Run):
+    """Simulate one run; returns the :class:`~auvpf.simulation.SimulationResult`."""
+    entry = spec.missions[run.mission_index]
+    mission = entry.mission
+    truth = _current_field(spec.currents[run.current_index])
+    settings = spec.controller_settings(mission)
+    dt = settings.mpc.dt  # the control period: the grid of the Gauss-Markov processes
+    u = spec.uncertainty
+    vehicle = perturbed_vehicle(spec.vehicle, u.model, spec.seed, run.disturbance_key)
+    controller = make_controller(run.method, vehicle, settings)
+    estimate = current_estimate_for_run(truth, u.current_estimate, spec.seed,
+                                        run.disturbance_key, dt)
+    navigation = navigation_for_run(u.position, spec.seed, run.disturbance_key, dt)
+    return simulate(spec.vehicle, mission, controller, truth,
+                    current_estimate=None if estimate is truth else estimate,
+                    settings=spec.simulation_settings(), navigation=navigation)
+
+
+def run_row(spec: SweepSpec, run: Run) -> dict:
+    """Simulate one run and return its row of ``results.parquet`` (:data:`COLUMNS`)."""
+    summary = summarize(simulate_run(spec, run))
+    case = spec.currents[run.current_index]
+    row = {
+        "run": run.index, "mission": summary["mission"], "method": run.method,
+        "current": case.label, "current_x_mps": case.vx, "current_y_mps": case.vy,
+        "sample": run.sample, "seed": spec.seed, "energy_J": summary["energy_J"],
+        **{f"energy_{d}_J": summary["energy_by_dof_J"][d] for d in DOFS},
+        "travel_time_s": _finite_or_none(summary["travel_time_s"]),
+        "cross_track_m": _finite_or_none(summary["cross_track_m"]),
+    }
+    for name in ("completed", "termination", "waypoints_reached", "missed_waypoints",
+                 "waypoints_total", "solver_fallbacks", "infeasible_setpoints", "steps"):
+        row[name] = summary[name]
+    row["key"] = run.key
+    row["disturbance_key"] = run.disturbance_key
+    return row
+
+
+def run_batch(spec: SweepSpec, runs: Sequence[Run]) -> list[dict]:
+    """The rows of a batch of runs, in the batch's order (the unit of work of the engines)."""
+    return [run_row(spec, run) for run in runs]
+
+
+def check_model_draws(spec: SweepSpec) -> None:
+    """Draw every run's controller model now, so an invalid draw is a bad input (exit 2)
+    before anything is written rather than a failure in the middle of the sweep."""
+    if spec.uncertainty.model is None or not spec.uncertainty.model.active:
+        return
+    for key in dict.fromkeys(run.disturbance_key for run in spec.runs()):
+        perturbed_vehicle(spec.vehicle, spec.uncertainty.model, spec.seed, key)
+
+
+def warm_up() -> None:
+    """Load the compiled kernels (numba cache) in this process: a 1 m run of each method.
+
+    Called before forking the pool (the workers inherit the compiled code) and on each Dask
+    worker, so that no worker spends its first batch compiling.
+    """
+    import numpy as np
+
+    from ..controllers import METHODS, ControllerSettings
+    from ..currents import ConstantCurrent
+    from ..missions import Mission
+    from ..simulation import SimulationSettings
+    from ..vehicle import default_vehicle
+
+    vehicle = default_vehicle()
+    mission = Mission(np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.5]]))
+    for method in METHODS:
+        controller = make_controller(method, vehicle, ControllerSettings().for_mission(mission))
+        simulate(vehicle, mission, controller, ConstantCurrent(0.01, 0.01),
+                 settings=SimulationSettings(max_time_s=1.0))

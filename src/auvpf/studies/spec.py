@@ -1,0 +1,458 @@
+"""A sweep specification: what to run, validated where it enters, and the runs it expands to.
+
+A spec (YAML) names missions, methods, currents, a vehicle, a number of Monte-Carlo samples,
+a seed and optional uncertainty models (:mod:`auvpf.studies.uncertainty`). Its runs are the
+Cartesian product ``missions x methods x currents x samples``, in that order (the *product
+order*: the order of the rows of ``results.parquet``).
+
+Every run has a *key*: the SHA-256 of the canonical JSON (:func:`canonical_json`) of its full
+specification -- the mission's content (waypoints, acceptance radius, lookahead, name), the
+method, the current, the vehicle's parameters, the uncertainty settings, the sample index, the
+sweep seed and the closed-loop and controller settings. Keys are stable across processes,
+machines and Python hash seeds; a run's random numbers are derived from its key (see
+:func:`auvpf.studies.uncertainty.run_seed_sequence`), never from its worker or its position.
+
+Spec keys (:data:`SPEC_KEYS`)::
+
+    name: my study                          # optional, the report's title
+    missions: [lawnmower, inspection, my_mission.yaml]   # required
+    methods: [proposed, los]                # default: every method
+    currents: [[0, 0], [0.0417, 0.0963]]    # constant currents, north and east (m/s);
+                                            # default [[0, 0]] unless current_fields is given
+    current_fields: [tide.yaml]             # current-field files (auvpf.currents loader)
+    vehicle: my_auv.yaml                    # default: DROP-Sphere
+    samples: 50                             # Monte-Carlo samples per case, default 1
+    seed: 11                                # whole number >= 0, default 0
+    max_time_s: 2000                        # time limit of each run (s); default from the path
+    uncertainty:                            # optional; none: the paper's perfect knowledge
+      current_estimate: {bias_mps: 0.02, noise_mps: 0.01, time_constant_s: 60}
+      position: {noise_m: 0.3, time_constant_s: 30, white_m: 0.05, depth_noise_m: 0}
+      model: {X_u: 0.1, Z_w: 0.2, M_q: 0.2}
+
+File names in a spec (missions, vehicle, current fields) are relative to the spec's folder.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import numbers
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..controllers import METHODS, ControllerSettings
+from ..inputs import (
+    InputError,
+    as_finite_float,
+    check_keys,
+    describe,
+    load_yaml_text,
+    read_input_text,
+)
+from ..missions import BUILTIN_MISSIONS, Mission, get_mission
+from ..simulation import SimulationSettings, default_max_time
+from ..vehicle import Vehicle, default_vehicle, load_vehicle
+from .uncertainty import UncertaintySpec, uncertainty_from_mapping
+
+#: Keys of a sweep spec.
+SPEC_KEYS = frozenset({"name", "missions", "methods", "currents", "current_fields", "vehicle",
+                       "samples", "seed", "max_time_s", "uncertainty"})
+#: Largest spec file read (bytes).
+MAX_SPEC_FILE_BYTES = 2**20
+#: Most runs one sweep may have.
+MAX_RUNS = 10_000_000
+#: Longest simulated time of one run (s), as ``auvpf run --max-time`` allows.
+MAX_TIME_S = 1e5
+#: Format version of the spec and key layout (part of every key).
+KEY_VERSION = 1
+
+
+# ---------------------------------------------------------------------- canonical JSON
+def _canonical(obj):
+    """``obj`` with numbers as floats (``-0.0`` as ``0.0``), tuples as lists, keys sorted."""
+    if isinstance(obj, bool) or obj is None or isinstance(obj, str):
+        return obj
+    if isinstance(obj, numbers.Integral):
+        return int(obj)
+    if isinstance(obj, numbers.Real):
+        value = float(obj)
+        if not math.isfinite(value):
+            raise ValueError(f"cannot hash a non-finite number {value!r}")
+        return value + 0.0
+    if isinstance(obj, Mapping):
+        return {str(k): _canonical(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_canonical(v) for v in obj]
+    if hasattr(obj, "tolist"):
+        return _canonical(obj.tolist())
+    raise TypeError(f"cannot hash a {type(obj).__name__}")
+
+
+def canonical_json(obj) -> str:
+    """Canonical JSON text: sorted keys, no spaces, floats as round-trip ``repr``."""
+    return json.dumps(_canonical(obj), sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def digest(obj) -> str:
+    """SHA-256 (hex) of :func:`canonical_json` of ``obj``."""
+    return hashlib.sha256(canonical_json(obj).encode("utf-8")).hexdigest()
+
+
+# ---------------------------------------------------------------------- currents
+@dataclass(frozen=True)
+class CurrentCase:
+    """One current of a sweep: a constant current, or a current-field file.
+
+    Attributes
+    ----------
+    vx, vy : float
+        North and east components (m/s) of a constant current; NaN for a field.
+    path : str or None
+        A current-field file (resolved path) loaded in the worker by
+        ``auvpf.currents.load_current_field`` (the extension point for non-constant
+        currents); ``None`` for a constant current.
+    content_sha256 : str
+        SHA-256 of the field file's bytes (part of the run key); empty for a constant current.
+    """
+
+    vx: float = 0.0
+    vy: float = 0.0
+    path: str | None = None
+    content_sha256: str = ""
+
+    @property
+    def is_constant(self) -> bool:
+        """A constant current (not a field file)."""
+        return self.path is None
+
+    @property
+    def label(self) -> str:
+        """``[0.0417, 0.0963]`` or the field file's name."""
+        if self.is_constant:
+            return f"[{self.vx:g}, {self.vy:g}]"
+        return os.path.basename(self.path)
+
+    def identity(self) -> dict:
+        """What the run key holds of the current."""
+        if self.is_constant:
+            return {"kind": "constant", "velocity_mps": [self.vx, self.vy]}
+        return {"kind": "field", "file": os.path.basename(self.path),
+                "sha256": self.content_sha256}
+
+    def build(self):
+        """The current field object (in the worker)."""
+        from ..currents import ConstantCurrent
+
+        if self.is_constant:
+            return ConstantCurrent(self.vx, self.vy)
+        return load_current_field_file(self.path)
+
+
+def load_current_field_file(path: str):
+    """Load a current-field file through ``auvpf.currents.load_current_field``.
+
+    The extension point for the current-field package: until it is installed, a spec with
+    ``current_fields`` is refused with one clear error.
+    """
+    from .. import currents
+
+    loader = getattr(currents, "load_current_field", None)
+    if loader is None:
+        raise InputError(path, "", "current fields need auvpf.currents.load_current_field, "
+                                   "which this version of auvpf does not have; use "
+                                   "constant currents")
+    return loader(path)
+
+
+# ---------------------------------------------------------------------- spec
+@dataclass(frozen=True)
+class MissionEntry:
+    """A mission of the sweep: as the spec names it, and its content."""
+
+    entry: str
+    mission: Mission
+
+    def identity(self) -> dict:
+        """What the run key holds of the mission: its content, not its file name."""
+        m = self.mission
+        return {"name": m.name, "waypoints": m.waypoints.tolist(),
+                "acceptance_radius_m": m.acceptance_radius_m, "lookahead_m": m.lookahead_m}
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep specification (see the module docstring for the keys).
+
+    Attributes
+    ----------
+    missions : tuple of MissionEntry
+    methods : tuple of str
+    currents : tuple of CurrentCase
+    vehicle : Vehicle
+        The plant's vehicle (and the controller's, unless ``uncertainty.model`` perturbs it).
+    samples : int
+        Monte-Carlo samples per case (mission x method x current), >= 1.
+    seed : int
+        Sweep seed, >= 0.
+    max_time_s : float or None
+        Time limit of each run (s); ``None``: :func:`auvpf.simulation.default_max_time`.
+    uncertainty : UncertaintySpec
+    name : str
+    source : str
+        The spec file (or ``""``).
+    """
+
+    missions: tuple[MissionEntry, ...]
+    methods: tuple[str, ...]
+    currents: tuple[CurrentCase, ...]
+    vehicle: Vehicle
+    samples: int = 1
+    seed: int = 0
+    max_time_s: float | None = None
+    uncertainty: UncertaintySpec = field(default_factory=UncertaintySpec)
+    name: str = "sweep"
+    source: str = ""
+
+    @property
+    def n_runs(self) -> int:
+        """Number of runs: missions x methods x currents x samples."""
+        return len(self.missions) * len(self.methods) * len(self.currents) * self.samples
+
+    def simulation_settings(self) -> SimulationSettings:
+        """Closed-loop settings of every run (those of ``auvpf run``)."""
+        return SimulationSettings(max_time_s=self.max_time_s)
+
+    def controller_settings(self, mission: Mission) -> ControllerSettings:
+        """Controller settings of a run of ``mission`` (those of ``auvpf run``)."""
+        return ControllerSettings().for_mission(mission)
+
+    def identity(self) -> dict:
+        """Everything that decides the results (the spec hash is of this)."""
+        return {
+            "key_version": KEY_VERSION,
+            "missions": [m.identity() for m in self.missions],
+            "methods": list(self.methods),
+            "currents": [c.identity() for c in self.currents],
+            "vehicle": self.vehicle.as_dict(),
+            "samples": self.samples,
+            "seed": self.seed,
+            "uncertainty": self.uncertainty.identity(),
+            "simulation_settings": dataclasses.asdict(self.simulation_settings()),
+            "controller_settings": [dataclasses.asdict(self.controller_settings(m.mission))
+                                    for m in self.missions],
+        }
+
+    @property
+    def spec_hash(self) -> str:
+        """SHA-256 of :meth:`identity` (stored in the output folder)."""
+        return digest(self.identity())
+
+    def runs(self) -> list[Run]:
+        """The runs in product order: missions x methods x currents x samples."""
+        out = []
+        settings = dataclasses.asdict(self.simulation_settings())
+        vehicle = self.vehicle.as_dict()
+        uncertainty = self.uncertainty.identity()
+        for i, mission in enumerate(self.missions):
+            ident = mission.identity()
+            ctrl = dataclasses.asdict(self.controller_settings(mission.mission))
+            for method in self.methods:
+                for j, current in enumerate(self.currents):
+                    for sample in range(self.samples):
+                        disturbance = {
+                            "key_version": KEY_VERSION, "mission": ident,
+                            "current": current.identity(), "vehicle": vehicle,
+                            "uncertainty": uncertainty, "sample": sample, "seed": self.seed,
+                            "simulation_settings": settings, "controller_settings": ctrl}
+                        d_key = digest(disturbance)
+                        key = digest({"disturbance": d_key, "method": method})
+                        out.append(Run(index=len(out), mission_index=i, method=method,
+                                       current_index=j, sample=sample, key=key,
+                                       disturbance_key=d_key))
+        return out
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run of a sweep.
+
+    Attributes
+    ----------
+    index : int
+        Position in the product order (the row of ``results.parquet``).
+    mission_index, current_index : int
+        Into :attr:`SweepSpec.missions` and :attr:`SweepSpec.currents`.
+    method : str
+    sample : int
+        Monte-Carlo sample, ``0 .. samples - 1``.
+    key : str
+        SHA-256 of the run's full specification (the disturbance key plus the method).
+    disturbance_key : str
+        SHA-256 of the run's specification without the method: every method of a sample sees
+        the disturbance realisation drawn from it (common random numbers).
+    """
+
+    index: int
+    mission_index: int
+    method: str
+    current_index: int
+    sample: int
+    key: str
+    disturbance_key: str
+
+
+# ---------------------------------------------------------------------- loading
+def _whole_number(value, source: str, key: str, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        else:
+            raise InputError(source, key, f"expected a whole number >= {minimum}, got "
+                                          f"{describe(value)}")
+    if value < minimum:
+        raise InputError(source, key, f"expected a whole number >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _list_of(data, key: str, source: str) -> list:
+    value = data[key]
+    if not isinstance(value, list) or not value:
+        raise InputError(source, key, f"expected a non-empty list, got {describe(value)}")
+    return value
+
+
+def _resolve(name, base: Path, source: str, key: str) -> str:
+    if not isinstance(name, str) or not name.strip():
+        raise InputError(source, key, f"expected a file name, got {describe(name)}")
+    path = Path(name).expanduser()
+    return str(path if path.is_absolute() else base / path)
+
+
+def _load_missions(data, source: str, base: Path) -> tuple[MissionEntry, ...]:
+    entries = []
+    for i, name in enumerate(_list_of(data, "missions", source)):
+        key = f"missions[{i}]"
+        if isinstance(name, str) and name in BUILTIN_MISSIONS:
+            entries.append(MissionEntry(name, get_mission(name)))
+            continue
+        path = _resolve(name, base, source, key)
+        if not os.path.exists(path):
+            raise InputError(source, key, f"{name!r} is neither a built-in mission "
+                                          f"({', '.join(BUILTIN_MISSIONS)}) nor an existing "
+                                          f"file")
+        entries.append(MissionEntry(name, get_mission(path)))
+    names = [e.mission.name for e in entries]
+    for i, n in enumerate(names):
+        if n in names[:i]:
+            raise InputError(source, f"missions[{i}]", f"a second mission named {n!r}; give "
+                                                       f"each mission file its own name")
+    return tuple(entries)
+
+
+def _load_currents(data, source: str, base: Path, vehicle: Vehicle) -> tuple[CurrentCase, ...]:
+    cases: list[CurrentCase] = []
+    if "currents" in data:
+        for i, pair in enumerate(_list_of(data, "currents", source)):
+            key = f"currents[{i}]"
+            if not isinstance(pair, list) or len(pair) != 2:
+                raise InputError(source, key, f"expected [north, east] in m/s, got "
+                                              f"{describe(pair)}")
+            vx, vy = (as_finite_float(v, source, f"{key}[{j}]") + 0.0
+                      for j, v in enumerate(pair))
+            if math.hypot(vx, vy) >= vehicle.max_surge_speed:
+                raise InputError(source, key, f"current speed {math.hypot(vx, vy):.4g} m/s is "
+                                              f"not below the vehicle's maximum steady relative "
+                                              f"speed 2 T_max / X_u = "
+                                              f"{vehicle.max_surge_speed:.4g} m/s")
+            cases.append(CurrentCase(vx, vy))
+    if "current_fields" in data:
+        for i, name in enumerate(_list_of(data, "current_fields", source)):
+            key = f"current_fields[{i}]"
+            path = _resolve(name, base, source, key)
+            if not os.path.isfile(path):
+                raise InputError(source, key, f"{name!r}: file not found")
+            load_current_field_file(path)  # validated here, loaded again in the workers
+            with open(path, "rb") as fh:
+                sha = hashlib.sha256(fh.read()).hexdigest()
+            cases.append(CurrentCase(math.nan, math.nan, path, sha))
+    if not cases:
+        cases.append(CurrentCase(0.0, 0.0))
+    idents = [canonical_json(c.identity()) for c in cases]
+    for i, ident in enumerate(idents):
+        if ident in idents[:i]:
+            raise InputError(source, "currents", f"the current {cases[i].label} is listed "
+                                                 f"twice")
+    return tuple(cases)
+
+
+def spec_from_mapping(data, source: str = "spec", base_dir: str | os.PathLike | None = None
+                      ) -> SweepSpec:
+    """Validate a spec mapping (as read from YAML) and build a :class:`SweepSpec`.
+
+    Raises
+    ------
+    InputError
+        An unknown key (at any level), a missing or empty list, an unknown method, a mission
+        or vehicle file that does not exist or is invalid, a current that is not two finite
+        numbers or is too fast for the vehicle, samples < 1, a seed that is not a whole number
+        >= 0, a sigma that is not a finite number >= 0 ... (see
+        :func:`auvpf.studies.uncertainty.uncertainty_from_mapping`).
+    """
+    base = Path(base_dir) if base_dir is not None else Path.cwd()
+    if not isinstance(data, Mapping):
+        raise InputError(source, "", f"expected a mapping with a 'missions' list, got "
+                                     f"{describe(data)}")
+    check_keys(data, SPEC_KEYS, source)
+    if "missions" not in data:
+        raise InputError(source, "missions", "missing; expected a list of missions")
+    name = data.get("name", Path(source).stem or "sweep")
+    if not isinstance(name, str) or not name.strip() or len(name) > 255:
+        raise InputError(source, "name", f"expected 1 to 255 characters, got {describe(name)}")
+    vehicle = default_vehicle()
+    if "vehicle" in data:
+        vehicle = load_vehicle(_resolve(data["vehicle"], base, source, "vehicle"))
+    methods = tuple(_list_of(data, "methods", source)) if "methods" in data else METHODS
+    for i, method in enumerate(methods):
+        if not isinstance(method, str) or method not in METHODS:
+            raise InputError(source, f"methods[{i}]", f"unknown method {describe(method)}; "
+                                                      f"expected one of {', '.join(METHODS)}")
+    if len(set(methods)) != len(methods):
+        raise InputError(source, "methods", "a method is listed twice")
+    samples = _whole_number(data.get("samples", 1), source, "samples", 1)
+    seed = _whole_number(data.get("seed", 0), source, "seed", 0)
+    if seed >= 2**63:
+        raise InputError(source, "seed", f"expected a whole number below 2**63, got {seed}")
+    max_time = None
+    if data.get("max_time_s") is not None:
+        max_time = as_finite_float(data["max_time_s"], source, "max_time_s")
+        if not 0.0 < max_time <= MAX_TIME_S:
+            raise InputError(source, "max_time_s", f"expected a time > 0 and <= "
+                                                   f"{MAX_TIME_S:g} s, got {max_time!r}")
+    missions = _load_missions(data, source, base)
+    if max_time is None:
+        for i, m in enumerate(missions):
+            if not default_max_time(m.mission) <= MAX_TIME_S:
+                raise InputError(source, f"missions[{i}]",
+                                 f"the path is {m.mission.path_length:.6g} m long; its default "
+                                 f"time limit exceeds {MAX_TIME_S:g} s; set max_time_s")
+    currents = _load_currents(data, source, base, vehicle)
+    uncertainty = uncertainty_from_mapping(data.get("uncertainty"), source)
+    spec = SweepSpec(missions=missions, methods=methods, currents=currents, vehicle=vehicle,
+                     samples=samples, seed=seed, max_time_s=max_time, uncertainty=uncertainty,
+                     name=name, source=source)
+    if spec.n_runs > MAX_RUNS:
+        raise InputError(source, "samples", f"the sweep has {spec.n_runs} runs; the most is "
+                                            f"{MAX_RUNS}")
+    return spec
+
+
+def load_spec(path: str | os.PathLike) -> SweepSpec:
+    """Read and validate a sweep spec file (YAML); file names in it are relative to it."""
+    source = str(path)
+    text = read_input_text(path, MAX_SPEC_FILE_BYTES, source)
+    data = load_yaml_text(text, source)
+    return spec_from_mapping(data, source, base_dir=Path(source).resolve().parent)

@@ -1,0 +1,241 @@
+"""The output folder of a sweep: written as results arrive, whole or not at all, resumable.
+
+Layout of ``DIR``::
+
+    spec.json          the spec's identity and its SHA-256 (written once, atomically)
+    parts/part-*.parquet   one file per finished batch of runs (atomically: temporary file,
+                       fsync, os.replace)
+    results.parquet    every run, in product order, assembled from the parts at the end
+                       (atomically)
+    summary.md, *.png  the report (:mod:`auvpf.studies.report`), each file atomically
+    .lock              held (flock) by the sweep writing to DIR
+
+A sweep killed at any moment (even ``kill -9``) leaves only whole parts (and at most hidden
+``.part-*.tmp`` files, removed by the next sweep); rerunning the spec skips the runs whose keys
+are in the parts. A folder whose ``spec.json`` holds another spec's hash is refused.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+from .. import __version__
+from ..inputs import InputError
+from ..io import OutputError, json_text, write_bytes_atomic, write_text_atomic
+from .runs import arrow_schema
+from .spec import Run, SweepSpec, digest
+
+SPEC_FILE = "spec.json"
+RESULTS_FILE = "results.parquet"
+PARTS_DIR = "parts"
+LOCK_FILE = ".lock"
+
+
+def _parquet_bytes(table) -> bytes:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink)
+    return sink.getvalue().to_pybytes()
+
+
+class ResultStore:
+    """The output folder of one sweep.
+
+    Parameters
+    ----------
+    directory : path-like
+    spec : SweepSpec
+    source : str
+        How the folder was given (``--out``), for error messages.
+    """
+
+    def __init__(self, directory: str | os.PathLike, spec: SweepSpec, source: str = "--out"):
+        self.directory = Path(directory)
+        self.spec = spec
+        self.source = source
+        self._lock_fd: int | None = None
+
+    # ------------------------------------------------------------------ paths
+    @property
+    def parts_dir(self) -> Path:
+        """``DIR/parts``."""
+        return self.directory / PARTS_DIR
+
+    @property
+    def results_path(self) -> Path:
+        """``DIR/results.parquet``."""
+        return self.directory / RESULTS_FILE
+
+    def part_paths(self) -> list[Path]:
+        """The finished parts, sorted by name (hidden temporary files are not parts)."""
+        if not self.parts_dir.is_dir():
+            return []
+        return sorted(p for p in self.parts_dir.glob("part-*.parquet") if p.is_file())
+
+    # ------------------------------------------------------------------ checks (read only)
+    def check(self) -> None:
+        """Refuse a folder that holds another spec's results, or anything but a sweep.
+
+        Reads only; creates nothing.
+
+        Raises
+        ------
+        InputError
+            ``DIR/spec.json`` holds another spec's hash or is unreadable, or ``DIR`` is not
+            empty and holds no ``spec.json``.
+        """
+        d = self.directory
+        if not d.exists():
+            return
+        spec_file = d / SPEC_FILE
+        if not spec_file.is_file():
+            visible = [p.name for p in d.iterdir() if not p.name.startswith(".")]
+            if visible:
+                raise InputError(self.source, "", f"{d} is not empty and holds no sweep (no "
+                                                  f"{SPEC_FILE}); use a new or empty folder")
+            return
+        try:
+            stored = json.loads(spec_file.read_text("utf-8"))
+            stored_hash = stored["spec_hash"]
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise InputError(self.source, "", f"{spec_file} is not a sweep's spec file: "
+                                              f"{exc}") from None
+        if stored_hash != self.spec.spec_hash:
+            raise InputError(self.source, "", f"{d} holds the results of another spec "
+                                              f"({SPEC_FILE} hash {str(stored_hash)[:12]}, this "
+                                              f"spec {self.spec.spec_hash[:12]}); use another "
+                                              f"--out folder")
+
+    def done_keys(self) -> set[str]:
+        """Keys of the runs already in the parts."""
+        import pyarrow.parquet as pq
+
+        keys: set[str] = set()
+        for path in self.part_paths():
+            try:
+                keys.update(pq.read_table(path, columns=["key"]).column("key").to_pylist())
+            except Exception as exc:  # a part is written atomically: this is not ours
+                raise OutputError(f"{path}: cannot read a result part: {exc}") from None
+        return keys
+
+    def pending(self, runs: Sequence[Run]) -> list[Run]:
+        """The runs whose keys are not in the parts, in product order."""
+        done = self.done_keys()
+        return [r for r in runs if r.key not in done]
+
+    def results_complete(self, runs: Sequence[Run]) -> bool:
+        """``results.parquet`` holds exactly these runs."""
+        import pyarrow.parquet as pq
+
+        if not self.results_path.is_file():
+            return False
+        try:
+            keys = pq.read_table(self.results_path, columns=["key"]).column("key").to_pylist()
+        except Exception:
+            return False
+        return keys == [r.key for r in runs]
+
+    # ------------------------------------------------------------------ writing
+    def open(self) -> None:
+        """Create ``DIR`` and ``DIR/parts``, write ``spec.json`` (first time), take the lock,
+        and remove temporary files left by a killed sweep.
+
+        Raises
+        ------
+        InputError
+            Another sweep holds the lock of ``DIR``.
+        """
+        try:
+            self.parts_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"cannot create {self.parts_dir}: {exc.strerror or exc}") \
+                from None
+        fd = os.open(self.directory / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise InputError(self.source, "", f"another sweep is writing to {self.directory}"
+                             ) from None
+        self._lock_fd = fd
+        spec_file = self.directory / SPEC_FILE
+        if not spec_file.is_file():
+            write_text_atomic(spec_file, json_text({
+                "spec_hash": self.spec.spec_hash, "name": self.spec.name,
+                "source": self.spec.source, "n_runs": self.spec.n_runs,
+                "auvpf_version": __version__, "spec": self.spec.identity()}))
+        for tmp in self.parts_dir.glob(".*.tmp"):
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+
+    def close(self) -> None:
+        """Release the lock."""
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)
+            self._lock_fd = None
+
+    def write_part(self, rows: Sequence[dict]) -> Path:
+        """Write one batch's rows as a part, atomically; returns its path."""
+        import pyarrow as pa
+
+        rows = sorted(rows, key=lambda r: r["run"])
+        table = pa.Table.from_pylist(list(rows), schema=arrow_schema())
+        name = f"part-{rows[0]['run']:09d}-{digest([r['key'] for r in rows])[:16]}.parquet"
+        return write_bytes_atomic(self.parts_dir / name, _parquet_bytes(table))
+
+    def read_parts(self, runs: Sequence[Run]):
+        """Every run's row from the parts, in product order (a :class:`pyarrow.Table`).
+
+        Raises
+        ------
+        OutputError
+            A run of ``runs`` is in no part.
+        """
+        import pyarrow as pa
+        import pyarrow.compute as pc
+        import pyarrow.parquet as pq
+
+        tables = [pq.read_table(p, schema=arrow_schema()) for p in self.part_paths()]
+        table = pa.concat_tables(tables) if tables else arrow_schema().empty_table()
+        order = {r.key: r.index for r in runs}
+        keys = table.column("key").to_pylist()
+        first: dict[str, int] = {}
+        for i, key in enumerate(keys):
+            if key in order:
+                first.setdefault(key, i)
+        missing = len(order) - len(first)
+        if missing:
+            raise OutputError(f"{self.parts_dir}: {missing} of {len(order)} runs are missing")
+        rows = sorted(first.values(), key=lambda i: order[keys[i]])
+        table = table.take(pa.array(rows, type=pa.int64()))
+        if not pc.all(pc.equal(table.column("run"),
+                               pa.array(range(len(runs)), type=pa.int64()))).as_py():
+            raise OutputError(f"{self.parts_dir}: the parts do not match the spec's runs")
+        return table
+
+    def assemble(self, runs: Sequence[Run]):
+        """(Re)write ``results.parquet`` from the parts, atomically; returns the table."""
+        table = self.read_parts(runs)
+        write_bytes_atomic(self.results_path, _parquet_bytes(table))
+        return table
+
+    def __enter__(self) -> ResultStore:
+        self.open()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def read_results(directory: str | os.PathLike):
+    """``DIR/results.parquet`` as a :class:`pandas.DataFrame`."""
+    import pandas as pd
+
+    return pd.read_parquet(Path(directory) / RESULTS_FILE)
