@@ -168,30 +168,36 @@ def test_kill9_then_rerun_gives_the_same_rows(reference, tmp_path, capsys):
     wrapper.write_text(WRAPPER)
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": SRC}
+    log = open(tmp_path / "sweep.log", "wb")  # a file, not a pipe: orphans cannot block us
     proc = subprocess.Popen([sys.executable, str(wrapper), "sweep", str(spec), "--out", str(out),
-                             "--jobs", "2"], env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, start_new_session=True)
+                             "--jobs", "2"], env=env, stdout=log, stderr=log,
+                            start_new_session=True)
+    workers: list[int] = []
     try:
         deadline = time.monotonic() + 120
         while len(list((out / "parts").glob("part-*.parquet"))) < 2:
-            assert proc.poll() is None, proc.communicate()
+            assert proc.poll() is None, (tmp_path / "sweep.log").read_text()
             assert time.monotonic() < deadline, "no parts written"
             time.sleep(0.02)
         workers = _children(proc.pid)
         proc.send_signal(signal.SIGKILL)
         proc.wait(10)
+        assert workers, "the pool had no worker processes"
+        parts = list((out / "parts").glob("part-*.parquet"))
+        assert 2 <= len(parts) < 12 and not (out / "results.parquet").exists()
+        # the workers die with their parent (PR_SET_PDEATHSIG)
+        deadline = time.monotonic() + 10
+        while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not any(_alive(w) for w in workers), "pool workers outlived their parent"
     finally:
+        log.close()
         if proc.poll() is None:
             proc.kill()
-        proc.communicate()
-    assert workers, "the pool had no worker processes"
-    parts = list((out / "parts").glob("part-*.parquet"))
-    assert 2 <= len(parts) < 12 and not (out / "results.parquet").exists()
-    # the workers die with their parent (PR_SET_PDEATHSIG)
-    deadline = time.monotonic() + 10
-    while any(_alive(w) for w in workers) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert not any(_alive(w) for w in workers)
+            proc.wait(10)
+        for w in workers:  # only if the test failed: do not leave orphans behind
+            if _alive(w):
+                os.kill(w, signal.SIGKILL)
     capsys.readouterr()
     assert sweep(spec, out, "--jobs", "1") == 0
     said = capsys.readouterr().out
@@ -322,6 +328,15 @@ def test_common_random_numbers_across_methods(reference):
         np.testing.assert_array_equal(a, b)
     for a, b in zip(realisation(p), realisation(other), strict=True):
         assert not np.array_equal(a, b)
+    # and so do the simulations: the estimate the closed loop gave each controller
+    from auvpf.studies import simulate_run
+
+    est_p, est_los = (simulate_run(spec, r).current_estimate for r in (p, los))
+    assert est_p is not est_los
+    np.testing.assert_array_equal(est_p.bias_mps, est_los.bias_mps)
+    for t in (0.0, 12.3, 40.0):
+        np.testing.assert_array_equal(est_p.velocity(np.zeros(3), t),
+                                      est_los.velocity(np.zeros(3), t))
     # the drawn model: only the listed parameters move, within +-3 sigma; B is untouched
     veh = perturbed_vehicle(spec.vehicle, u.model, spec.seed, p.disturbance_key)
     nominal = spec.vehicle
@@ -384,3 +399,13 @@ def test_bad_jobs(tmp_path, capsys, jobs):
     assert sweep(write_spec(tmp_path), tmp_path / "out", "--jobs", jobs) == 2
     assert capsys.readouterr().err.startswith("error: --jobs")
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("path", sorted((Path(__file__).resolve().parents[1] / "studies")
+                                        .glob("*.yaml")), ids=lambda p: p.name)
+def test_shipped_study_specs_are_valid(path):
+    spec = load_spec(path)
+    assert spec.n_runs >= 12
+    if path.name.startswith("paper_"):
+        assert spec.n_runs == 1000 and spec.samples == 50 and spec.uncertainty.active
+        assert {m.entry for m in spec.missions} == {"lawnmower", "inspection"}

@@ -45,6 +45,12 @@ def _parquet_bytes(table) -> bytes:
     return sink.getvalue().to_pybytes()
 
 
+def warm_up_io() -> None:
+    """Import pyarrow and encode an empty part once (about 0.5 s the first time in a
+    process), so that the first batch's part is not slower than the others."""
+    _parquet_bytes(arrow_schema().empty_table())
+
+
 class ResultStore:
     """The output folder of one sweep.
 

@@ -166,9 +166,10 @@ def throughput(spec: SweepSpec, jobs: tuple[int, ...] = (1, 2), dask: bool = Tru
     """
     from .engine import DaskEngine, PoolEngine, SerialEngine
     from .runs import warm_up
-    from .store import read_results
+    from .store import read_results, warm_up_io
 
     warm_up()
+    warm_up_io()
     out: dict = {"runs": spec.n_runs}
     frames = []
     configs = [("pool", n) for n in jobs] + ([("dask_local", max(jobs))] if dask else [])
