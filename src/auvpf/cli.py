@@ -158,6 +158,10 @@ def build_parser() -> argparse.ArgumentParser:
     from .bench.suite import add_arguments as add_bench_arguments
 
     add_bench_arguments(bench)
+
+    from .studies.command import add_parser as add_sweep_parser
+
+    add_sweep_parser(sub)
     return parser
 
 
@@ -806,6 +810,9 @@ def _main(argv: Sequence[str] | None, stdout: TextIO, stderr: TextIO,
         try:
             if args.command == "run":
                 return cmd_run(args, stdout)
+            if args.command == "sweep":
+                from .studies.command import cmd_sweep
+                return cmd_sweep(args, stdout, stderr)
             if args.command == "bench":
                 from .bench.suite import run as bench_run
 
