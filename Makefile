@@ -6,12 +6,12 @@ STAMP  := $(VENV)/.auvpf-installed
 OUT    ?= results
 JOBS   ?= 2
 
-.PHONY: reproduce test bench lint clean
+.PHONY: reproduce test bench study lint clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,cluster]'
 	touch $(STAMP)
 
 ## The paper's Table I and figures, written to $(OUT)/
@@ -20,7 +20,7 @@ reproduce: $(STAMP)
 
 ## Lint and the whole test suite
 test: $(STAMP)
-	$(BIN)/ruff check src tests
+	$(BIN)/ruff check src tests examples
 	$(BIN)/python -m pytest -q
 
 BENCH_STAMP := $(VENV)/.auvpf-bench-installed
@@ -33,8 +33,18 @@ $(BENCH_STAMP): $(STAMP) pyproject.toml
 bench: $(BENCH_STAMP)
 	$(BIN)/auvpf bench --out bench/results.json
 
+## How much of the proposed method's saving survives uncertainty (studies/*.yaml, 4 x 1,000 runs)
+study: $(STAMP)
+	for s in current navigation model; do \
+		$(BIN)/auvpf sweep studies/paper_uncertainty_$$s.yaml --out $(OUT)/study_$$s --jobs $(JOBS) || exit $$?; \
+	done
+	$(BIN)/auvpf sweep studies/paper_uncertainty.yaml --out $(OUT)/study_combined --jobs $(JOBS)
+
 lint: $(STAMP)
 	$(BIN)/ruff check src tests
 
+## Remove the environment, build files and numba's kernel cache (which does not notice when
+## only a kernel's callees in another file changed: clear it after editing compiled code)
 clean:
 	rm -rf $(VENV) build *.egg-info src/*.egg-info .pytest_cache
+	find src -name '*.nbi' -delete -o -name '*.nbc' -delete
