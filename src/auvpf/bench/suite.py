@@ -115,6 +115,27 @@ class _Results:
         write_json_atomic(self.path, self.data)
 
 
+#: The sweep of the throughput benchmark: both missions, both of the paper's methods, one
+#: current, a current-estimate error, 10 samples = 40 runs.
+THROUGHPUT_SPEC = {
+    "name": "bench throughput", "missions": ["lawnmower", "inspection"],
+    "methods": ["proposed", "los"], "currents": [[0.0417, 0.0963]], "samples": 10, "seed": 3,
+    "uncertainty": {"current_estimate": {"bias_mps": 0.02, "noise_mps": 0.01,
+                                         "time_constant_s": 60}}}
+
+
+def _sweep_throughput(notes: list) -> dict | None:
+    """:func:`auvpf.studies.throughput` on :data:`THROUGHPUT_SPEC` (Dask if installed)."""
+    from ..studies import throughput
+    from ..studies.spec import spec_from_mapping
+
+    have_dask = optional_module("distributed") is not None
+    if not have_dask:
+        notes.append("dask distributed is not installed (pip install 'auvpf[cluster]'): the "
+                     "sweep throughput has no Dask row")
+    return throughput(spec_from_mapping(THROUGHPUT_SPEC, "bench"), jobs=(1, 2), dask=have_dask)
+
+
 def _median(row: dict) -> float:
     return row["median"]
 
@@ -219,6 +240,16 @@ def run_benchmarks(out_path: Path | str = DEFAULT_OUT, quick: bool = False,
     else:
         say(f"[bench] waypoint scaling: {', '.join(map(str, WAYPOINT_COUNTS))} waypoints ...")
         data["waypoint_scaling"] = time_waypoint_scaling(vehicle, WAYPOINT_COUNTS)
+        res.checkpoint()
+
+    # sweep throughput: 1 and 2 pool workers and a Dask LocalCluster, the same spec
+    if quick:
+        data["sweep_throughput"] = None
+        notes.append("quick: sweep throughput not measured")
+    else:
+        say(f"[bench] sweep throughput: {THROUGHPUT_SPEC['samples'] * 4} runs with 1 and 2 "
+            f"workers and a Dask LocalCluster ...")
+        data["sweep_throughput"] = _sweep_throughput(notes)
         res.checkpoint()
 
     # side by side: evenly spaced states, then the states farthest from their setpoints
@@ -358,6 +389,17 @@ def format_results_table(results: dict) -> str:
                      f"(largest process), all processes {_fmt(pss, '.0f')} MB (PSS)")
     lines.append("")
     lines.extend(_waypoint_lines(results.get("waypoint_scaling")))
+    sw = results.get("sweep_throughput")
+    if sw:
+        lines.append("")
+        one, two = (_fmt(sw.get(f"pool_{n}_runs_per_s"), ".2f") for n in (1, 2))
+        eff = _fmt(100 * sw["parallel_efficiency"], ".0f")
+        dask, ratio = _fmt(sw.get("dask_local_2_runs_per_s"), ".2f"), \
+            _fmt(sw.get("dask_over_pool"), ".2f")
+        lines.append(f"sweep, {sw['runs']} runs: 1 worker {one} runs/s, 2 workers {two} runs/s "
+                     f"(parallel efficiency {eff} %), Dask LocalCluster {dask} runs/s "
+                     f"(x{ratio} of the pool); identical results: "
+                     f"{sw.get('identical_results')}")
     lines.append("")
     sbs = results.get("side_by_side")
     if sbs:
