@@ -281,3 +281,29 @@ def test_output_lock_inside_the_folder_when_its_parent_is_read_only(tmp_path, mo
     with aio.OutputLock(out) as lock:
         assert lock.path == out / ".auvpf.lock"
     assert _listing(tmp_path) == ["out"]
+
+
+def test_load_run_reads_back_a_run(tmp_path):
+    import auvpf
+    from auvpf import cli
+
+    mission = tmp_path / "m.yaml"
+    mission.write_text("waypoints: [[0, 0, 0], [3, 0, 0]]\n")
+    out = tmp_path / "run"
+    assert cli.main(["run", "--mission", str(mission), "--method", "los", "--out",
+                     str(out)]) == 0
+    df = auvpf.load_run(out)
+    summary = df.attrs["summary"]
+    assert len(df) == summary["steps"] and summary["completed"]
+    assert df.columns[0] == "t" and "T1" in df.columns and df.attrs["units"]["T1"] == "N"
+    alpha = 0.4052
+    energy = alpha * 0.1 * float((df[["T1", "T2", "T3", "T4"]] ** 2).to_numpy().sum())
+    assert energy == pytest.approx(summary["energy_J"])
+
+
+def test_load_run_refuses_a_folder_that_is_not_a_run(tmp_path):
+    import auvpf
+    from auvpf.inputs import InputError
+
+    with pytest.raises(InputError, match="summary.json: missing"):
+        auvpf.load_run(tmp_path)

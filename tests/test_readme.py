@@ -1,9 +1,10 @@
 """Every code block of the README runs.
 
 * ``python`` blocks are executed as scripts, each in a fresh interpreter;
-* ``sh`` blocks: each line starting with ``auvpf`` is run as ``python -m auvpf ...``; a
-  trailing ``# exit N`` comment states the expected exit code (default 0); ``make`` lines are
-  the quick start, which CI runs itself, and are skipped;
+* ``sh`` blocks: each line starting with ``auvpf`` is run as ``python -m auvpf ...`` and each
+  ``python examples/...`` line with this interpreter, in order; a trailing ``# exit N``
+  comment states the expected exit code (default 0); ``make`` lines are the quick start,
+  which CI runs itself, and are skipped;
 * ``text`` blocks are output or synopses, not run.
 
 The blocks run in a temporary folder holding a copy of ``examples/``, so relative paths in the
@@ -37,7 +38,7 @@ def _commands() -> list[tuple[str, int]]:
     for body in _blocks("sh"):
         for line in body.splitlines():
             line = line.strip()
-            if not line.startswith("auvpf "):
+            if not line.startswith(("auvpf ", "python examples/")):
                 continue
             code = 0
             match = re.search(r"#\s*exit\s+(\d+)\s*$", line)
@@ -68,10 +69,12 @@ def test_python_block_runs(index, workdir):
     assert proc.returncode == 0, f"README python block {index}:\n{code}\n{proc.stderr}"
 
 
-@pytest.mark.parametrize("command, expected", _commands())
-def test_shell_command_runs(command, expected, workdir):
-    argv = shlex.split(command)[1:]
-    proc = subprocess.run([sys.executable, "-m", "auvpf", *argv], cwd=workdir,
-                          capture_output=True, text=True, timeout=600)
-    assert proc.returncode == expected, f"{command}\n{proc.stderr}"
-    assert "Traceback" not in proc.stderr
+def test_shell_commands_run_in_order(workdir):
+    # in order and in one folder: a command may use what an earlier one wrote
+    for command, expected in _commands():
+        argv = shlex.split(command)
+        head = [sys.executable, "-m", "auvpf"] if argv[0] == "auvpf" else [sys.executable]
+        proc = subprocess.run([*head, *argv[1:]], cwd=workdir, capture_output=True, text=True,
+                              timeout=600)
+        assert proc.returncode == expected, f"{command}\n{proc.stderr}"
+        assert "Traceback" not in proc.stderr

@@ -821,3 +821,46 @@ class OutputLock:
         self._fd = None
         if fd is not None and path is not None:
             _unlock_and_remove(fd, path)
+
+
+# ---------------------------------------------------------------------- reading a run back
+def load_run(directory: Path | str):
+    """The outputs of ``auvpf run`` in ``directory``: the log and the summary.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``trajectory.csv`` with the log's column names (``t``, ``x`` ... ``T1`` ...; the CSV
+        header carries the units, ``t_s``, ``x_m``, ``T1_N``), one row per control step;
+        ``df.attrs["units"]`` maps each column to its SI unit and ``df.attrs["summary"]`` is
+        ``summary.json``.
+
+    Raises
+    ------
+    InputError
+        The folder, or one of the two files, is missing or not what ``auvpf run`` writes.
+    """
+    import pandas as pd
+
+    from .inputs import InputError
+    from .simulation import LOG_CSV_NAMES, LOG_UNITS
+
+    folder = Path(directory)
+    source = str(folder)
+    summary_path, log_path = folder / "summary.json", folder / "trajectory.csv"
+    for path in (summary_path, log_path):
+        if not path.is_file():
+            raise InputError(source, path.name, "missing (not an auvpf run folder?)")
+    try:
+        summary = json.loads(summary_path.read_text(encoding="utf-8"))
+        df = pd.read_csv(log_path)
+    except (OSError, ValueError) as exc:
+        raise InputError(source, "", f"cannot read the run: {exc}") from None
+    by_csv = {v: k for k, v in LOG_CSV_NAMES.items()}
+    unknown = [c for c in df.columns if c not in by_csv]
+    if unknown:
+        raise InputError(str(log_path), "header", f"unknown column(s) {', '.join(unknown)}")
+    df = df.rename(columns=by_csv)
+    df.attrs["units"] = {c: LOG_UNITS[c] for c in df.columns}
+    df.attrs["summary"] = summary
+    return df
