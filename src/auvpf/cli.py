@@ -389,7 +389,13 @@ class Progress:
         self.stream.flush()
 
 
-#: What ``table1`` prints before compiling the numba kernels (not when they are cached).
+def _say(stream: TextIO, line: str) -> None:
+    """One line on ``stream`` at once (progress and notes, on stderr)."""
+    stream.write(line + "\n")
+    stream.flush()
+
+
+#: What ``run`` and ``table1`` print before compiling the numba kernels (not when cached).
 COMPILING_MESSAGE = "compiling kernels (once, about 25 s)"
 
 
@@ -414,6 +420,9 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     out_dir = prepare_output(args.out, names=RUN_OUTPUTS)  # checked, probed and locked
     write_run_figures = _import_plots()[2]
 
+    from .experiments import warm_up
+
+    warm_up(controller_vehicle, on_compile=lambda: _say(sys.stderr, COMPILING_MESSAGE))
     controller = make_controller(args.method, controller_vehicle,
                                  ControllerSettings().for_mission(mission))
     result = simulate(vehicle, mission, controller, current,
@@ -532,12 +541,8 @@ def cmd_table1(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
     paper = ex.load_paper_table()
     plot_trajectory, plot_energy_by_dof, _ = _import_plots()
 
-    def announce_compiling() -> None:
-        stderr.write(COMPILING_MESSAGE + "\n")
-        stderr.flush()
-
     run = ex.run_table1(jobs=jobs, progress=Progress(stderr), cases=ex.table1_cases(),
-                        on_compile=announce_compiling)
+                        on_compile=lambda: _say(stderr, COMPILING_MESSAGE))
     compared = ex.compare_with_paper(run.cases, run.rows, paper)
     summary = ex.savings_summary(run.cases, compared)
     stdout.write(ex.format_comparison_text(compared, summary))
