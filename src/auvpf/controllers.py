@@ -1,15 +1,21 @@
-"""The two path-following controllers behind one interface.
+"""The path-following controllers behind one interface.
 
 * :class:`EnergyOptimalController`: the paper's proposed method (Sec. III): yaw by LOS
   (eq. 4), relative surge, relative heave and pitch by the energy optimisation of eq. 9, then the
   two tracking MPCs (eqs. 10-11).
 * :class:`LOSController`: the paper's benchmark (Sec. IV-A): yaw by LOS (eq. 4), zero relative
   heave, pitch by vertical LOS (eq. 12), surge by eq. 13, the same tracking MPCs.
+* :class:`EcoController`: the proposed method with energy-aware course transitions (not in
+  the paper): the turn is planned (:mod:`auvpf.turns`): it begins before the waypoint, the yaw
+  setpoint moves at the energy-optimal turn rate ``r*``, the crab change is scheduled with
+  the turn, and stage 2 prices the yaw differential thrust.
 
 Both are usable outside our simulator::
 
     ctrl = EnergyOptimalController(vehicle)
     out = ctrl.step(state, current_estimate, Segment(wp_prev, wp_next))
+    # eco plans the turn onto the next leg when it knows it:
+    out = ctrl.step(state, current_estimate, Segment(wp_prev, wp_next, next_end=wp_after))
     out.thrusts      # [T1, T2, T3, T4] (N)
     out.setpoints    # what stage 1 chose
 
@@ -56,7 +62,16 @@ from .setpoints import (
     SteadySetpoints,
     _optimal_setpoints,
     _optimal_surge_setpoint,
+    _steady_state_power,
     steady_state_params,
+)
+from .turns import (
+    TurnSettings,
+    eco_horizontal_plan,
+    mean_ramp_reference,
+    optimal_turn_rate,
+    rate_limited_heading,
+    turn_plan,
 )
 from .vehicle import Vehicle
 
@@ -82,14 +97,20 @@ class Segment:
     """The active path segment: from the last-visited waypoint to the target (m, NED).
 
     ``start`` and ``end`` are finite positions ``[x, y, z]`` (m), stored as read-only float
-    arrays; anything else raises :class:`~auvpf.inputs.InputError`.
+    arrays; anything else raises :class:`~auvpf.inputs.InputError`. ``next_end`` is the
+    waypoint after the target (``WP_{i+1}``), or ``None`` when the target is the last one or
+    the caller does not say: only ``eco`` reads it (to plan the turn onto the next leg);
+    ``Segment(start, end)`` stays valid for every method.
     """
 
     start: np.ndarray
     end: np.ndarray
+    next_end: np.ndarray | None = None
 
     def __post_init__(self):
-        for name in ("start", "end"):
+        for name in ("start", "end", "next_end"):
+            if name == "next_end" and self.next_end is None:
+                continue
             point = np.array(_real_vector(getattr(self, name), 3, "Segment", name,
                                           "a position [x, y, z] (m) of 3 numbers"))
             if not np.all(np.isfinite(point)):
@@ -143,6 +164,9 @@ class ControllerSettings:
         The benchmark's pitch setpoint (eq. 12) is clipped to this (rad): on a steep or
         vertical segment ``gamma_p^v`` reaches -90 deg, where the Euler angles of eq. 1a are
         singular. No Table I run comes near it.
+    eco : TurnSettings
+        The ``eco`` method's course-transition knobs (:class:`auvpf.turns.TurnSettings`);
+        read by ``eco`` only.
     attack_angle_limit : float
         ``|alpha|`` of eq. 12 is clipped to this (rad); and ``alpha = 0`` when the vehicle does
         not move forward over ground (``u_r + u_c <= 0.01`` m/s), where ``atan2`` flips by
@@ -156,6 +180,7 @@ class ControllerSettings:
     attack_angle_limit: float = math.radians(30.0)
     crab_time_constant_s: float = 10.0
     los_pitch_limit: float = math.radians(60.0)
+    eco: TurnSettings = field(default_factory=TurnSettings)
 
     def for_mission(self, mission) -> ControllerSettings:
         """These settings with the mission's LOS lookahead (``Mission.lookahead_m``)."""
@@ -178,12 +203,20 @@ CONFIG_DTYPE = np.dtype([
     ("heave_weight", "f8"),  # lambda_v
     ("input_weight", "f8"),  # rho (N^-2)
     ("T_max", "f8"),  # thrust limit (N)
+    # eco only (auvpf.turns.TurnSettings and the vehicle's yaw constants)
+    ("turn_rate_scale", "f8"),  # r_lim = scale * r* on straight legs and gentle turns
+    ("turn_miss_distance", "f8"),  # d_miss (m)
+    ("turn_leg_fraction", "f8"),  # f_leg
+    ("turn_max_rate", "f8"),  # r_max (rad/s)
+    ("turn_thrust_per_rate", "f8"),  # K = N_r / l_2 (N s/rad)
+    ("yaw_input_weight", "f8"),  # rho_d (N^-2)
+    ("turn_feedforward", "?"),  # the MPC gets the ramp's mean over its horizon
 ])
 
 
 def kernel_config(settings: ControllerSettings, vehicle: Vehicle) -> np.ndarray:
     """The :data:`CONFIG_DTYPE` record of a controller's settings and vehicle."""
-    m = settings.mpc
+    m, e = settings.mpc, settings.eco
     return record(
         CONFIG_DTYPE, lookahead=settings.lookahead_m,
         measured_sideslip=settings.sideslip == "measured", pitch_limit=settings.pitch_limit,
@@ -191,7 +224,11 @@ def kernel_config(settings: ControllerSettings, vehicle: Vehicle) -> np.ndarray:
         crab_time_constant=settings.crab_time_constant_s,
         los_pitch_limit=settings.los_pitch_limit, horizon=m.horizon, dt=m.dt,
         surge_weight=m.surge_weight, heave_weight=m.heave_weight, input_weight=m.input_weight,
-        T_max=vehicle.T_max)
+        T_max=vehicle.T_max, turn_rate_scale=e.rate_scale,
+        turn_miss_distance=e.miss_distance_m, turn_leg_fraction=e.leg_fraction,
+        turn_max_rate=e.max_rate_fraction * 2.0 * vehicle.T_max * vehicle.l_2 / vehicle.N_r,
+        turn_thrust_per_rate=vehicle.N_r / vehicle.l_2, yaw_input_weight=e.yaw_input_weight,
+        turn_feedforward=e.feedforward)
 
 
 #: The controller's memory between steps: one record, updated in place by the compiled step.
@@ -206,10 +243,18 @@ MEMORY_DTYPE = np.dtype([
     ("u_r_s", np.float64), ("w_r_s", np.float64), ("theta_s", np.float64),
     ("psi_s", np.float64), ("setpoints_feasible", np.bool_),
     ("T1", np.float64), ("T2", np.float64), ("T3", np.float64), ("T4", np.float64),
+    # eco only: the planned turn
+    ("eco_latched", np.bool_),  # guiding on the next leg (the turn has begun) ...
+    ("eco_corner_x", np.float64), ("eco_corner_y", np.float64),
+    ("eco_corner_z", np.float64),  # ... for this corner waypoint (m)
+    ("eco_turning", np.bool_),  # the rate limit was active at the last step
+    ("eco_rate_limit", np.float64),  # the yaw setpoint's rate limit (rad/s)
+    ("eco_yaw_rate", np.float64),  # the yaw setpoint's rate at the last step (rad/s)
+    ("eco_lead", np.float64),  # lead distance L of the coming corner (m)
 ])
 
 #: Method codes of the compiled step (one per controller class, :attr:`_method`).
-METHOD_PROPOSED, METHOD_LOS = 0, 1
+METHOD_PROPOSED, METHOD_LOS, METHOD_ECO = 0, 1, 2
 
 
 @njit(cache=True)
@@ -292,10 +337,85 @@ def _all_finite(a):
 
 
 @njit(cache=True)
-def _stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg_end):
-    """Stage 1 of either method with its fallback (compiled).
+def _course_ground_speed(current_ned, course, relative_speed, crab):
+    """Ground speed along a course (m/s): ``V cos(beta) + V_c^x cos(chi) + V_c^y sin(chi)``."""
+    return relative_speed * math.cos(crab) + current_ned[0] * math.cos(course) \
+        + current_ned[1] * math.sin(course)
 
-    Eq. 9 (proposed) or eqs. 12-13 (LOS) and eq. 4. A non-finite measurement or current
+
+@njit(cache=True)
+def _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_next, st):
+    """The eco yaw setpoint (rad): eq. 4 on the guided leg, rate-limited (:mod:`auvpf.turns`).
+
+    * ``P_0 = P^t(u_r,s, w_r,s, theta_s) + P_hotel`` (eqs. 6-7 at the eq. 9 setpoints),
+      ``r* = rate_scale sqrt(2 P_0 / alpha) / K``, at most ``r_max``;
+    * if the next leg is known (``seg_next`` finite, both legs with a horizontal length):
+      ``chi_1, chi_2``, the steady crabs ``beta_1, beta_2`` (unfiltered, at the relative-speed
+      setpoint), ``Delta chi``, ``Delta psi``, ``U_g`` the mean ground speed along the two
+      courses; :func:`auvpf.turns.turn_plan` gives the lead ``L`` and the turn's rate
+      ``r_turn``. Once the along-track distance to the target is at most ``L`` the guidance
+      switches to the next leg (latched for this corner) and the rate limit is ``r_turn``
+      until the setpoint has caught up with the LOS heading;
+    * eq. 4 on the guided leg with its steady crab, ``psi_LOS = chi - atan(y_e / Delta_h) -
+      beta``, then ``psi_s`` moves towards it at most at the rate limit.
+
+    Updates the eco fields of ``mem[0]``; the previous setpoint is ``mem[0].psi_s``.
+    """
+    m = mem[0]
+    c = cfg[0]
+    v = st.v_uw
+    gamma = horizontal_path_angle(seg_start, seg_end)
+    beta = crab_angle(current_ned, gamma, v)
+    p = sp[0]
+    p0 = _steady_state_power(p, st.u_r, st.w_r, st.theta) + p.hotel_load
+    rate = min(c.turn_rate_scale * optimal_turn_rate(c.turn_thrust_per_rate, p.alpha, p0),
+               c.turn_max_rate)
+    if m.eco_latched and not (m.eco_corner_x == seg_end[0] and m.eco_corner_y == seg_end[1]
+                              and m.eco_corner_z == seg_end[2]):
+        m.eco_latched = False  # the corner is behind: the active leg is the guided one
+    guide_start = seg_start
+    m.eco_lead = 0.0
+    len1 = math.hypot(seg_end[0] - seg_start[0], seg_end[1] - seg_start[1])
+    if _all_finite(seg_next) and len1 > 1e-6:
+        len2 = math.hypot(seg_next[0] - seg_end[0], seg_next[1] - seg_end[1])
+        if len2 > 1e-6:
+            gamma2 = horizontal_path_angle(seg_end, seg_next)
+            beta2 = crab_angle(current_ned, gamma2, v)
+            dchi = ssa(gamma2 - gamma)
+            dpsi = ssa((gamma2 - beta2) - (gamma - beta))
+            u_g = 0.5 * (_course_ground_speed(current_ned, gamma, v, beta)
+                         + _course_ground_speed(current_ned, gamma2, v, beta2))
+            lead, r_turn = turn_plan(dchi, dpsi, u_g, rate, c.turn_miss_distance,
+                                     c.turn_leg_fraction * min(len1, len2), c.turn_max_rate)
+            m.eco_lead = lead
+            remaining = (seg_end[0] - state[0]) * math.cos(gamma) \
+                + (seg_end[1] - state[1]) * math.sin(gamma)
+            if not m.eco_latched and remaining <= lead:
+                m.eco_latched = True
+                m.eco_corner_x, m.eco_corner_y, m.eco_corner_z = seg_end[0], seg_end[1], \
+                    seg_end[2]
+                m.eco_turning = True
+                m.eco_rate_limit = r_turn
+            if m.eco_latched:
+                guide_start, gamma, beta = seg_end, gamma2, beta2
+    if not m.eco_turning:
+        m.eco_rate_limit = rate
+    y_e = horizontal_cross_track_error(state, guide_start, gamma)
+    psi_los = los_yaw_setpoint(gamma, y_e, c.lookahead, beta)
+    previous = m.psi_s if m.has_setpoints else state[5]
+    psi_s, saturated = rate_limited_heading(previous, psi_los, m.eco_rate_limit, c.dt)
+    m.eco_turning = saturated
+    m.eco_yaw_rate = (psi_s - previous) / c.dt
+    return psi_s
+
+
+@njit(cache=True)
+def _stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_next):
+    """Stage 1 of any method with its fallback (compiled).
+
+    Eq. 9 (proposed) or eqs. 12-13 (LOS) and eq. 4; eco: eq. 9 and
+    :func:`_eco_yaw_setpoint` (``seg_next`` is the waypoint after the target, NaN if none;
+    only eco reads it). A non-finite measurement or current
     estimate, or non-finite setpoints, fall back to the previous setpoints (or level, still,
     heading held, flagged infeasible). Returns ``(u_r_s, w_r_s, theta_s, psi_s, feasible,
     fallbacks)`` and keeps them in the memory record ``mem[0]``.
@@ -303,17 +423,26 @@ def _stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg_end):
     m = mem[0]
     u_s, w_s, th_s, psi_s, feasible = math.nan, math.nan, math.nan, math.nan, False
     if _all_finite(state) and _all_finite(current_ned):
-        if method == METHOD_PROPOSED:
+        if method == METHOD_ECO:
             st = _steady_proposed(sp, cfg, mem, state, current_ned, seg_end)
+            u_s, w_s, th_s, feasible = st.u_r, st.w_r, st.theta, st.feasible
+            psi_s = _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end,
+                                      seg_next, st)
         else:
-            st = _steady_los(sp, cfg, state, current_ned, seg_start, seg_end)
-        u_s, w_s, th_s, feasible = st.u_r, st.w_r, st.theta, st.feasible
-        psi_s = _yaw_setpoint(cfg, mem, state, current_ned, seg_start, seg_end, st.v_uw)
+            if method == METHOD_PROPOSED:
+                st = _steady_proposed(sp, cfg, mem, state, current_ned, seg_end)
+            else:
+                st = _steady_los(sp, cfg, state, current_ned, seg_start, seg_end)
+            u_s, w_s, th_s, feasible = st.u_r, st.w_r, st.theta, st.feasible
+            psi_s = _yaw_setpoint(cfg, mem, state, current_ned, seg_start, seg_end, st.v_uw)
     fallbacks = 0
     if not math.isfinite(u_s + w_s + th_s + psi_s):
         fallbacks = 1
         m.has_steady = False
         m.has_crab = False
+        m.eco_latched = False
+        m.eco_turning = False
+        m.eco_yaw_rate = 0.0
         if m.has_setpoints:
             u_s, w_s, th_s, psi_s = m.u_r_s, m.w_r_s, m.theta_s, m.psi_s
             feasible = m.setpoints_feasible
@@ -327,22 +456,34 @@ def _stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg_end):
 
 @njit(cache=True)
 def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_ned,
-                  seg_start, seg_end):
-    """One control step of either method, compiled end to end.
+                  seg_start, seg_end, seg_next):
+    """One control step of any method, compiled end to end.
 
     :func:`_stage1`, then stage 2 (eqs. 10-11); a failed QP keeps that plane's previous
-    thrusts. Returns ``(thrusts, u_s, w_s, theta_s, psi_s, feasible, fallbacks)``; ``mem``,
+    thrusts. Eco's eq. 10 adds ``rho_d sum (T1 - T2)^2``
+    (:func:`auvpf.turns.eco_horizontal_plan`) and, with ``turn_feedforward``, tracks the
+    ramp's mean over the horizon (:func:`auvpf.turns.mean_ramp_reference`). Returns ``(thrusts, u_s, w_s, theta_s, psi_s, feasible, fallbacks)``; ``mem``,
     ``warm_h`` and ``warm_v`` are updated in place.
     """
     u_s, w_s, th_s, psi_s, feasible, fallbacks = _stage1(method, sp, cfg, mem, state,
-                                                         current_ned, seg_start, seg_end)
+                                                         current_ned, seg_start, seg_end,
+                                                         seg_next)
     m = mem[0]
     thrusts = np.array([m.T1, m.T2, m.T3, m.T4])
     psi = state[5]
     psi_ref = psi + ssa(psi_s - psi)
     xh = np.array([state[6], state[7], state[11], psi])
-    U, status, _it = horizontal_plan(hp, xh, state[4], u_s, psi_ref, cfg[0].horizon, cfg[0].dt,
-                                     cfg[0].surge_weight, cfg[0].input_weight, cfg[0].T_max, warm_h)
+    if method == METHOD_ECO:
+        if cfg[0].turn_feedforward:
+            psi_ref = mean_ramp_reference(psi_ref, m.eco_yaw_rate, cfg[0].horizon, cfg[0].dt)
+        U, status, _it = eco_horizontal_plan(hp, xh, state[4], u_s, psi_ref, cfg[0].horizon,
+                                             cfg[0].dt, cfg[0].surge_weight,
+                                             cfg[0].input_weight, cfg[0].yaw_input_weight,
+                                             cfg[0].T_max, warm_h)
+    else:
+        U, status, _it = horizontal_plan(hp, xh, state[4], u_s, psi_ref, cfg[0].horizon,
+                                         cfg[0].dt, cfg[0].surge_weight, cfg[0].input_weight,
+                                         cfg[0].T_max, warm_h)
     if status >= 1:
         thrusts[0], thrusts[1] = U[0], U[1]
     else:
@@ -455,15 +596,15 @@ class PathFollowingController:
         if not isinstance(segment, Segment):
             raise InputError("step", "segment", f"expected a Segment(start, end), got "
                                                 f"{describe(segment)}")
-        start, end = segment.start, segment.end
+        start, end, after = segment.start, segment.end, _next_end(segment)
         if type(self.horizontal_mpc) is not HorizontalMPC \
                 or type(self.vertical_mpc) is not VerticalMPC:
-            return self._step_composed(state, current_ned, start, end)
+            return self._step_composed(state, current_ned, start, end, after)
         thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _control_step(
             self._method, self._steady_params, self.horizontal_mpc.params,
             self.vertical_mpc.params, self._config, self._memory,
             self.horizontal_mpc.warm_start, self.vertical_mpc.warm_start, state, current_ned,
-            start, end)
+            start, end, after)
         return self._output(thrusts, Setpoints(u_s, w_s, th_s, psi_s, feasible), fallbacks)
 
     def _output(self, thrusts, setpoints: Setpoints, fallbacks: int) -> ControlOutput:
@@ -472,11 +613,12 @@ class PathFollowingController:
             self.infeasible_setpoints += 1
         return ControlOutput(thrusts, setpoints)
 
-    def _step_composed(self, state, current_ned, start, end) -> ControlOutput:
-        """:meth:`step` with user-supplied stage-2 objects (stage 1 and fallbacks shared)."""
+    def _step_composed(self, state, current_ned, start, end, after) -> ControlOutput:
+        """:meth:`step` with user-supplied stage-2 objects (stage 1 and fallbacks shared;
+        eco's stage-2 terms are not added to a user's MPC)."""
         u_s, w_s, th_s, psi_s, feasible, fallbacks = _stage1(
             self._method, self._steady_params, self._config, self._memory, state, current_ned,
-            start, end)
+            start, end, after)
         m = self._memory[0]
         thrusts = np.array([m["T1"], m["T2"], m["T3"], m["T4"]])
         u_r, v_r, w_r, _p, q, r = state[6:12]
@@ -527,9 +669,50 @@ class LOSController(PathFollowingController):
             np.asarray(segment.end, dtype=float))
 
 
+class EcoController(EnergyOptimalController):
+    """The proposed method with energy-aware course transitions (``eco``, not in the paper).
+
+    Stage 1: eq. 9 as the proposed method; the yaw setpoint by :func:`_eco_yaw_setpoint`
+    (turn anticipation onto the next leg, the yaw setpoint rate-limited at the energy-optimal
+    turn rate of :mod:`auvpf.turns`, the crab of each leg unfiltered and scheduled with the
+    turn). Stage 2: eq. 10 with ``rho_d sum (T1 - T2)^2`` and the ramp feedforward; eq. 11 as
+    the proposed method. Knobs: ``ControllerSettings.eco`` (:class:`auvpf.turns.TurnSettings`).
+    It plans a turn only when the segment says where the path goes next
+    (``Segment(start, end, next_end)``, as :func:`auvpf.simulation.simulate` passes it);
+    without ``next_end`` it still rate-limits the yaw setpoint.
+    """
+
+    name = "eco"
+    label = "Eco"
+    _method = METHOD_ECO
+
+    def yaw_setpoint(self, state, current_ned, segment, relative_speed):
+        """The eco yaw setpoint (rad) of :meth:`setpoints` (``relative_speed`` is not used:
+        eco's yaw setpoint takes eq. 9's own)."""
+        return self.setpoints(state, current_ned, segment).psi
+
+    def setpoints(self, state, current_ned, segment):
+        """Stage 1: eq. 9 and the eco yaw setpoint (the memory's previous setpoint moves)."""
+        u_s, w_s, th_s, psi_s, feasible, _fallbacks = _stage1(
+            self._method, self._steady_params, self._config, self._memory,
+            np.asarray(state, dtype=float), np.asarray(current_ned, dtype=float),
+            np.asarray(segment.start, dtype=float), np.asarray(segment.end, dtype=float),
+            _next_end(segment))
+        return Setpoints(u_s, w_s, th_s, psi_s, feasible)
+
+
+_NO_NEXT_END = np.full(3, np.nan)
+_NO_NEXT_END.setflags(write=False)
+
+
+def _next_end(segment: Segment) -> np.ndarray:
+    """``segment.next_end``, or NaNs (what the compiled step reads as "no next leg")."""
+    return _NO_NEXT_END if segment.next_end is None else segment.next_end
+
+
 #: The methods by name: the one registry (``--method``, figures, tables).
 CONTROLLERS: dict[str, type[PathFollowingController]] = {
-    cls.name: cls for cls in (EnergyOptimalController, LOSController)}
+    cls.name: cls for cls in (EnergyOptimalController, LOSController, EcoController)}
 #: Method names, in registry order.
 METHODS: tuple[str, ...] = tuple(CONTROLLERS)
 

@@ -388,7 +388,7 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
     wps = mission.waypoints
     radius = mission.acceptance_radius_m
     target = 1
-    segment = Segment(wps[0], wps[1])
+    segment = _segment(wps, 1)
     x = initial_state(mission)
     t = 0.0
     termination = "timeout"
@@ -406,7 +406,7 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
             break
         if new_target != target:
             target = new_target
-            segment = Segment(wps[target - 1], wps[target])
+            segment = _segment(wps, target)
         v_here = v_const if constant else np.asarray(current.velocity(x[0:3], t), dtype=float)
         if not np.all(np.isfinite(v_here)):
             termination = "outside_current_field"
@@ -451,6 +451,13 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
         infeasible_setpoints=controller.infeasible_setpoints, dt=dt, settings=settings,
         controller_settings=controller.settings, max_time_s=float(max_time),
         controller_vehicle=getattr(controller, "vehicle", None))
+
+
+def _segment(wps: np.ndarray, target: int) -> Segment:
+    """The active segment ``WP_{target-1} -> WP_target`` with the waypoint after it
+    (``next_end``, None at the last one), which the ``eco`` method plans its turn onto."""
+    after = wps[target + 1] if target + 1 < len(wps) else None
+    return Segment(wps[target - 1], wps[target], next_end=after)
 
 
 def segment_mean_current(field: CurrentField, position: np.ndarray, target: np.ndarray,
