@@ -206,6 +206,7 @@ CONFIG_DTYPE = np.dtype([
     # eco only (auvpf.turns.TurnSettings and the vehicle's yaw constants)
     ("turn_rate_scale", "f8"),  # r_lim = scale * r* on straight legs and gentle turns
     ("turn_miss_distance", "f8"),  # d_miss (m)
+    ("turn_drift_distance", "f8"),  # d_drift (m)
     ("turn_leg_fraction", "f8"),  # f_leg
     ("turn_max_rate", "f8"),  # r_max (rad/s)
     ("turn_thrust_per_rate", "f8"),  # K = N_r / l_2 (N s/rad)
@@ -225,7 +226,8 @@ def kernel_config(settings: ControllerSettings, vehicle: Vehicle) -> np.ndarray:
         los_pitch_limit=settings.los_pitch_limit, horizon=m.horizon, dt=m.dt,
         surge_weight=m.surge_weight, heave_weight=m.heave_weight, input_weight=m.input_weight,
         T_max=vehicle.T_max, turn_rate_scale=e.rate_scale,
-        turn_miss_distance=e.miss_distance_m, turn_leg_fraction=e.leg_fraction,
+        turn_miss_distance=e.miss_distance_m, turn_drift_distance=e.drift_distance_m,
+        turn_leg_fraction=e.leg_fraction,
         turn_max_rate=e.max_rate_fraction * 2.0 * vehicle.T_max * vehicle.l_2 / vehicle.N_r,
         turn_thrust_per_rate=vehicle.N_r / vehicle.l_2, yaw_input_weight=e.yaw_input_weight,
         turn_feedforward=e.feedforward)
@@ -244,10 +246,14 @@ MEMORY_DTYPE = np.dtype([
     ("psi_s", np.float64), ("setpoints_feasible", np.bool_),
     ("T1", np.float64), ("T2", np.float64), ("T3", np.float64), ("T4", np.float64),
     # eco only: the planned turn
-    ("eco_latched", np.bool_),  # guiding on the next leg (the turn has begun) ...
+    ("eco_has_corner", np.bool_),  # a corner is planned ...
     ("eco_corner_x", np.float64), ("eco_corner_y", np.float64),
-    ("eco_corner_z", np.float64),  # ... for this corner waypoint (m)
-    ("eco_turning", np.bool_),  # the rate limit was active at the last step
+    ("eco_corner_z", np.float64),  # ... at this waypoint (m) ...
+    ("eco_corner_rate", np.float64),  # ... with this turn rate r_turn (rad/s) ...
+    ("eco_corner_sign", np.float64),  # ... this way round (sign of Delta psi) ...
+    ("eco_latched", np.bool_),  # ... and its turn has begun (guiding on the next leg)
+    ("eco_turning", np.bool_),  # a turn is in progress (the rate limit was active)
+    ("eco_turn_sign", np.float64),  # the way round of the turn in progress (+1, -1; 0 none)
     ("eco_rate_limit", np.float64),  # the yaw setpoint's rate limit (rad/s)
     ("eco_yaw_rate", np.float64),  # the yaw setpoint's rate at the last step (rad/s)
     ("eco_lead", np.float64),  # lead distance L of the coming corner (m)
@@ -344,6 +350,16 @@ def _course_ground_speed(current_ned, course, relative_speed, crab):
 
 
 @njit(cache=True)
+def _begin_turn(mem, turn_rate, sign):
+    """Start a planned turn in the memory record ``mem[0]``: its rate limit and its way
+    round."""
+    m = mem[0]
+    m.eco_turning = True
+    m.eco_rate_limit = turn_rate
+    m.eco_turn_sign = sign
+
+
+@njit(cache=True)
 def _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_next, st):
     """The eco yaw setpoint (rad): eq. 4 on the guided leg, rate-limited (:mod:`auvpf.turns`).
 
@@ -370,40 +386,54 @@ def _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_
     p0 = _steady_state_power(p, st.u_r, st.w_r, st.theta) + p.hotel_load
     rate = min(c.turn_rate_scale * optimal_turn_rate(c.turn_thrust_per_rate, p.alpha, p0),
                c.turn_max_rate)
-    if m.eco_latched and not (m.eco_corner_x == seg_end[0] and m.eco_corner_y == seg_end[1]
-                              and m.eco_corner_z == seg_end[2]):
-        m.eco_latched = False  # the corner is behind: the active leg is the guided one
+    if m.eco_has_corner and m.eco_corner_x == seg_start[0] and m.eco_corner_y == seg_start[1] \
+            and m.eco_corner_z == seg_start[2]:
+        # the target has switched past the planned corner
+        if not m.eco_latched:  # the turn had not begun (lead within the acceptance radius)
+            _begin_turn(mem, m.eco_corner_rate, m.eco_corner_sign)
+        m.eco_has_corner = False
+        m.eco_latched = False
     guide_start = seg_start
     m.eco_lead = 0.0
     len1 = math.hypot(seg_end[0] - seg_start[0], seg_end[1] - seg_start[1])
-    if _all_finite(seg_next) and len1 > 1e-6:
-        len2 = math.hypot(seg_next[0] - seg_end[0], seg_next[1] - seg_end[1])
-        if len2 > 1e-6:
-            gamma2 = horizontal_path_angle(seg_end, seg_next)
-            beta2 = crab_angle(current_ned, gamma2, v)
-            dchi = ssa(gamma2 - gamma)
-            dpsi = ssa((gamma2 - beta2) - (gamma - beta))
-            u_g = 0.5 * (_course_ground_speed(current_ned, gamma, v, beta)
-                         + _course_ground_speed(current_ned, gamma2, v, beta2))
-            lead, r_turn = turn_plan(dchi, dpsi, u_g, rate, c.turn_miss_distance,
-                                     c.turn_leg_fraction * min(len1, len2), c.turn_max_rate)
-            m.eco_lead = lead
-            remaining = (seg_end[0] - state[0]) * math.cos(gamma) \
-                + (seg_end[1] - state[1]) * math.sin(gamma)
-            if not m.eco_latched and remaining <= lead:
-                m.eco_latched = True
-                m.eco_corner_x, m.eco_corner_y, m.eco_corner_z = seg_end[0], seg_end[1], \
-                    seg_end[2]
-                m.eco_turning = True
-                m.eco_rate_limit = r_turn
-            if m.eco_latched:
-                guide_start, gamma, beta = seg_end, gamma2, beta2
+    len2 = math.hypot(seg_next[0] - seg_end[0], seg_next[1] - seg_end[1])
+    if _all_finite(seg_next) and len1 > 1e-6 and len2 > 1e-6:
+        if not (m.eco_has_corner and m.eco_corner_x == seg_end[0]
+                and m.eco_corner_y == seg_end[1] and m.eco_corner_z == seg_end[2]):
+            m.eco_has_corner = True
+            m.eco_corner_x, m.eco_corner_y, m.eco_corner_z = seg_end[0], seg_end[1], seg_end[2]
+            m.eco_latched = False
+        gamma2 = horizontal_path_angle(seg_end, seg_next)
+        beta2 = crab_angle(current_ned, gamma2, v)
+        dchi = ssa(gamma2 - gamma)
+        dpsi = dchi - ssa(beta2 - beta)
+        u_g = 0.5 * (_course_ground_speed(current_ned, gamma, v, beta)
+                     + _course_ground_speed(current_ned, gamma2, v, beta2))
+        lead, r_turn = turn_plan(dchi, dpsi, u_g, rate, c.turn_miss_distance,
+                                 c.turn_leg_fraction * min(len1, len2), c.turn_max_rate,
+                                 math.hypot(current_ned[0], current_ned[1]),
+                                 c.turn_drift_distance)
+        m.eco_lead = lead
+        m.eco_corner_rate = r_turn
+        m.eco_corner_sign = 1.0 if dpsi >= 0.0 else -1.0
+        remaining = (seg_end[0] - state[0]) * math.cos(gamma) \
+            + (seg_end[1] - state[1]) * math.sin(gamma)
+        if not m.eco_latched and remaining <= lead:
+            m.eco_latched = True
+            _begin_turn(mem, r_turn, m.eco_corner_sign)
+        if m.eco_latched:
+            guide_start, gamma, beta = seg_end, gamma2, beta2
+    else:
+        m.eco_has_corner = False
+        m.eco_latched = False
     if not m.eco_turning:
         m.eco_rate_limit = rate
+        m.eco_turn_sign = 0.0
     y_e = horizontal_cross_track_error(state, guide_start, gamma)
     psi_los = los_yaw_setpoint(gamma, y_e, c.lookahead, beta)
     previous = m.psi_s if m.has_setpoints else state[5]
-    psi_s, saturated = rate_limited_heading(previous, psi_los, m.eco_rate_limit, c.dt)
+    psi_s, saturated = rate_limited_heading(previous, psi_los, m.eco_rate_limit, c.dt,
+                                            m.eco_turn_sign)
     m.eco_turning = saturated
     m.eco_yaw_rate = (psi_s - previous) / c.dt
     return psi_s
@@ -440,8 +470,10 @@ def _stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_ne
         fallbacks = 1
         m.has_steady = False
         m.has_crab = False
+        m.eco_has_corner = False
         m.eco_latched = False
         m.eco_turning = False
+        m.eco_turn_sign = 0.0
         m.eco_yaw_rate = 0.0
         if m.has_setpoints:
             u_s, w_s, th_s, psi_s = m.u_r_s, m.w_r_s, m.theta_s, m.psi_s

@@ -35,9 +35,11 @@ thrust.
 Turn geometry (anticipation)
 ----------------------------
 Between a leg of course ``chi_1`` and the next of course ``chi_2`` (``Delta chi =
-ssa(chi_2 - chi_1)``) the heading must change by ``Delta psi = ssa((chi_2 - beta_2) -
-(chi_1 - beta_1))``, the course change plus the change of the steady crab angle ``beta``
-(:func:`auvpf.guidance.crab_angle`): the crab is scheduled with the turn, not after it. A turn
+ssa(chi_2 - chi_1)``) the heading must change by ``Delta psi = Delta chi - ssa(beta_2 -
+beta_1)``, the course change less the change of the steady crab angle ``beta = chi - psi``
+(:func:`auvpf.guidance.crab_angle`): the crab is scheduled with the turn, not after it, and
+the heading turns the way the course does (``|Delta psi|`` may exceed pi; the turn is
+committed to the sign of ``Delta psi``, :func:`rate_limited_heading`). A turn
 that takes ``T`` seconds along an arc of radius ``R`` at the ground speed ``U_g`` has
 ``T = |Delta chi| R / U_g`` and the heading rate ``r = |Delta psi| / T``. At ``r*``:
 ``R* = U_g max(|Delta psi|, |Delta chi|) / (r* |Delta chi|)`` (the max: a crab change that
@@ -52,7 +54,14 @@ shrinks the heading change does not shrink the arc below the still-water one, ``
 
 With ``R = min(R*, R_miss, R_leg)`` the turn's rate limit is
 ``r_turn = |Delta psi| U_g / (R |Delta chi|) >= r*`` (capped at ``r_max``) and the lead
-``L = R tan(h)``. A sharp turn (``|Delta chi|`` near pi) therefore gets a short lead and a fast
+``L = R tan(h)``.
+
+Drift: the arc is drawn in still water. In a current ``V_c`` the heading turns at ``r`` while
+the water carries the vehicle ``|V_c| T = |V_c| |Delta psi| / r`` off the planned turn (the
+ground track is a trochoid, not an arc); when the crab flips sign between two legs across a
+strong current, ``|Delta psi|`` nears pi and a slow turn becomes a loop metres wide. The turn's
+rate is therefore at least ``r_drift = |V_c| |Delta psi| / d_drift``: the current moves the
+vehicle at most ``d_drift`` during the turn. With no current ``r_drift = 0``. A sharp turn (``|Delta chi|`` near pi) therefore gets a short lead and a fast
 rate; a gentle one the energy-optimal rate. With no course change (``|Delta chi| < 1e-6``)
 there is no corner: ``L = 0`` and ``r_turn = r*`` for the crab change alone.
 
@@ -94,6 +103,12 @@ class TurnSettings:
     miss_distance_m : float
         ``d_miss`` (m): the planned arc passes the waypoint at most this far off, so that it
         is reached (the paper's acceptance radius is 2 m).
+    drift_distance_m : float
+        ``d_drift`` (m): the current may carry the vehicle at most this far during a turn
+        (:func:`turn_plan`). It does nothing without a current, so it cannot be tuned on the
+        zero-current cases: 1 m (``d_miss``) kept every Table I cross-track error below
+        0.4 m but cost 9 % of eco's energy; 3 m is the largest of 1, 2, 3, 5 m that kept
+        them below 0.5 m.
     leg_fraction : float
         ``f_leg``: the lead distance is at most this fraction of the shorter of the two legs.
     max_rate_fraction : float
@@ -109,6 +124,7 @@ class TurnSettings:
 
     rate_scale: float = 1.0
     miss_distance_m: float = 1.0
+    drift_distance_m: float = 3.0
     leg_fraction: float = 0.5
     max_rate_fraction: float = 0.8
     yaw_input_weight: float = 0.0
@@ -149,7 +165,7 @@ def optimal_turn_rate(thrust_per_rate, alpha, steady_power):
 
 @njit(cache=True)
 def turn_plan(course_change, heading_change, ground_speed, rate, miss_distance, leg_limit,
-              max_rate):
+              max_rate, current_speed=0.0, drift_distance=math.inf):
     """Lead distance ``L`` (m) and heading rate ``r_turn`` (rad/s) of a planned turn.
 
     Parameters
@@ -166,15 +182,20 @@ def turn_plan(course_change, heading_change, ground_speed, rate, miss_distance, 
         Largest lead ``f_leg min(leg_1, leg_2)`` (m).
     max_rate : float
         ``r_max`` (rad/s).
+    current_speed, drift_distance : float
+        ``|V_c|`` (m/s) and ``d_drift`` (m): the rate is at least ``|V_c| |Delta psi| /
+        d_drift`` (module docstring, "Drift").
 
     Returns
     -------
     lead, turn_rate : float
-        ``L = R tan(h)`` and ``r_turn = min(r_max, max(r*, |Delta psi| U_g / (R |Delta chi|)))``
-        with ``R = min(R*, R_miss, R_leg)`` (module docstring).
+        ``L = R tan(h)`` and ``r_turn = min(r_max, max(r*, r_drift, |Delta psi| U_g /
+        (R |Delta chi|)))`` with ``R = min(R*, R_miss, R_leg)`` (module docstring).
     """
     dchi = abs(course_change)
     dpsi = abs(heading_change)
+    if drift_distance > 0.0:
+        rate = max(rate, current_speed * dpsi / drift_distance)
     rate = min(rate, max_rate)
     if dchi < STRAIGHT_COURSE_CHANGE or rate <= 0.0:
         return 0.0, rate
@@ -195,12 +216,19 @@ def turn_plan(course_change, heading_change, ground_speed, rate, miss_distance, 
 
 
 @njit(cache=True)
-def rate_limited_heading(previous, target, turn_rate, dt):
-    """``psi_s = psi_prev + clip(ssa(psi_target - psi_prev), -r dt, r dt)`` (rad).
+def rate_limited_heading(previous, target, turn_rate, dt, direction=0.0):
+    """``psi_s = psi_prev + clip(delta, -r dt, r dt)`` (rad), ``delta = ssa(psi_target -
+    psi_prev)``.
 
-    Returns ``(psi_s, saturated)``: ``saturated`` when the limit was active.
+    ``direction`` (+1 counter-clockwise seen from above... i.e. increasing ``psi``, -1
+    decreasing, 0 free) commits a turn to one way round: a ``delta`` of more than pi/2 the
+    other way is taken the long way (``delta -+ 2 pi``), so that a heading change near pi is
+    not flown back and forth as the target crosses the antipode. Returns
+    ``(psi_s, saturated)``: ``saturated`` when the limit was active.
     """
     step = ssa(target - previous)
+    if direction * step < 0.0 and abs(step) > 0.5 * math.pi:
+        step += math.copysign(2.0 * math.pi, direction)
     limit = turn_rate * dt
     if step > limit:
         return previous + limit, True
