@@ -127,7 +127,8 @@ def test_one_table_of_metric_keys_gives_the_same_columns():
                                 "energy_J", "travel_time_s", "cross_track_m")
     # the header of table1.csv, as before the split into a package
     assert ex.TABLE1_CSV_COLUMNS == ex.PAPER_COLUMNS + (
-        "completed", "paper_energy_J", "paper_travel_time_s", "paper_cross_track_m")
+        "completed", "paper_energy_J", "paper_travel_time_s", "paper_cross_track_m",
+        "eco_saving_vs_los_pct", "eco_saving_vs_proposed_pct")
 
 
 # ---------------------------------------------------------------------- comparison math
@@ -406,7 +407,7 @@ def cli_cases(monkeypatch, half_done):
     cases, settings = half_done
     chosen = {"cases": cases}
     real_run = ex.run_table1
-    monkeypatch.setattr(ex, "table1_cases", lambda: chosen["cases"])
+    monkeypatch.setattr(ex, "table1_cases", lambda **_kw: chosen["cases"])
     monkeypatch.setattr(ex, "run_table1",
                         lambda **kwargs: real_run(settings=settings, **kwargs))
     return chosen

@@ -102,9 +102,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
 
     t1 = sub.add_parser(
-        "table1", help="run the 20 cases of the paper's Table I and compare with the paper",
-        description="Run the 20 cases of Table I (5 currents x 2 missions x 2 methods) and "
-                    "write table1.csv, table1.md and the figures of the [0.0417, 0.0963] case.")
+        "table1", help="run the 20 cases of the paper's Table I (and eco's 10) and compare "
+                       "with the paper",
+        description="Run the 20 cases of Table I (5 currents x 2 missions x 2 methods), and "
+                    "the same 10 with our eco method, and write table1.csv, table1.md and the "
+                    "figures of the [0.0417, 0.0963] case.")
     t1.add_argument("--out", default="results", metavar="DIR",
                     help="output folder (default: results/)")
     t1.add_argument("--jobs", default=None, metavar="N",
@@ -121,8 +123,8 @@ def build_parser() -> argparse.ArgumentParser:
     from .controllers import METHODS
 
     run.add_argument("--method", required=True, choices=METHODS,
-                     help="proposed (the paper's energy-optimal method) or los (its 3D LOS "
-                          "benchmark)")
+                     help="proposed (the paper's energy-optimal method), los (its 3D LOS "
+                          "benchmark) or eco (proposed with energy-aware turns)")
     run.add_argument("--current", default=None, metavar="VX,VY",
                      help="constant current, north and east components in m/s (default 0,0)")
     run.add_argument("--current-field", default=None, metavar="FILE", dest="current_field",
@@ -532,7 +534,8 @@ def cmd_table1(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
         stderr.write(COMPILING_MESSAGE + "\n")
         stderr.flush()
 
-    run = ex.run_table1(jobs=jobs, progress=Progress(stderr), cases=ex.table1_cases(),
+    run = ex.run_table1(jobs=jobs, progress=Progress(stderr),
+                        cases=ex.table1_cases(methods=ex.TABLE1_ALL_METHODS),
                         on_compile=announce_compiling)
     compared = ex.compare_with_paper(run.cases, run.rows, paper)
     summary = ex.savings_summary(run.cases, compared)

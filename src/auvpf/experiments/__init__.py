@@ -1,4 +1,7 @@
-"""The paper's Table I experiment (Sec. IV-B): 5 currents x 2 missions x 2 methods.
+"""The paper's Table I experiment (Sec. IV-B): 5 currents x 2 missions x 2 methods, and eco.
+
+``auvpf table1`` also runs our third method, ``eco`` (:data:`TABLE1_ALL_METHODS`), in the
+same cases; :func:`table1_cases` lists the paper's 20 by default.
 
 Data flow, one module per step:
 
@@ -14,7 +17,9 @@ Data flow, one module per step:
 """
 
 from .cases import (
+    EXTENSION_METHODS,
     FIGURE_CURRENT,
+    TABLE1_ALL_METHODS,
     TABLE1_CURRENTS,
     TABLE1_METHODS,
     TABLE1_MISSIONS,
@@ -57,7 +62,7 @@ from .report import (
 )
 
 __all__ = [
-    "FIGURE_CURRENT", "METRICS", "PAPER_COLUMNS", "PAPER_TEXT_AVERAGE_SAVING_PCT",
+    "EXTENSION_METHODS", "FIGURE_CURRENT", "METRICS", "TABLE1_ALL_METHODS", "PAPER_COLUMNS", "PAPER_TEXT_AVERAGE_SAVING_PCT",
     "TABLE1_CSV_COLUMNS", "TABLE1_CURRENTS", "TABLE1_METHODS", "TABLE1_MISSIONS", "Case",
     "CaseKey", "Metric", "ProgressCallback", "Table1Run", "as_current", "as_mission",
     "compare_with_paper", "default_jobs", "distinct_missions", "energy_saving",

@@ -25,8 +25,13 @@ TABLE1_CURRENTS: tuple[ConstantCurrent, ...] = (
     ConstantCurrent(0.0, 0.0))
 #: The missions of Table I (built-in mission names).
 TABLE1_MISSIONS: tuple[str, ...] = ("lawnmower", "inspection")
-#: The methods of Table I: the proposed controller and the 3D LOS benchmark.
+#: The methods of the paper's Table I: the proposed controller and the 3D LOS benchmark.
 TABLE1_METHODS: tuple[str, ...] = ("proposed", "los")
+#: Our methods beyond the paper (no paper values): ``eco``, the proposed method with
+#: energy-aware course transitions (:class:`auvpf.controllers.EcoController`).
+EXTENSION_METHODS: tuple[str, ...] = ("eco",)
+#: What ``auvpf table1`` runs: the paper's methods, then ours.
+TABLE1_ALL_METHODS: tuple[str, ...] = (*TABLE1_METHODS, *EXTENSION_METHODS)
 #: The current of the paper's trajectory and energy figures (Figs. 3-5), m/s.
 FIGURE_CURRENT = ConstantCurrent(0.0417, 0.0963)
 

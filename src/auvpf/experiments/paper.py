@@ -11,6 +11,9 @@ Definitions (all in %):
 
 * difference of a cell: ``100 (ours - paper) / paper``;
 * saving of a pair (one current, one mission): ``100 (E_los - E_proposed) / E_los``;
+* eco's savings in a pair (not in the paper): ``100 (E_los - E_eco) / E_los`` and
+  ``100 (E_proposed - E_eco) / E_proposed``, and over all pairs the ratio of the summed
+  energies ``sum E_eco / sum E_proposed``;
 * average saving, two ways: the mean of the per-pair savings, and the saving on the summed
   energies ``100 (sum E_los - sum E_proposed) / sum E_los``.
 
@@ -201,7 +204,10 @@ def compare_with_paper(cases: Sequence[Case], rows: Sequence[Mapping],
           missing);
         * ``energy_saving_pct``: our saving of proposed over LOS for this row's pair (same
           mission and current), None unless both our runs completed;
-          ``paper_energy_saving_pct``: the same from the paper's table.
+          ``paper_energy_saving_pct``: the same from the paper's table;
+        * ``eco_saving_vs_los_pct``, ``eco_saving_vs_proposed_pct``: eco's saving over LOS and
+          over proposed for the pair, None unless eco and that method both completed (and
+          for a pair without eco). The paper has no eco values.
 
     Raises
     ------
@@ -230,9 +236,19 @@ def compare_with_paper(cases: Sequence[Case], rows: Sequence[Mapping],
             if prop.get("completed", True) and los.get("completed", True):
                 ours = energy_saving(prop.get("energy_J"), los.get("energy_J"))
             paper_saving = energy_saving(prop["paper_energy_J"], los["paper_energy_J"])
+        eco = pair.get("eco")
+        versus = {}
+        for method in ("los", "proposed"):
+            other = pair.get(method)
+            versus[method] = None
+            if eco is not None and other is not None and eco.get("completed", True) \
+                    and other.get("completed", True):
+                versus[method] = energy_saving(eco.get("energy_J"), other.get("energy_J"))
         for new in pair.values():
             new["energy_saving_pct"] = ours
             new["paper_energy_saving_pct"] = paper_saving
+            new["eco_saving_vs_los_pct"] = versus["los"]
+            new["eco_saving_vs_proposed_pct"] = versus["proposed"]
     return out
 
 
@@ -258,6 +274,13 @@ def savings_summary(cases: Sequence[Case], compared: Sequence[Mapping]) -> dict:
         ``n_cases_total``; ``paper_text_average_saving_pct``: 13.81, what the paper's text
         states. An average over no pair is None.
 
+        With eco cases also: each pair's ``eco_saving_vs_los_pct`` and
+        ``eco_saving_vs_proposed_pct``; ``eco_mean_saving_vs_los_pct``,
+        ``eco_mean_saving_vs_proposed_pct`` (means over the pairs where each is known),
+        ``eco_energy_ratio`` (``sum E_eco / sum E_proposed`` over the pairs where eco and
+        proposed both completed) and ``eco_n_cases`` (those pairs). Without eco these keys
+        are absent.
+
     Raises
     ------
     ValueError
@@ -272,6 +295,8 @@ def savings_summary(cases: Sequence[Case], compared: Sequence[Mapping]) -> dict:
             "mission": case.mission.name,
             "energy_saving_pct": row.get("energy_saving_pct"),
             "paper_energy_saving_pct": row.get("paper_energy_saving_pct"),
+            "eco_saving_vs_los_pct": row.get("eco_saving_vs_los_pct"),
+            "eco_saving_vs_proposed_pct": row.get("eco_saving_vs_proposed_pct"),
             "energies": {}, "paper_energies": {}})
         entry["energies"][case.method] = _number(row.get("energy_J"))
         entry["paper_energies"][case.method] = _number(row.get("paper_energy_J"))
@@ -287,11 +312,25 @@ def savings_summary(cases: Sequence[Case], compared: Sequence[Mapping]) -> dict:
 
     mean, summed, n = averages("energy_saving_pct", "energies")
     p_mean, p_summed, p_n = averages("paper_energy_saving_pct", "paper_energies")
-    return {
-        "cases": [{k: v for k, v in p.items() if k not in ("energies", "paper_energies")}
+    has_eco = any("eco" in p["energies"] for p in pairs.values())
+    out = {
+        "cases": [{k: v for k, v in p.items()
+                   if k not in ("energies", "paper_energies")
+                   and (has_eco or not k.startswith("eco_"))}
                   for p in pairs.values()],
         "mean_saving_pct": mean, "summed_saving_pct": summed, "n_cases": n,
         "paper_mean_saving_pct": p_mean, "paper_summed_saving_pct": p_summed,
         "paper_n_cases": p_n, "n_cases_total": len(pairs),
         "paper_text_average_saving_pct": PAPER_TEXT_AVERAGE_SAVING_PCT,
     }
+    if has_eco:
+        for versus in ("los", "proposed"):
+            key = f"eco_saving_vs_{versus}_pct"
+            known = [p[key] for p in pairs.values() if p[key] is not None]
+            out[f"eco_mean_saving_vs_{versus}_pct"] = sum(known) / len(known) if known else None
+        used = [p for p in pairs.values() if p["eco_saving_vs_proposed_pct"] is not None]
+        prop = sum(p["energies"]["proposed"] for p in used)
+        out["eco_energy_ratio"] = sum(p["energies"]["eco"] for p in used) / prop \
+            if used and prop else None
+        out["eco_n_cases"] = len(used)
+    return out

@@ -11,9 +11,11 @@ from collections.abc import Iterable, Mapping, Sequence
 from .cases import Case, format_current
 from .paper import METRICS, PAPER_COLUMNS, _number
 
-#: Columns of our ``table1.csv``: the paper's, then ours-only and the paper's values.
+#: Columns of our ``table1.csv``: the paper's, then ours-only and the paper's values, then
+#: eco's savings in the row's pair (empty without eco; the paper has no eco values).
 TABLE1_CSV_COLUMNS: tuple[str, ...] = (
-    *PAPER_COLUMNS, "completed", *(m.paper_key for m in METRICS))
+    *PAPER_COLUMNS, "completed", *(m.paper_key for m in METRICS), "eco_saving_vs_los_pct",
+    "eco_saving_vs_proposed_pct")
 _NA = "n/a"
 
 
@@ -47,10 +49,18 @@ def _comparison_cells(compared: Sequence[Mapping]) -> tuple[list[str], list[list
 
 
 def _savings_cells(summary: Mapping) -> tuple[list[str], list[list[str]]]:
+    eco = "eco_energy_ratio" in summary
     header = ["Current [Vx, Vy] (m/s)", "Mission", "Saving (%)", "paper (%)"]
-    body = [[format_current((c["current_x_mps"], c["current_y_mps"])), c["mission"],
-             _fmt(c["energy_saving_pct"], 2), _fmt(c["paper_energy_saving_pct"], 2)]
-            for c in summary["cases"]]
+    if eco:
+        header += ["Eco vs LOS (%)", "Eco vs proposed (%)"]
+    body = []
+    for c in summary["cases"]:
+        cells = [format_current((c["current_x_mps"], c["current_y_mps"])), c["mission"],
+                 _fmt(c["energy_saving_pct"], 2), _fmt(c["paper_energy_saving_pct"], 2)]
+        if eco:
+            cells += [_fmt(c["eco_saving_vs_los_pct"], 2),
+                      _fmt(c["eco_saving_vs_proposed_pct"], 2)]
+        body.append(cells)
     return header, body
 
 
@@ -65,7 +75,13 @@ def _average_lines(summary: Mapping) -> list[str]:
         f"(The paper's text states an average saving of "
         f"{summary['paper_text_average_saving_pct']:.2f} %, which neither average of its "
         f"own Table I reproduces.)",
-    ]
+    ] + ([
+        f"Eco (not in the paper): mean saving over LOS "
+        f"{_fmt(summary['eco_mean_saving_vs_los_pct'], 2)} %, over proposed "
+        f"{_fmt(summary['eco_mean_saving_vs_proposed_pct'], 2)} %; summed energy eco / "
+        f"proposed {_fmt(summary['eco_energy_ratio'], 3)} ({summary['eco_n_cases']}/{total} "
+        f"cases; the paper has no eco values)",
+    ] if "eco_energy_ratio" in summary else [])
 
 
 def _markdown_table(header: list[str], body: list[list[str]], numeric_from: int) -> list[str]:
@@ -95,7 +111,9 @@ def format_comparison_markdown(compared: Sequence[Mapping], summary: Mapping) ->
              "from its waypoints).", ""]
     lines += _markdown_table(header, body, numeric_from=3)
     lines += ["", "## Energy saving of the proposed method over 3D LOS", "",
-              "Saving = 100 (E_los - E_proposed) / E_los.", ""]
+              "Saving = 100 (E_los - E_proposed) / E_los."
+              + (" Eco vs X = 100 (E_X - E_eco) / E_X." if "eco_energy_ratio" in summary
+                 else ""), ""]
     s_header, s_body = _savings_cells(summary)
     lines += _markdown_table(s_header, s_body, numeric_from=2)
     lines += [""] + [f"- {line}" for line in _average_lines(summary)]
