@@ -28,7 +28,7 @@ from auvpf.currents import ConstantCurrent
 from auvpf.inputs import InputError
 from auvpf.metrics import summarize
 from auvpf.missions import make_mission
-from auvpf.mpc import horizontal_plan, horizontal_params
+from auvpf.mpc import horizontal_params, horizontal_plan
 from auvpf.simulation import simulate
 from auvpf.turns import (
     TurnSettings,

@@ -494,8 +494,9 @@ def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_n
     :func:`_stage1`, then stage 2 (eqs. 10-11); a failed QP keeps that plane's previous
     thrusts. Eco's eq. 10 adds ``rho_d sum (T1 - T2)^2``
     (:func:`auvpf.turns.eco_horizontal_plan`) and, with ``turn_feedforward``, tracks the
-    ramp's mean over the horizon (:func:`auvpf.turns.mean_ramp_reference`). Returns ``(thrusts, u_s, w_s, theta_s, psi_s, feasible, fallbacks)``; ``mem``,
-    ``warm_h`` and ``warm_v`` are updated in place.
+    ramp's mean over the horizon (:func:`auvpf.turns.mean_ramp_reference`). Returns
+    ``(thrusts, u_s, w_s, theta_s, psi_s, feasible, fallbacks)``; ``mem``, ``warm_h`` and
+    ``warm_v`` are updated in place.
     """
     u_s, w_s, th_s, psi_s, feasible, fallbacks = _stage1(method, sp, cfg, mem, state,
                                                          current_ned, seg_start, seg_end,

@@ -39,13 +39,14 @@ ssa(chi_2 - chi_1)``) the heading must change by ``Delta psi = Delta chi - ssa(b
 beta_1)``, the course change less the change of the steady crab angle ``beta = chi - psi``
 (:func:`auvpf.guidance.crab_angle`): the crab is scheduled with the turn, not after it, and
 the heading turns the way the course does (``|Delta psi|`` may exceed pi; the turn is
-committed to the sign of ``Delta psi``, :func:`rate_limited_heading`). A turn
-that takes ``T`` seconds along an arc of radius ``R`` at the ground speed ``U_g`` has
+committed to the sign of ``Delta psi``, :func:`rate_limited_heading`). A turn that takes
+``T`` seconds along an arc of radius ``R`` at the ground speed ``U_g`` has
 ``T = |Delta chi| R / U_g`` and the heading rate ``r = |Delta psi| / T``. At ``r*``:
 ``R* = U_g max(|Delta psi|, |Delta chi|) / (r* |Delta chi|)`` (the max: a crab change that
-shrinks the heading change does not shrink the arc below the still-water one, ``U_g / r*``). The arc tangent to both legs starts
-``L = R tan(|Delta chi| / 2)`` before the waypoint (the lead distance) and passes it at
-``R (sec(|Delta chi| / 2) - 1)``. Two constraints bound ``R`` (:func:`turn_plan`):
+shrinks the heading change does not shrink the arc below the still-water one, ``U_g / r*``).
+The arc tangent to both legs starts ``L = R tan(|Delta chi| / 2)`` before the waypoint (the
+lead distance) and passes it at ``R (sec(|Delta chi| / 2) - 1)``. Two constraints bound ``R``
+(:func:`turn_plan`):
 
 * the waypoint must still be reached: ``R (sec(h) - 1) <= d_miss`` (``h = |Delta chi| / 2``),
   ``R <= R_miss = d_miss cos(h) / (1 - cos(h))``;
@@ -54,16 +55,18 @@ shrinks the heading change does not shrink the arc below the still-water one, ``
 
 With ``R = min(R*, R_miss, R_leg)`` the turn's rate limit is
 ``r_turn = |Delta psi| U_g / (R |Delta chi|) >= r*`` (capped at ``r_max``) and the lead
-``L = R tan(h)``.
+``L = R tan(h)``. A sharp turn (``|Delta chi|`` near pi) therefore gets a short lead and a
+fast rate; a gentle one the energy-optimal rate. With no course change
+(``|Delta chi| < 1e-6``) there is no corner: ``L = 0`` and ``r_turn = r*`` for the crab change
+alone.
 
 Drift: the arc is drawn in still water. In a current ``V_c`` the heading turns at ``r`` while
 the water carries the vehicle ``|V_c| T = |V_c| |Delta psi| / r`` off the planned turn (the
 ground track is a trochoid, not an arc); when the crab flips sign between two legs across a
 strong current, ``|Delta psi|`` nears pi and a slow turn becomes a loop metres wide. The turn's
-rate is therefore at least ``r_drift = |V_c| |Delta psi| / d_drift``: the current moves the
-vehicle at most ``d_drift`` during the turn. With no current ``r_drift = 0``. A sharp turn (``|Delta chi|`` near pi) therefore gets a short lead and a fast
-rate; a gentle one the energy-optimal rate. With no course change (``|Delta chi| < 1e-6``)
-there is no corner: ``L = 0`` and ``r_turn = r*`` for the crab change alone.
+rate is therefore at least ``r_drift = |V_c| |Delta psi| / d_drift`` (applied to ``r*`` before
+``R*`` is formed): the current moves the vehicle at most ``d_drift`` during the turn. With no
+current ``r_drift = 0``.
 
 Rate limit
 ----------

@@ -62,7 +62,8 @@ from .report import (
 )
 
 __all__ = [
-    "EXTENSION_METHODS", "FIGURE_CURRENT", "METRICS", "TABLE1_ALL_METHODS", "PAPER_COLUMNS", "PAPER_TEXT_AVERAGE_SAVING_PCT",
+    "EXTENSION_METHODS", "FIGURE_CURRENT", "METRICS", "TABLE1_ALL_METHODS", "PAPER_COLUMNS",
+    "PAPER_TEXT_AVERAGE_SAVING_PCT",
     "TABLE1_CSV_COLUMNS", "TABLE1_CURRENTS", "TABLE1_METHODS", "TABLE1_MISSIONS", "Case",
     "CaseKey", "Metric", "ProgressCallback", "Table1Run", "as_current", "as_mission",
     "compare_with_paper", "default_jobs", "distinct_missions", "energy_saving",
