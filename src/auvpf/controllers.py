@@ -470,11 +470,7 @@ def _stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_ne
         fallbacks = 1
         m.has_steady = False
         m.has_crab = False
-        m.eco_has_corner = False
-        m.eco_latched = False
-        m.eco_turning = False
-        m.eco_turn_sign = 0.0
-        m.eco_yaw_rate = 0.0
+        m.eco_yaw_rate = 0.0  # eco's turn plan stays: the setpoint is held, not re-planned
         if m.has_setpoints:
             u_s, w_s, th_s, psi_s = m.u_r_s, m.w_r_s, m.theta_s, m.psi_s
             feasible = m.setpoints_feasible

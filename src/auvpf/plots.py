@@ -1086,3 +1086,63 @@ def write_run_figures(result: SimulationResult, path_for: Callable[[str], Path |
         "time_series.png": lambda: time_series_figure(result),
     }
     return [save_figure(makers[name](), path_for(name), dpi=dpi) for name in RUN_FIGURES]
+
+
+# --------------------------------------------------------------------------------------
+# eco's trade-off
+# --------------------------------------------------------------------------------------
+
+def eco_tradeoff_figure(sweeps: Mapping[str, list[Mapping]], *,
+                        baseline: Mapping[str, Mapping] | None = None,
+                        title: str | None = None) -> Figure:
+    """Energy against cross-track error as each of eco's knobs moves (one line per knob).
+
+    Parameters
+    ----------
+    sweeps : Mapping[str, list of dict]
+        Knob name (a :class:`auvpf.turns.TurnSettings` field) -> points in the order of the
+        knob's values, each ``{"value", "energy_J", "cross_track_m", "completed"}``: the
+        energy summed over the cases (J), the mean of their 3D cross-track errors (m), and
+        whether every case completed (an incomplete point is drawn hollow). Each point is
+        labelled with its value.
+    baseline : Mapping[str, dict] or None
+        Other methods over the same cases, ``{label: {"energy_J", "cross_track_m"}}``,
+        drawn as single markers (e.g. ``"proposed"``, ``"los"``).
+    title : str or None
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes: x the mean cross-track error (m), y the summed energy (J).
+    """
+    fig = _new_figure(7.0, 4.8)
+    ax = fig.add_subplot(1, 1, 1)
+    for i, (knob, points) in enumerate(sweeps.items()):
+        color = _method_color(i + 2)
+        x = [p["cross_track_m"] for p in points]
+        y = [p["energy_J"] for p in points]
+        ax.plot(x, y, color=color, linewidth=1.2, label=knob)
+        for p in points:
+            ax.plot(p["cross_track_m"], p["energy_J"], "o", color=color, markersize=5,
+                    markerfacecolor=color if p.get("completed", True) else "white")
+            ax.annotate(f"{p['value']:g}", (p["cross_track_m"], p["energy_J"]),
+                        textcoords="offset points", xytext=(4, 3), fontsize=7, color=color)
+    for j, (label, point) in enumerate((baseline or {}).items()):
+        ax.plot(point["cross_track_m"], point["energy_J"], "s", color=_method_color(j),
+                markersize=7, label=_display(label))
+    ax.set_xlabel("mean 3D cross-track error (m)", fontsize=_FONT_LABEL)
+    ax.set_ylabel("summed propulsion energy (J)", fontsize=_FONT_LABEL)
+    ax.set_title(title or "Eco: energy against cross-track error as each knob moves",
+                 fontsize=_FONT_TITLE)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=_FONT_LEGEND)
+    _style_axes(ax)
+    return fig
+
+
+def plot_eco_tradeoff(sweeps: Mapping[str, list[Mapping]], path: Path | str, *,
+                      baseline: Mapping[str, Mapping] | None = None,
+                      title: str | None = None, dpi: int = DPI) -> Path:
+    """Save :func:`eco_tradeoff_figure` to ``path`` (atomic); returns the path."""
+    return save_figure(eco_tradeoff_figure(sweeps, baseline=baseline, title=title), path,
+                       dpi=dpi)

@@ -98,6 +98,14 @@ MIN_GROUND_SPEED = 0.01
 class TurnSettings:
     """Tuning knobs of the ``eco`` method's course transitions (read by ``eco`` only).
 
+    Defaults chosen on the zero-current Table I cases (lawnmower and inspection, eco's summed
+    energy there; proposed: 3917 J): ``miss_distance_m`` 1.5 (2820 J; 1.0: 2866 J, 0.5:
+    3004 J); ``rate_scale`` 0.35-0.5 was better there (2566-2617 J at d_miss 1.5) but in
+    validation on the other currents it missed a waypoint (inspection, [-0.0541, 0.1382]),
+    and 0.75 left a cross-track error of 0.52 m, so it stays at 1, the turn model's
+    optimum; ``yaw_input_weight`` 0.003 saved 0.2 % there at 4x the cross-track error, 0.01
+    gave 1.3 m, so it is 0 (the term is there, off); ``feedforward`` on (off: +0.03 %).
+
     Attributes
     ----------
     rate_scale : float
@@ -126,7 +134,7 @@ class TurnSettings:
     """
 
     rate_scale: float = 1.0
-    miss_distance_m: float = 1.0
+    miss_distance_m: float = 1.5
     drift_distance_m: float = 3.0
     leg_fraction: float = 0.5
     max_rate_fraction: float = 0.8
