@@ -327,7 +327,7 @@ def tiny_table1(monkeypatch, mission_file):
     """table1 on 4 tiny cases (2 currents, 1 mission) with a 1 s time limit."""
     real_cases, real_run = ex.table1_cases, ex.run_table1
 
-    def cases():
+    def cases(**_kw):  # the CLI asks for its methods; these tests choose the cases
         return real_cases(currents=[ex.FIGURE_CURRENT, (0.0, 0.0)], missions=[str(mission_file)])
 
     def run_table1(**kwargs):

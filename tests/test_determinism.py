@@ -69,7 +69,7 @@ def small_table1(monkeypatch, mission_file):
     """table1 on 4 cases (2 currents x 1 mission x 2 methods), 15 s of simulated time each."""
     real_cases, real_run = ex.table1_cases, ex.run_table1
 
-    def cases():
+    def cases(**_kw):  # the CLI asks for its methods; these tests choose the cases
         return real_cases(currents=[ex.FIGURE_CURRENT, (-0.05, 0.02)],
                           missions=[str(mission_file)])
 
