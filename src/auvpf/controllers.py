@@ -80,8 +80,11 @@ def _real_vector(value, size: int, source: str, field: str, what: str) -> np.nda
     """``value`` as a float array of shape ``(size,)``: a shape and type check, no loop.
 
     Integers and floats only (no booleans, strings, complex or objects); the values are not
-    checked (NaN stands for a missing measurement).
+    checked (NaN stands for a missing measurement). A float64 array of the right shape (what
+    the closed loop passes every step) is returned as it is, at once.
     """
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,):
+        return value
     try:
         array = np.asarray(value)
     except (TypeError, ValueError):  # a ragged nesting
