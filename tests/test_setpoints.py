@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 
 from auvpf import setpoints
 from auvpf.setpoints import (
+    STABLE_SPEED_FRACTION,
     SteadySetpoints,
     energy_estimate,
     optimal_setpoints,
@@ -89,7 +90,10 @@ def _brute_force_eq9(d_xy, d_z, uc, psi_cd, n_v=240, n_th=121):
     ths = np.linspace(-PITCH_LIMIT, PITCH_LIMIT, n_th)
     VV, TH = np.meshgrid(vs, ths, indexing="ij")
     u, w, u_h = _on_manifold(VV, TH, d_xy, d_z, uc, psi_cd)
-    return float(np.min(_feasible_energy(u, w, TH, u_h, d_xy)))
+    e = _feasible_energy(u, w, TH, u_h, d_xy)
+    # eq. 9's directional-stability bound on the relative surge (STABLE_SPEED_FRACTION)
+    e = np.where(u <= STABLE_SPEED_FRACTION * V.directional_stability_speed, e, np.inf)
+    return float(np.min(e))
 
 
 def _check_eq9_constraints(r: SteadySetpoints, d_xy, d_z, uc, psi_cd):
@@ -105,6 +109,8 @@ def _check_eq9_constraints(r: SteadySetpoints, d_xy, d_z, uc, psi_cd):
     # thruster limits on the steady thrusts
     for t in _thrusts_from_plant_balance(r.u_r, r.w_r, r.theta):
         assert abs(t) <= V.T_max + 1e-9
+    # the directional-stability bound
+    assert r.u_r <= STABLE_SPEED_FRACTION * V.directional_stability_speed + 1e-12
     # reported energy is E of eq. 8b at the returned setpoint
     e = energy_estimate(V, r.u_r, r.w_r, r.theta, uc, psi_cd, d_xy)
     assert r.energy == pytest.approx(e, rel=1e-9)

@@ -391,10 +391,13 @@ class Progress:
         self.stream.flush()
 
 
-def _say(stream: TextIO, line: str) -> None:
-    """One line on ``stream`` at once (progress and notes, on stderr)."""
-    stream.write(line + "\n")
-    stream.flush()
+def _say_on_terminal(stream: TextIO, line: str) -> None:
+    """One line on ``stream`` at once, when it is a terminal (a note for the person waiting;
+    scripts and logs that read stderr get only progress and ``error:`` lines)."""
+    isatty = getattr(stream, "isatty", None)
+    if callable(isatty) and isatty():
+        stream.write(line + "\n")
+        stream.flush()
 
 
 #: What ``run`` and ``table1`` print before compiling the numba kernels (not when cached).
@@ -424,7 +427,7 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
 
     from .experiments import warm_up
 
-    warm_up(controller_vehicle, on_compile=lambda: _say(sys.stderr, COMPILING_MESSAGE))
+    warm_up(controller_vehicle, on_compile=lambda: _say_on_terminal(sys.stderr, COMPILING_MESSAGE))
     controller = make_controller(args.method, controller_vehicle,
                                  ControllerSettings().for_mission(mission))
     result = simulate(vehicle, mission, controller, current,
@@ -545,7 +548,7 @@ def cmd_table1(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
 
     run = ex.run_table1(jobs=jobs, progress=Progress(stderr),
                         cases=ex.table1_cases(methods=ex.TABLE1_ALL_METHODS),
-                        on_compile=lambda: _say(stderr, COMPILING_MESSAGE))
+                        on_compile=lambda: _say_on_terminal(stderr, COMPILING_MESSAGE))
     compared = ex.compare_with_paper(run.cases, run.rows, paper)
     summary = ex.savings_summary(run.cases, compared)
     stdout.write(ex.format_comparison_text(compared, summary))
