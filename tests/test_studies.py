@@ -93,7 +93,10 @@ def test_reference_rows_in_product_order(reference):
     assert list(df["method"]) == ["proposed"] * 6 + ["los"] * 6
     assert list(df["sample"]) == [0, 1, 2] * 4
     assert df["key"].is_unique
-    assert df["completed"].all()
+    # with 0.3 m of navigation noise a run may pass a waypoint outside its 2 m radius: it is
+    # then not completed, and says so
+    assert (df["completed"] == (df["termination"] == "completed")).all()
+    assert df["completed"].sum() >= 10
     dof = df[["energy_surge_J", "energy_heave_J", "energy_pitch_J", "energy_yaw_J"]].sum(axis=1)
     np.testing.assert_allclose(dof, df["energy_J"], rtol=1e-12)
     # the samples differ (the disturbances do something)
