@@ -30,7 +30,7 @@ import pytest
 from auvpf import cli, controllers, simulation
 from auvpf import io as aio
 
-OUTPUTS = ["summary.json", "trajectory.csv", "trajectory.png"]
+OUTPUTS = sorted(cli.RUN_OUTPUTS)  # summary.json, trajectory.csv and the three figures
 UNICODE_NAME = "Tauchgang ü 潜水"
 
 

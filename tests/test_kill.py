@@ -29,7 +29,7 @@ from auvpf import cli
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="POSIX signals")
 
-OUTPUTS = {"summary.json", "trajectory.csv", "trajectory.png"}
+OUTPUTS = set(cli.RUN_OUTPUTS)  # summary.json, trajectory.csv and the three figures
 
 WRAPPER = textwrap.dedent('''
     """Run the auvpf CLI, holding it at AUVPF_TEST_HOLD (simulate | plot) after a marker."""
@@ -44,7 +44,7 @@ WRAPPER = textwrap.dedent('''
     marker = pathlib.Path(os.environ["AUVPF_TEST_MARK"])
     hold = os.environ["AUVPF_TEST_HOLD"]
     real_simulate = auvpf.simulation.simulate
-    real_plot = auvpf.plots.plot_trajectory
+    real_figures = auvpf.plots.write_run_figures
 
 
     def simulate(*args, **kwargs):
@@ -53,15 +53,16 @@ WRAPPER = textwrap.dedent('''
         return real_simulate(*args, **kwargs)
 
 
-    def plot_trajectory(results, mission, path):
-        real_plot(results, mission, path)
-        if hold == "plot":  # summary.json and trajectory.csv are staged by now
+    def write_run_figures(result, path_for, **kwargs):
+        written = real_figures(result, path_for, **kwargs)
+        if hold == "plot":  # summary.json, trajectory.csv and the figures are staged by now
             marker.write_text("staged")
             time.sleep(600)
+        return written
 
 
     auvpf.simulation.simulate = simulate
-    auvpf.plots.plot_trajectory = plot_trajectory
+    auvpf.plots.write_run_figures = write_run_figures
 
     from auvpf.cli import main
 
