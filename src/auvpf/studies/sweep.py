@@ -93,7 +93,7 @@ def prepare(spec: SweepSpec, out_dir: str | Path, source: str = "--out"
 
 def run_sweep(spec: SweepSpec, out_dir: str | Path, jobs: int = 1, dask: str | None = None,
               progress: Callable[[int], None] | None = None, batch_size: int | None = None,
-              report: bool = True, engine=None) -> SweepOutcome:
+              report: bool = True, engine=None, close_engine: bool = True) -> SweepOutcome:
     """Run (or resume) a sweep into ``out_dir``.
 
     Parameters
@@ -111,7 +111,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, jobs: int = 1, dask: str | N
     report : bool
         Write ``summary.md`` and the figures.
     engine : object or None
-        An engine already made (:func:`auvpf.studies.engine.make_engine`); closed here.
+        An engine already made (:func:`auvpf.studies.engine.make_engine`); closed here unless
+        ``close_engine`` is false (the caller closes it).
 
     Returns
     -------
@@ -121,7 +122,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, jobs: int = 1, dask: str | N
     store, runs, pending = prepare(spec, out_dir)
     if not pending and store.results_complete(runs) and (
             not report or (Path(out_dir) / "summary.md").is_file()):
-        if engine is not None:
+        if engine is not None and close_engine:
             engine.close()
         return SweepOutcome(len(runs), 0, len(runs), time.perf_counter() - start, True)
     if pending and engine is None:
@@ -141,7 +142,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, jobs: int = 1, dask: str | N
 
                 write_report(table.to_pandas(), spec, store.directory)
     finally:
-        if engine is not None:
+        if engine is not None and close_engine:
             engine.close()
     return SweepOutcome(len(runs), len(pending), len(runs) - len(pending),
                         time.perf_counter() - start)
@@ -152,8 +153,10 @@ def throughput(spec: SweepSpec, jobs: tuple[int, ...] = (1, 2), dask: bool = Tru
     """Sweep throughput (runs/s) of the same spec with pool workers and a Dask local cluster.
 
     Each measurement runs the whole spec into a fresh temporary folder (parts, assembly; no
-    report) with the engine already started and warmed up, so start-up is reported apart
-    (``*_startup_s``). Results are checked to be identical across engines.
+    report) with the engine already started and warmed up, and stops the engine after the
+    clock: start-up and shut-down are reported apart (``*_startup_s``, ``*_shutdown_s``; a
+    local Dask cluster takes a second or two to stop, which is not throughput). Results are
+    checked to be identical across engines.
 
     Returns
     -------
@@ -182,12 +185,18 @@ def throughput(spec: SweepSpec, jobs: tuple[int, ...] = (1, 2), dask: bool = Tru
         startup = time.perf_counter() - t0
         with tempfile.TemporaryDirectory(prefix="auvpf-throughput-") as tmp:
             t0 = time.perf_counter()
-            run_sweep(spec, Path(tmp) / "sweep", batch_size=batch_size, report=False,
-                      engine=engine)
-            wall = time.perf_counter() - t0
+            try:
+                run_sweep(spec, Path(tmp) / "sweep", batch_size=batch_size, report=False,
+                          engine=engine, close_engine=False)
+                wall = time.perf_counter() - t0
+            finally:
+                t1 = time.perf_counter()
+                engine.close()  # shutting a cluster down is not throughput
+                shutdown = time.perf_counter() - t1
             frames.append(read_results(Path(tmp) / "sweep"))
         out[f"{kind}_{n}_runs_per_s"] = spec.n_runs / wall
         out[f"{kind}_{n}_startup_s"] = startup
+        out[f"{kind}_{n}_shutdown_s"] = shutdown
         if stream is not None:
             stream.write(f"{kind} x{n}: {spec.n_runs / wall:.3f} runs/s ({wall:.2f} s, start "
                          f"{startup:.2f} s)\n")
