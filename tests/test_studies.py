@@ -351,8 +351,8 @@ def test_common_random_numbers_across_methods(reference):
 def test_throughput_reports_rates(reference):
     spec = load_spec(write_spec(Path(reference[0]).parent, "tiny.yaml", samples=1,
                                 uncertainty=None, currents=[[0, 0]]))
-    out = throughput(spec, jobs=(1, 2), dask=False)
-    assert out["runs"] == 2 and out["identical_results"]
+    out = throughput(spec, jobs=(1, 2), dask=False, repeats=2)
+    assert out["runs"] == 2 and out["repeats"] == 2 and out["identical_results"]
     assert out["pool_1_runs_per_s"] > 0 and out["pool_2_runs_per_s"] > 0
     assert 0 < out["parallel_efficiency"]
 

@@ -8,6 +8,7 @@ suite).
 from __future__ import annotations
 
 import math
+import statistics
 import sys
 import tempfile
 import time
@@ -149,23 +150,25 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, jobs: int = 1, dask: str | N
 
 
 def throughput(spec: SweepSpec, jobs: tuple[int, ...] = (1, 2), dask: bool = True,
-               batch_size: int | None = None, stream: TextIO | None = None) -> dict:
+               batch_size: int | None = None, stream: TextIO | None = None,
+               repeats: int = 3) -> dict:
     """Sweep throughput (runs/s) of the same spec with pool workers and a Dask local cluster.
 
     Each measurement runs the whole spec into a fresh temporary folder (parts, assembly; no
     report) with the engine already started and warmed up, and stops the engine after the
-    clock: start-up and shut-down are reported apart (``*_startup_s``, ``*_shutdown_s``; a
-    local Dask cluster takes a second or two to stop, which is not throughput). Results are
-    checked to be identical across engines.
+    clock: start-up and shut-down are reported apart (``*_startup_s``, ``*_shutdown_s``).
+    The engines are measured in turn, ``repeats`` times, and the median wall time of each is
+    kept, so that the noise of a shared machine hits every engine alike. Results are checked
+    to be identical across engines and repeats.
 
     Returns
     -------
     dict
-        ``runs``; ``pool_<n>_runs_per_s`` and ``pool_<n>_startup_s`` for each ``n`` in
-        ``jobs``; ``dask_local_<n>_runs_per_s`` and ``dask_local_<n>_startup_s`` for the
-        largest ``n``; ``parallel_efficiency`` (largest pool over ``n`` x the 1-worker
-        rate) and ``dask_over_pool`` (Dask rate over the pool's with as many workers);
-        ``identical_results``.
+        ``runs``, ``repeats``; ``pool_<n>_runs_per_s``, ``pool_<n>_startup_s`` and
+        ``pool_<n>_shutdown_s`` for each ``n`` in ``jobs``; the same ``dask_local_<n>_*``
+        for the largest ``n``; ``parallel_efficiency`` (largest pool over ``n`` x the
+        1-worker rate) and ``dask_over_pool`` (Dask rate over the pool's with as many
+        workers); ``identical_results``.
     """
     from .engine import DaskEngine, PoolEngine, SerialEngine
     from .runs import warm_up
@@ -173,33 +176,37 @@ def throughput(spec: SweepSpec, jobs: tuple[int, ...] = (1, 2), dask: bool = Tru
 
     warm_up()
     warm_up_io()
-    out: dict = {"runs": spec.n_runs}
+    out: dict = {"runs": spec.n_runs, "repeats": int(repeats)}
     frames = []
     configs = [("pool", n) for n in jobs] + ([("dask_local", max(jobs))] if dask else [])
-    for kind, n in configs:
-        t0 = time.perf_counter()
-        if kind == "dask_local":
-            engine = DaskEngine(spec, "local", n)
-        else:
-            engine = SerialEngine(spec) if n == 1 else PoolEngine(spec, n)
-        startup = time.perf_counter() - t0
-        with tempfile.TemporaryDirectory(prefix="auvpf-throughput-") as tmp:
+    walls: dict = {c: [] for c in configs}
+    starts: dict = {c: [] for c in configs}
+    stops: dict = {c: [] for c in configs}
+    for _ in range(max(1, int(repeats))):
+        for kind, n in configs:
             t0 = time.perf_counter()
-            try:
-                run_sweep(spec, Path(tmp) / "sweep", batch_size=batch_size, report=False,
-                          engine=engine, close_engine=False)
-                wall = time.perf_counter() - t0
-            finally:
-                t1 = time.perf_counter()
-                engine.close()  # shutting a cluster down is not throughput
-                shutdown = time.perf_counter() - t1
-            frames.append(read_results(Path(tmp) / "sweep"))
-        out[f"{kind}_{n}_runs_per_s"] = spec.n_runs / wall
-        out[f"{kind}_{n}_startup_s"] = startup
-        out[f"{kind}_{n}_shutdown_s"] = shutdown
-        if stream is not None:
-            stream.write(f"{kind} x{n}: {spec.n_runs / wall:.3f} runs/s ({wall:.2f} s, start "
-                         f"{startup:.2f} s)\n")
+            if kind == "dask_local":
+                engine = DaskEngine(spec, "local", n)
+            else:
+                engine = SerialEngine(spec) if n == 1 else PoolEngine(spec, n)
+            starts[(kind, n)].append(time.perf_counter() - t0)
+            with tempfile.TemporaryDirectory(prefix="auvpf-throughput-") as tmp:
+                t0 = time.perf_counter()
+                try:
+                    run_sweep(spec, Path(tmp) / "sweep", batch_size=batch_size, report=False,
+                              engine=engine, close_engine=False)
+                    walls[(kind, n)].append(time.perf_counter() - t0)
+                finally:
+                    t1 = time.perf_counter()
+                    engine.close()  # shutting a cluster down is not throughput
+                    stops[(kind, n)].append(time.perf_counter() - t1)
+                frames.append(read_results(Path(tmp) / "sweep"))
+            if stream is not None:
+                stream.write(f"{kind} x{n}: {spec.n_runs / walls[(kind, n)][-1]:.3f} runs/s\n")
+    for kind, n in configs:
+        out[f"{kind}_{n}_runs_per_s"] = spec.n_runs / statistics.median(walls[(kind, n)])
+        out[f"{kind}_{n}_startup_s"] = statistics.median(starts[(kind, n)])
+        out[f"{kind}_{n}_shutdown_s"] = statistics.median(stops[(kind, n)])
     top = max(jobs)
     out["parallel_efficiency"] = out[f"pool_{top}_runs_per_s"] / (
         top * out[f"pool_{min(jobs)}_runs_per_s"] / min(jobs))
