@@ -125,15 +125,35 @@ THROUGHPUT_SPEC = {
 
 
 def _sweep_throughput(notes: list) -> dict | None:
-    """:func:`auvpf.studies.throughput` on :data:`THROUGHPUT_SPEC` (Dask if installed)."""
-    from ..studies import throughput
-    from ..studies.spec import spec_from_mapping
+    """:func:`auvpf.studies.throughput` on :data:`THROUGHPUT_SPEC`, in a fresh interpreter.
+
+    A fresh process, like the Table I timing: the local Dask cluster's scheduler runs in the
+    measuring process, and in the suite's own process (CasADi, do-mpc and the logs of the
+    earlier sections loaded) it made Dask look 0.84x the pool where a fresh process measured
+    0.94x. Dask is measured only if installed.
+    """
+    import json
+    import subprocess
+    import sys
 
     have_dask = optional_module("distributed") is not None
     if not have_dask:
         notes.append("dask distributed is not installed (pip install 'auvpf[cluster]'): the "
                      "sweep throughput has no Dask row")
-    return throughput(spec_from_mapping(THROUGHPUT_SPEC, "bench"), jobs=(1, 2), dask=have_dask)
+    code = ("import json, sys\n"
+            "from auvpf.bench.suite import THROUGHPUT_SPEC\n"
+            "from auvpf.studies import throughput\n"
+            "from auvpf.studies.spec import spec_from_mapping\n"
+            "if __name__ == '__main__':\n"
+            "    out = throughput(spec_from_mapping(THROUGHPUT_SPEC, 'bench'), jobs=(1, 2),\n"
+            f"                     dask={have_dask!r})\n"
+            "    print(json.dumps(out))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=1800)
+    if proc.returncode != 0:
+        notes.append(f"sweep throughput failed: {proc.stderr.strip().splitlines()[-1:]}")
+        return None
+    return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
 def _median(row: dict) -> float:
