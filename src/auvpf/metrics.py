@@ -118,10 +118,15 @@ def current_columns(current) -> dict:
     return {}
 
 
+def _described(field) -> dict | None:
+    """``field.describe()`` (a JSON-able dict), or None for a field without one."""
+    describe = getattr(field, "describe", None)
+    return describe() if callable(describe) else None
+
+
 def current_field_record(current) -> dict:
     """``kind``, ``file``, ``origin_deg`` and ``start_time`` of a current field (JSON-able)."""
-    describe = getattr(current, "describe", None)
-    d = describe() if callable(describe) else {"kind": type(current).__name__}
+    d = _described(current) or {"kind": type(current).__name__}
     return {"kind": d.get("kind"), "file": d.get("path"), "origin_deg": d.get("origin_deg"),
             "start_time": d.get("start_time")}
 
@@ -130,8 +135,7 @@ def provenance(result: SimulationResult) -> dict:
     """How a run was made: auvpf's version, the vehicle, mission, current and settings."""
     from . import __version__
 
-    describe = getattr(result.current, "describe", None)
-    current = describe() if callable(describe) else {"kind": type(result.current).__name__}
+    current = _described(result.current) or {"kind": type(result.current).__name__}
     estimate = result.current_estimate
     return {
         "auvpf_version": __version__,
@@ -144,8 +148,7 @@ def provenance(result: SimulationResult) -> dict:
                     "acceptance_radius_m": float(result.mission.acceptance_radius_m)},
         "current": current,
         "current_estimate": "true current" if estimate is result.current
-        else (estimate.describe() if callable(getattr(estimate, "describe", None))
-              else type(estimate).__name__),
+        else (_described(estimate) or type(estimate).__name__),
         "controller_settings": _settings_dict(result.controller_settings),
         "simulation_settings": _settings_dict(result.settings),
         "control_period_s": float(result.dt),

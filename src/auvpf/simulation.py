@@ -420,6 +420,8 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
             dist = float(np.linalg.norm(segment.end - x[0:3]))
             speed = max(along / dist, MIN_FORECAST_SPEED) if dist > 0.0 else MIN_FORECAST_SPEED
             told = segment_mean_current(estimate, x[0:3], segment.end, t, speed)
+        elif estimate is current:  # the paper's perfect knowledge: asked once per step
+            told = v_here
         else:
             told = estimate.velocity(x[0:3], t)
         out = controller.step(measured, told, segment)
@@ -493,10 +495,10 @@ def _current_defined_along(current, x, v, t, dt) -> bool:
     Tells a plant that diverged because it flew into an undefined part of a current field
     (NaN there) from one that diverged by itself.
     """
-    R_x = np.asarray(x[0:3], dtype=float)
+    start = np.asarray(x[0:3], dtype=float)
     ground = _ground_velocity_ned(x) + v
     for frac in (0.25, 0.5, 0.75, 1.0):
-        p = R_x + frac * dt * ground
+        p = start + frac * dt * ground
         if not np.all(np.isfinite(np.asarray(current.velocity(p, t + frac * dt), dtype=float))):
             return False
     return True
