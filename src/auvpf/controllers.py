@@ -71,6 +71,8 @@ from .turns import (
     mean_ramp_reference,
     optimal_turn_rate,
     rate_limited_heading,
+    landing_rate,
+    trochoid_plan,
     turn_plan,
 )
 from .vehicle import Vehicle
@@ -210,6 +212,12 @@ CONFIG_DTYPE = np.dtype([
     ("turn_rate_scale", "f8"),  # r_lim = scale * r* on straight legs and gentle turns
     ("turn_miss_distance", "f8"),  # d_miss (m)
     ("turn_drift_distance", "f8"),  # d_drift (m)
+    ("turn_deviation_distance", "f8"),  # d_dev (m)
+    ("turn_trochoid", "?"),  # plan turns over ground in the current (trochoid_plan)
+    ("turn_landing", "?"),  # a heading change is never slower than landing_rate
+    ("turn_landing_overshoot", "f8"),  # d_over (m)
+    ("turn_landing_offset", "f8"),  # d_off (m)
+    ("turn_max_lead", "f8"),  # L_cap (m)
     ("turn_leg_fraction", "f8"),  # f_leg
     ("turn_max_rate", "f8"),  # r_max (rad/s)
     ("turn_thrust_per_rate", "f8"),  # K = N_r / l_2 (N s/rad)
@@ -230,6 +238,10 @@ def kernel_config(settings: ControllerSettings, vehicle: Vehicle) -> np.ndarray:
         surge_weight=m.surge_weight, heave_weight=m.heave_weight, input_weight=m.input_weight,
         T_max=vehicle.T_max, turn_rate_scale=e.rate_scale,
         turn_miss_distance=e.miss_distance_m, turn_drift_distance=e.drift_distance_m,
+        turn_deviation_distance=e.deviation_distance_m, 
+        turn_trochoid=e.trochoid,
+        turn_landing=e.landing, turn_landing_overshoot=e.landing_overshoot_m,
+        turn_landing_offset=e.landing_offset_m, turn_max_lead=e.max_lead_m,
         turn_leg_fraction=e.leg_fraction,
         turn_max_rate=e.max_rate_fraction * 2.0 * vehicle.T_max * vehicle.l_2 / vehicle.N_r,
         turn_thrust_per_rate=vehicle.N_r / vehicle.l_2, yaw_input_weight=e.yaw_input_weight,
@@ -260,10 +272,18 @@ MEMORY_DTYPE = np.dtype([
     ("eco_rate_limit", np.float64),  # the yaw setpoint's rate limit (rad/s)
     ("eco_yaw_rate", np.float64),  # the yaw setpoint's rate at the last step (rad/s)
     ("eco_lead", np.float64),  # lead distance L of the coming corner (m)
+    ("eco_next_speed", np.float64),  # eq. 9's horizontal relative speed on the next leg (m/s)
+    ("eco_closest", np.float64),  # closest 3D distance to the corner since the latch (m)
+    ("eco_aborted", np.bool_),  # the early turn missed its corner: guide to it on leg 1
 ])
 
 #: Method codes of the compiled step (one per controller class, :attr:`_method`).
 METHOD_PROPOSED, METHOD_LOS, METHOD_ECO = 0, 1, 2
+#: An eco turn begun before its corner is abandoned (guidance back on the leg to the corner)
+#: once the vehicle is this much farther (m) from the corner than its closest approach since
+#: the turn began, the corner not reached: the plan has failed (the target would switch at
+#: the closest approach if it were within the acceptance radius).
+TURN_ABORT_DISTANCE = 0.5
 
 
 @njit(cache=True)
@@ -406,24 +426,59 @@ def _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_
             m.eco_has_corner = True
             m.eco_corner_x, m.eco_corner_y, m.eco_corner_z = seg_end[0], seg_end[1], seg_end[2]
             m.eco_latched = False
+            m.eco_aborted = False
+            # eq. 9 on the next leg, from the corner (once per corner): its crab and speed
+            d_xy2, d_z2, u_c2, psi_cd2 = _current_geometry(seg_end, seg_next, current_ned)
+            m.eco_next_speed = _optimal_setpoints(sp, d_xy2, d_z2, u_c2, psi_cd2,
+                                                  c.pitch_limit, math.nan, math.nan).v_uw
         gamma2 = horizontal_path_angle(seg_end, seg_next)
-        beta2 = crab_angle(current_ned, gamma2, v)
+        v2 = m.eco_next_speed if math.isfinite(m.eco_next_speed) else v
+        beta2 = crab_angle(current_ned, gamma2, v2)
         dchi = ssa(gamma2 - gamma)
         dpsi = dchi - ssa(beta2 - beta)
-        u_g = 0.5 * (_course_ground_speed(current_ned, gamma, v, beta)
-                     + _course_ground_speed(current_ned, gamma2, v, beta2))
-        lead, r_turn = turn_plan(dchi, dpsi, u_g, rate, c.turn_miss_distance,
-                                 c.turn_leg_fraction * min(len1, len2), c.turn_max_rate,
-                                 math.hypot(current_ned[0], current_ned[1]),
-                                 c.turn_drift_distance)
+        u_g1 = _course_ground_speed(current_ned, gamma, v, beta)
+        u_g2 = _course_ground_speed(current_ned, gamma2, v2, beta2)
+        planned = False
+        lead, r_turn = math.nan, math.nan
+        if c.turn_trochoid:
+            # the shorter way round first (a crab that flips across a strong current turns
+            # through the current, not with the course), the other if it has no plan
+            other = dpsi - math.copysign(2.0 * math.pi, dpsi)
+            for way in range(2):
+                dpsi_way = dpsi if (way == 0) == (abs(dpsi) <= math.pi) else other
+                planned, lead, r_turn, _energy = trochoid_plan(
+                    gamma, gamma2, gamma - beta, dpsi_way, 0.5 * (v + v2), current_ned[0],
+                    current_ned[1], u_g1, u_g2, min(c.turn_leg_fraction * len1, c.turn_max_lead),
+                    min(c.turn_leg_fraction * len2, c.turn_max_lead), p0,
+                    c.turn_thrust_per_rate, p.alpha, c.turn_miss_distance,
+                    c.turn_deviation_distance, c.turn_max_rate)
+                if planned:
+                    dpsi = dpsi_way
+                    break
+        if not planned:
+            lead, r_turn = turn_plan(dchi, dpsi, 0.5 * (u_g1 + u_g2), rate,
+                                     c.turn_miss_distance,
+                                     c.turn_leg_fraction * min(len1, len2), c.turn_max_rate,
+                                     math.hypot(current_ned[0], current_ned[1]),
+                                     c.turn_drift_distance)
         m.eco_lead = lead
         m.eco_corner_rate = r_turn
         m.eco_corner_sign = 1.0 if dpsi >= 0.0 else -1.0
         remaining = (seg_end[0] - state[0]) * math.cos(gamma) \
             + (seg_end[1] - state[1]) * math.sin(gamma)
-        if not m.eco_latched and remaining <= lead:
+        distance = math.sqrt((seg_end[0] - state[0]) ** 2 + (seg_end[1] - state[1]) ** 2
+                             + (seg_end[2] - state[2]) ** 2)
+        if not m.eco_latched and not m.eco_aborted and remaining <= lead:
             m.eco_latched = True
+            m.eco_closest = distance
             _begin_turn(mem, r_turn, m.eco_corner_sign)
+        if m.eco_latched:
+            m.eco_closest = min(m.eco_closest, distance)
+            if distance > m.eco_closest + TURN_ABORT_DISTANCE:
+                # past its closest approach and the corner not reached: back to leg 1
+                m.eco_latched = False
+                m.eco_aborted = True
+                m.eco_turning = False
         if m.eco_latched:
             guide_start, gamma, beta = seg_end, gamma2, beta2
     else:
@@ -435,6 +490,15 @@ def _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_
     y_e = horizontal_cross_track_error(state, guide_start, gamma)
     psi_los = los_yaw_setpoint(gamma, y_e, c.lookahead, beta)
     previous = m.psi_s if m.has_setpoints else state[5]
+    if c.turn_landing:
+        # never slower than the rate that lands the heading change on the guided leg
+        remaining = ssa(gamma - beta - previous)
+        if m.eco_turn_sign * remaining < 0.0 and abs(remaining) > 0.5 * math.pi:
+            remaining += math.copysign(2.0 * math.pi, m.eco_turn_sign)
+        if m.eco_turn_sign * remaining >= 0.0:
+            m.eco_rate_limit = max(m.eco_rate_limit, landing_rate(
+                y_e, gamma, previous, remaining, v, current_ned[0], current_ned[1],
+                c.turn_landing_overshoot, c.turn_landing_offset, c.turn_max_rate))
     psi_s, saturated = rate_limited_heading(previous, psi_los, m.eco_rate_limit, c.dt,
                                             m.eco_turn_sign)
     m.eco_turning = saturated

@@ -32,47 +32,54 @@ where the yaw power equals ``P_0``, and ``E(r*) = 2 P_0 |Delta psi| / r* =
 ``P_0 = 2`` W: ``r* = 0.0532`` rad/s (3.05 deg/s), against 0.266 rad/s at full differential
 thrust.
 
-Turn geometry (anticipation)
-----------------------------
-Between a leg of course ``chi_1`` and the next of course ``chi_2`` (``Delta chi =
-ssa(chi_2 - chi_1)``) the heading must change by ``Delta psi = Delta chi - ssa(beta_2 -
-beta_1)``, the course change less the change of the steady crab angle ``beta = chi - psi``
-(:func:`auvpf.guidance.crab_angle`): the crab is scheduled with the turn, not after it, and
-the heading turns the way the course does (``|Delta psi|`` may exceed pi; the turn is
-committed to the sign of ``Delta psi``, :func:`rate_limited_heading`). A turn that takes
-``T`` seconds along an arc of radius ``R`` at the ground speed ``U_g`` has
-``T = |Delta chi| R / U_g`` and the heading rate ``r = |Delta psi| / T``. At ``r*``:
-``R* = U_g max(|Delta psi|, |Delta chi|) / (r* |Delta chi|)`` (the max: a crab change that
-shrinks the heading change does not shrink the arc below the still-water one, ``U_g / r*``).
-The arc tangent to both legs starts ``L = R tan(|Delta chi| / 2)`` before the waypoint (the
-lead distance) and passes it at ``R (sec(|Delta chi| / 2) - 1)``. Two constraints bound ``R``
-(:func:`turn_plan`):
+Turn over ground in the current (the plan)
+------------------------------------------
+The heading turns at a constant rate ``r`` from the steady heading of leg 1 to that of leg 2
+while the current carries the vehicle: over ground the turn is a trochoid, not an arc.
+:func:`trochoid_plan` gives its start (the lead ``L`` before the waypoint) so that it ends on
+leg 2, and its rate. Every distance of the plan scales as ``1 / r`` (the turns of all rates
+are one curve scaled about the waypoint), so the constraints (pass the waypoint within
+``d_miss``, stay within ``d_dev`` of the legs, fit on the legs) are lower bounds on ``r``,
+and the energy, the yaw power over the turn plus the steady power ``P_0`` over the time the
+turn adds against flying the two legs, is ``E(r) = A r + B / r``: closed form, no search.
+In still water ``B < 0`` (an arc cuts the corner, it saves time) and the plan is the slowest
+turn that passes within ``d_miss``; with a crab change and no corner it is ``r*`` above.
 
-* the waypoint must still be reached: ``R (sec(h) - 1) <= d_miss`` (``h = |Delta chi| / 2``),
-  ``R <= R_miss = d_miss cos(h) / (1 - cos(h))``;
-* the arc must fit on the legs: ``L <= f_leg min(leg_1, leg_2)``,
-  ``R <= f_leg min(leg_1, leg_2) / tan(h)``.
+Heading change: ``Delta psi = Delta chi - ssa(beta_2 - beta_1)``, the course change less the
+change of the steady crab ``beta = chi - psi`` (:func:`auvpf.guidance.crab_angle`; leg 2's
+crab at eq. 9's relative speed on leg 2, solved once per corner): the crab is scheduled with
+the turn, not after it. Its magnitude may exceed pi (a crab that flips sign across a strong
+current); the plan takes the shorter way round (through the current) if it has a plan, else
+the other, and commits the turn to that way (:func:`rate_limited_heading`). The lead is at
+most ``min(f_leg leg, L_cap)``: a 10 m lead across a 0.19 m/s current missed its waypoint on
+the square (the plan's errors grow with its size).
 
-With ``R = min(R*, R_miss, R_leg)`` the turn's rate limit is
-``r_turn = |Delta psi| U_g / (R |Delta chi|) >= r*`` (capped at ``r_max``) and the lead
-``L = R tan(h)``. A sharp turn (``|Delta chi|`` near pi) therefore gets a short lead and a
-fast rate; a gentle one the energy-optimal rate. With no course change
-(``|Delta chi| < 1e-6``) there is no corner: ``L = 0`` and ``r_turn = r*`` for the crab change
-alone.
+Flying the plan (closed loop)
+-----------------------------
+* Once the along-track distance to the waypoint is at most ``L`` the guidance switches to
+  leg 2 (eq. 4 on leg 2, latched for this corner) and the yaw setpoint ramps at ``r``.
+* Any heading change, planned or not, is never slower than :func:`landing_rate`: the rate
+  at which the rest of the change, flown over ground in the current, carries the vehicle at
+  most ``d_over`` past the guided leg and at most ``d_off`` away from it.
+* A turn that passes its closest approach to the waypoint without reaching it (the vehicle
+  ``TURN_ABORT_DISTANCE`` farther than that, :mod:`auvpf.controllers`) is abandoned: the
+  guidance goes back to leg 1 and the corner is flown as a plain corner.
 
-Drift: the arc is drawn in still water. In a current ``V_c`` the heading turns at ``r`` while
-the water carries the vehicle ``|V_c| T = |V_c| |Delta psi| / r`` off the planned turn (the
-ground track is a trochoid, not an arc); when the crab flips sign between two legs across a
-strong current, ``|Delta psi|`` nears pi and a slow turn becomes a loop metres wide. The turn's
-rate is therefore at least ``r_drift = |V_c| |Delta psi| / d_drift`` (applied to ``r*`` before
-``R*`` is formed): the current moves the vehicle at most ``d_drift`` during the turn. With no
-current ``r_drift = 0``.
+Fallback (:func:`turn_plan`): for legs that are nearly parallel (``|sin Delta chi| < 0.05``,
+a reversal) or when no trochoid fits, the turn is planned on a still-water arc, ``R =
+min(R*, R_miss, R_leg)``, ``L = R tan(h)``, ``h = |Delta chi| / 2``: ``R* = U_g max(|Delta
+psi|, |Delta chi|) / (r* |Delta chi|)``, ``R_miss = d_miss cos(h) / (1 - cos(h))`` (the arc
+passes the waypoint at ``R (sec(h) - 1)``), ``R_leg = f_leg min(leg_1, leg_2) / tan(h)``;
+``r_turn = |Delta psi| U_g / (R |Delta chi|)``, at least ``r*`` and the drift floor
+``|V_c| |Delta psi| / d_drift`` (the current moves the vehicle at most ``d_drift`` during the
+turn), at most ``r_max``.
 
 Rate limit
 ----------
 The yaw setpoint moves towards the LOS heading (eq. 4 on the guided leg) by at most
 ``r dt`` per control period (:func:`rate_limited_heading`): the turn is flown at the planned
-rate instead of at full thrust.
+rate instead of at full thrust. On a straight leg the limit is ``rate_scale r*``, raised by
+:func:`landing_rate` where the heading change would carry the vehicle off the leg.
 """
 
 from __future__ import annotations
@@ -98,30 +105,43 @@ MIN_GROUND_SPEED = 0.01
 class TurnSettings:
     """Tuning knobs of the ``eco`` method's course transitions (read by ``eco`` only).
 
-    Defaults chosen on the zero-current Table I cases (lawnmower and inspection, eco's summed
-    energy there; proposed: 3917 J): ``miss_distance_m`` 1.5 (2820 J; 1.0: 2866 J, 0.5:
-    3004 J); ``rate_scale`` 0.35-0.5 was better there (2566-2617 J at d_miss 1.5) but in
-    validation on the other currents it missed a waypoint (inspection, [-0.0541, 0.1382]),
-    and 0.75 left a cross-track error of 0.52 m, so it stays at 1, the turn model's
-    optimum; ``yaw_input_weight`` 0.003 saved 0.2 % there at 4x the cross-track error, 0.01
-    gave 1.3 m, so it is 0 (the term is there, off); ``feedforward`` on (off: +0.03 %).
+    Defaults chosen on the two zero-current Table I cases (lawnmower and inspection; eco's
+    summed energy there, 2571 J at the defaults; proposed: 3917 J), one knob at a time:
+
+    * ``trochoid`` on (off, the still-water arc plan: 2820 J);
+    * ``miss_distance_m`` 1.5: 1.25 gives 2629 J, 1.75 2519 J, 1.9 2489 J and 2.0 (the
+      acceptance radius) misses a waypoint; the energy falls all the way to that cliff, so
+      1.5 keeps 0.5 m for tracking and navigation error;
+    * ``leg_fraction`` 0.5 (0.4: 2610 J, 0.6: 2575 J);
+    * ``deviation_distance_m`` 1.5 (1.0: 2590 J; 2.0: the same as 1.5);
+    * ``max_lead_m`` 5 (3: 2652 J; 8: the same as 5; the zero-current leads are at most
+      3.6 m);
+    * ``landing_overshoot_m`` 0.25 (0.1: 2596 J, 0.0: 2878 J; 0.15 to 1.0 within 0.1 J of
+      each other: 0.25 is inside that plateau, not at its edge), ``landing_offset_m`` 1.0
+      (0.5 to 1.5 the same);
+    * ``rate_scale``, ``max_rate_fraction`` and ``drift_distance_m`` do nothing there (the
+      straight legs need no crab change; ``d_drift`` acts in the fallback only): kept at
+      1 (the turn model's optimum), 0.8 and 3 m;
+    * ``yaw_input_weight`` 0 (0.001: 2633 J), ``feedforward`` on (off: 2576 J).
+
+    The values that do nothing without a current (``max_lead_m``, the landing bounds) were
+    then checked on the other eight cases and on the zig-zag and square missions; the
+    figure ``docs/figures/eco_tradeoff.png`` shows each knob's trade-off on all ten.
 
     Attributes
     ----------
     rate_scale : float
-        The straight-leg and gentle-turn yaw rate limit is ``rate_scale * r*``
-        (:func:`optimal_turn_rate`); 1 is the energy optimum of the turn model.
+        The straight-leg yaw rate limit is ``rate_scale * r*`` (:func:`optimal_turn_rate`);
+        1 is the energy optimum of the turn model.
     miss_distance_m : float
-        ``d_miss`` (m): the planned arc passes the waypoint at most this far off, so that it
+        ``d_miss`` (m): the planned turn passes the waypoint at most this far off, so that it
         is reached (the paper's acceptance radius is 2 m).
     drift_distance_m : float
-        ``d_drift`` (m): the current may carry the vehicle at most this far during a turn
-        (:func:`turn_plan`). It does nothing without a current, so it cannot be tuned on the
-        zero-current cases: 1 m (``d_miss``) kept every Table I cross-track error below
-        0.4 m but cost 9 % of eco's energy; 3 m is the largest of 1, 2, 3, 5 m that kept
-        them below 0.5 m.
+        ``d_drift`` (m), fallback plan only (:func:`turn_plan`): the current may carry the
+        vehicle at most this far during a turn.
     leg_fraction : float
-        ``f_leg``: the lead distance is at most this fraction of the shorter of the two legs.
+        ``f_leg``: the lead is at most this fraction of leg 1, and the turn ends at most this
+        fraction of leg 2 along it.
     max_rate_fraction : float
         ``r_max`` as a fraction of the top yaw rate ``2 T_max l_2 / N_r`` (full differential
         thrust).
@@ -131,6 +151,18 @@ class TurnSettings:
     feedforward : bool
         Hand the MPC the ramp's mean over its horizon, ``psi_s + r_s (N + 1) dt / 2``,
         instead of the present point of the ramp (eq. 10 takes a constant reference).
+    deviation_distance_m : float
+        ``d_dev`` (m): the planned turn stays this close to the two legs
+        (:func:`trochoid_plan`).
+    trochoid : bool
+        Plan turns over ground in the current (:func:`trochoid_plan`); off: the still-water
+        arc of :func:`turn_plan` for every corner.
+    landing : bool
+        Never turn slower than :func:`landing_rate`.
+    landing_overshoot_m, landing_offset_m : float
+        ``d_over`` and ``d_off`` (m) of :func:`landing_rate`.
+    max_lead_m : float
+        ``L_cap`` (m): the longest lead of a planned turn, whatever the legs' lengths.
     """
 
     rate_scale: float = 1.0
@@ -140,6 +172,12 @@ class TurnSettings:
     max_rate_fraction: float = 0.8
     yaw_input_weight: float = 0.0
     feedforward: bool = True
+    deviation_distance_m: float = 1.5
+    trochoid: bool = True
+    landing: bool = True
+    landing_overshoot_m: float = 0.25
+    landing_offset_m: float = 1.0
+    max_lead_m: float = 5.0
 
 
 @njit(cache=True)
@@ -277,3 +315,184 @@ def eco_horizontal_plan(hp, x0, theta, speed_ref, angle_ref, horizon, dt, speed_
     bound = np.full(2 * horizon, t_max)
     U, status, iterations = box_qp(H, f, -bound, bound, BOX_QP_MAX_ITER, BOX_QP_TOL, warm)
     return U, _shift_plan(U, status, warm), iterations
+
+
+#: Points (besides the start) at which :func:`trochoid_plan` samples the planned ground track.
+TROCHOID_SAMPLES = 24
+#: Smallest ``|sin(Delta chi)|`` for which :func:`trochoid_plan` can place a turn between two
+#: legs (near 0 the legs are parallel: straight on, or a reversal); below it, :func:`turn_plan`.
+MIN_CORNER_SINE = 0.05
+#: Floor on a planned turn's rate (rad/s).
+MIN_TURN_RATE = 1e-3
+
+
+@njit(cache=True)
+def _ray_distance(px, py, ex, ey):
+    """Distance (m) of the point ``p`` from the ray ``t e``, ``t >= 0`` (``|e| = 1``)."""
+    t = max(px * ex + py * ey, 0.0)
+    return math.hypot(px - t * ex, py - t * ey)
+
+
+@njit(cache=True)
+def trochoid_plan(course_1, course_2, heading_1, heading_change, relative_speed, current_x,
+                  current_y, ground_speed_1, ground_speed_2, max_lead, max_along, steady_power,
+                  thrust_per_rate, alpha, miss_distance, deviation_distance, max_rate):
+    """The energy-optimal turn between two legs, drawn over ground in the current (compiled).
+
+    The heading turns at a constant rate ``r`` from the steady heading of leg 1, ``psi_1``,
+    by ``Delta psi`` (signed, :func:`auvpf.controllers` schedules the crab change with it)
+    while the vehicle moves at the relative speed ``U_r`` along its heading and the
+    horizontal current ``V_c`` carries it: the ground track is a trochoid, not an arc.
+    Over ground, from the turn's start, after the heading has turned to ``psi`` (``s`` the
+    sign of ``Delta psi``)::
+
+        p(psi) = Q(psi) / r,   Q(psi) = (U_r / s) (sin psi - sin psi_1, cos psi_1 - cos psi)
+                                        + V_c |psi - psi_1|.
+
+    The turn starts the lead ``L`` before the corner ``W`` on leg 1 (unit vector ``e_1``)
+    and must end on the line of leg 2 (unit vector ``e_2``, normal ``n_2``):
+    ``n_2 . (-L e_1 + Q(psi_2) / r) = 0``, so ``L = L_1 / r`` with
+    ``L_1 = n_2 . Q(psi_2) / n_2 . e_1``. Relative to ``W`` the whole track is then
+    ``G(psi) / r``, ``G = Q - L_1 e_1``: the turns of all rates are one curve scaled by
+    ``1 / r`` about ``W``, and every distance of the plan is a number over ``r``. The
+    constraints therefore bound ``r`` from below:
+
+    * the waypoint is reached: ``min |G| / r <= d_miss``;
+    * the track stays near the legs: ``max_psi min(dist(G, leg 1), dist(G, leg 2)) / r <=
+      d_dev`` (distances to the two rays from ``W``);
+    * the turn fits on the legs: ``L_1 / r <= L_max`` and ``a_1 / r <= a_max``, where
+      ``a_1 / r = e_2 . G(psi_2) / r`` is how far along leg 2 the turn ends (the caller
+      passes ``L_max = min(f_leg leg_1, L_cap)``, ``a_max = min(f_leg leg_2, L_cap)``).
+
+    Energy: the turn's yaw power (:func:`yaw_power`) over its time ``|Delta psi| / r``, plus
+    the steady power ``P_0`` over the time it adds against flying the two legs, ``|Delta
+    psi| / r - L / U_g1 - a / U_g2``::
+
+        E(r) = A r + B / r,  A = alpha K^2 |Delta psi| / 2,
+                             B = P_0 (|Delta psi| - L_1 / U_g1 - a_1 / U_g2),
+
+    minimal at ``r = sqrt(B / A)`` if ``B > 0`` (with no corner, ``L_1 = a_1 = 0``, this is
+    :func:`optimal_turn_rate`), else at the smallest feasible rate: the turn then saves
+    time as well as yaw energy (in still water a turn on an arc cuts the corner). ``r`` is
+    clipped to the feasible range ``[r_lo, r_max]``.
+
+    Parameters
+    ----------
+    course_1, course_2 : float
+        ``chi_1, chi_2`` (rad), the courses of the two legs.
+    heading_1, heading_change : float
+        ``psi_1`` (rad), the steady heading on leg 1, and ``Delta psi`` (rad, signed).
+    relative_speed : float
+        ``U_r`` (m/s), the horizontal speed through the water.
+    current_x, current_y : float
+        ``V_c`` (m/s, NED).
+    ground_speed_1, ground_speed_2 : float
+        ``U_g1, U_g2`` (m/s), the steady ground speeds along the legs (floored at
+        :data:`MIN_GROUND_SPEED`).
+    max_lead, max_along : float
+        ``L_max`` and ``a_max`` (m): the longest lead on leg 1, and the farthest along leg 2
+        the turn may end.
+    steady_power : float
+        ``P_0 = P_cruise + P_hotel`` (W).
+    thrust_per_rate, alpha : float
+        ``K = N_r / l_2`` (N s/rad) and the power ratio of eq. 3 (W/N^2).
+    miss_distance, deviation_distance : float
+        ``d_miss`` and ``d_dev`` (m).
+    max_rate : float
+        ``r_max`` (rad/s).
+
+    Returns
+    -------
+    feasible : bool
+        False when no turn of this shape fits (parallel legs, or ``r_lo > r_max``); the
+        caller then uses :func:`turn_plan`. A turn that would land on leg 2 only if begun
+        past the corner (``L_1 < 0``) begins at the corner (``L_1 = 0``), and its landing
+        offset counts in the deviation.
+    lead, turn_rate : float
+        ``L = L_1 / r`` (m) and ``r`` (rad/s); NaN when not feasible.
+    energy : float
+        ``E(r)`` (J, relative to flying the two legs); ``inf`` when not feasible.
+    """
+    c1, s1 = math.cos(course_1), math.sin(course_1)
+    c2, s2 = math.cos(course_2), math.sin(course_2)
+    n_dot_e1 = -s2 * c1 + c2 * s1
+    dpsi = abs(heading_change)
+    if abs(n_dot_e1) < MIN_CORNER_SINE or dpsi < STRAIGHT_COURSE_CHANGE \
+            or not math.isfinite(heading_1 + heading_change + relative_speed):
+        return False, math.nan, math.nan, math.inf
+    sign = 1.0 if heading_change >= 0.0 else -1.0
+    sin_1, cos_1 = math.sin(heading_1), math.cos(heading_1)
+    heading_2 = heading_1 + heading_change
+    qx = relative_speed * sign * (math.sin(heading_2) - sin_1) + current_x * dpsi
+    qy = relative_speed * sign * (cos_1 - math.cos(heading_2)) + current_y * dpsi
+    # a turn that would land on leg 2 only if begun past W begins at W: its landing
+    # offset, n_2 . Q / r, is then bounded with the deviation
+    lead_1 = max((-s2 * qx + c2 * qy) / n_dot_e1, 0.0)
+    along_2 = c2 * (qx - lead_1 * c1) + s2 * (qy - lead_1 * s1)
+    passing = lead_1  # |G| at the start (on leg 1)
+    deviation = 0.0
+    for j in range(1, TROCHOID_SAMPLES + 1):
+        turned = dpsi * j / TROCHOID_SAMPLES
+        psi = heading_1 + sign * turned
+        gx = relative_speed * sign * (math.sin(psi) - sin_1) + current_x * turned - lead_1 * c1
+        gy = relative_speed * sign * (cos_1 - math.cos(psi)) + current_y * turned - lead_1 * s1
+        passing = min(passing, math.hypot(gx, gy))
+        deviation = max(deviation, min(_ray_distance(gx, gy, -c1, -s1),
+                                       _ray_distance(gx, gy, c2, s2)))
+    r_lo = max(MIN_TURN_RATE, passing / miss_distance, deviation / deviation_distance,
+               lead_1 / max_lead, along_2 / max_along)
+    if not r_lo <= max_rate:
+        return False, math.nan, math.nan, math.inf
+    a = 0.5 * alpha * thrust_per_rate * thrust_per_rate * dpsi
+    b = steady_power * (dpsi - lead_1 / max(ground_speed_1, MIN_GROUND_SPEED)
+                        - along_2 / max(ground_speed_2, MIN_GROUND_SPEED))
+    rate = math.sqrt(b / a) if b > 0.0 else r_lo
+    rate = min(max(rate, r_lo), max_rate)
+    return True, lead_1 / rate, rate, a * rate + b / rate
+
+
+#: Points at which :func:`landing_rate` samples the rest of a turn.
+LANDING_SAMPLES = 12
+
+
+@njit(cache=True)
+def landing_rate(cross_track, course, heading, heading_remaining, relative_speed, current_x,
+                 current_y, overshoot, offset, max_rate):
+    """The slowest turn rate (rad/s) that keeps a turn in progress near the guided leg
+    (compiled).
+
+    The closed-loop half of :func:`trochoid_plan`: from the present heading ``psi`` with
+    ``Delta psi_rem`` still to turn (signed), a turn at the rate ``r`` has moved the vehicle
+    by ``Q_j / r`` over ground when the heading has turned by ``j Delta psi_rem / M``
+    (``Q`` of :func:`trochoid_plan`, from ``psi``; ``j = 1..M``, :data:`LANDING_SAMPLES`),
+    to the cross-track error ``y_e + k_j / r`` from the leg (course ``chi``, normal
+    ``n = (-sin chi, cos chi)``, ``k_j = n . Q_j``, ``y_e = n . (p - WP)`` of eq. 4). The
+    turn may carry the vehicle at most ``d_land`` past the leg, or ``d_land`` farther from it
+    than it is now::
+
+        |k_j| / r <= d_land + |y_e|   (k_j towards the leg: sign(k_j) = -sign(y_e)),
+        |k_j| / r <= d_land           (k_j away from it),
+
+    so ``r_land = max_j |k_j| / (d_land + [k_j y_e < 0] |y_e|)``, at most ``r_max``. With
+    ``M = 1`` and a vehicle on its way to the leg this is the rate that ends the turn within
+    ``d_land`` of it.
+    """
+    sign = 1.0 if heading_remaining >= 0.0 else -1.0
+    rem = abs(heading_remaining)
+    sin_0, cos_0 = math.sin(heading), math.cos(heading)
+    n_x, n_y = -math.sin(course), math.cos(course)
+    rate = 0.0
+    for j in range(1, LANDING_SAMPLES + 1):
+        turned = rem * j / LANDING_SAMPLES
+        psi = heading + sign * turned
+        qx = relative_speed * sign * (math.sin(psi) - sin_0) + current_x * turned
+        qy = relative_speed * sign * (cos_0 - math.cos(psi)) + current_y * turned
+        k = n_x * qx + n_y * qy
+        if k * cross_track < 0.0:
+            rate = max(rate, abs(k) / (overshoot + abs(cross_track)))
+        elif k != 0.0:
+            margin = offset - abs(cross_track)
+            if margin <= 0.0:
+                return max_rate
+            rate = max(rate, abs(k) / margin)
+    return min(rate, max_rate)
