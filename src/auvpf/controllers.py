@@ -68,10 +68,10 @@ from .setpoints import (
 from .turns import (
     TurnSettings,
     eco_horizontal_plan,
+    landing_rate,
     mean_ramp_reference,
     optimal_turn_rate,
     rate_limited_heading,
-    landing_rate,
     trochoid_plan,
     turn_plan,
 )
@@ -238,8 +238,7 @@ def kernel_config(settings: ControllerSettings, vehicle: Vehicle) -> np.ndarray:
         surge_weight=m.surge_weight, heave_weight=m.heave_weight, input_weight=m.input_weight,
         T_max=vehicle.T_max, turn_rate_scale=e.rate_scale,
         turn_miss_distance=e.miss_distance_m, turn_drift_distance=e.drift_distance_m,
-        turn_deviation_distance=e.deviation_distance_m, 
-        turn_trochoid=e.trochoid,
+        turn_deviation_distance=e.deviation_distance_m, turn_trochoid=e.trochoid,
         turn_landing=e.landing, turn_landing_overshoot=e.landing_overshoot_m,
         turn_landing_offset=e.landing_offset_m, turn_max_lead=e.max_lead_m,
         turn_leg_fraction=e.leg_fraction,
@@ -387,16 +386,21 @@ def _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_
     """The eco yaw setpoint (rad): eq. 4 on the guided leg, rate-limited (:mod:`auvpf.turns`).
 
     * ``P_0 = P^t(u_r,s, w_r,s, theta_s) + P_hotel`` (eqs. 6-7 at the eq. 9 setpoints),
-      ``r* = rate_scale sqrt(2 P_0 / alpha) / K``, at most ``r_max``;
+      ``r* = rate_scale sqrt(2 P_0 / alpha) / K``, at most ``r_max``: the straight-leg limit;
     * if the next leg is known (``seg_next`` finite, both legs with a horizontal length):
-      ``chi_1, chi_2``, the steady crabs ``beta_1, beta_2`` (unfiltered, at the relative-speed
-      setpoint), ``Delta chi``, ``Delta psi``, ``U_g`` the mean ground speed along the two
-      courses; :func:`auvpf.turns.turn_plan` gives the lead ``L`` and the turn's rate
-      ``r_turn``. Once the along-track distance to the target is at most ``L`` the guidance
-      switches to the next leg (latched for this corner) and the rate limit is ``r_turn``
-      until the setpoint has caught up with the LOS heading;
+      eq. 9 on the next leg from the corner (once per corner) gives its relative speed
+      ``v_2``; ``chi_1, chi_2``, the steady crabs ``beta_1`` (at ``v_1``, this leg's) and
+      ``beta_2`` (at ``v_2``), ``Delta chi``, ``Delta psi`` and the ground speeds along the
+      two courses; :func:`auvpf.turns.trochoid_plan` (at ``(v_1 + v_2) / 2``, the shorter way
+      round first) gives the lead ``L`` and the turn's rate ``r_turn``, or
+      :func:`auvpf.turns.turn_plan` if it has none. Once the along-track distance to the
+      target is at most ``L`` the guidance switches to the next leg (latched for this corner)
+      and the rate limit is ``r_turn`` until the setpoint has caught up with the LOS heading;
+      a latched turn that gets :data:`TURN_ABORT_DISTANCE` farther from the corner than its
+      closest approach, the corner not reached, is abandoned (guidance back on this leg);
     * eq. 4 on the guided leg with its steady crab, ``psi_LOS = chi - atan(y_e / Delta_h) -
-      beta``, then ``psi_s`` moves towards it at most at the rate limit.
+      beta``, then ``psi_s`` moves towards it at most at the rate limit, which is never below
+      :func:`auvpf.turns.landing_rate` for the heading change still to come.
 
     Updates the eco fields of ``mem[0]``; the previous setpoint is ``mem[0].psi_s``.
     """
