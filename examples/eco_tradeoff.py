@@ -27,10 +27,12 @@ from auvpf.vehicle import default_vehicle
 
 #: The knobs swept and their values (the default of each is among them).
 SWEEPS = {
-    "rate_scale": (0.5, 0.75, 1.0, 1.5, 2.0),
-    "yaw_input_weight": (0.0, 0.001, 0.003, 0.01),
-    "drift_distance_m": (1.0, 2.0, 3.0, 5.0),
-    "miss_distance_m": (0.5, 1.0, 1.5, 1.75),
+    "miss_distance_m": (1.0, 1.25, 1.5, 1.75),
+    "landing_overshoot_m": (0.1, 0.15, 0.25, 0.5, 1.0),
+    "max_lead_m": (3.0, 5.0, 8.0),
+    "deviation_distance_m": (1.0, 1.5, 2.0),
+    "rate_scale": (0.5, 1.0, 2.0),
+    "yaw_input_weight": (0.0, 0.001, 0.003),
 }
 
 

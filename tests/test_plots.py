@@ -592,3 +592,30 @@ def test_valid_mplbackend_still_respected():
                                    "print(matplotlib.get_backend())\n")
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "svg"
+
+
+def test_eco_tradeoff_figure_panels_and_targets(tmp_path):
+    pts = [{"value": v, "energy_J": e, "cross_track_m": x, "max_cross_track_m": mx,
+            "completed": ok} for v, e, x, mx, ok in
+           [(1.0, 23900.0, 0.24, 0.41, True), (1.5, 23190.0, 0.236, 0.40, True),
+            (2.0, 22800.0, 0.3, 0.6, False)]]
+    base = {"proposed": {"energy_J": 29911.8, "cross_track_m": 0.243},
+            "los": {"energy_J": 35545.9, "cross_track_m": 0.177}}
+    fig = plots.eco_tradeoff_figure({"miss_distance_m": pts}, baseline=base)
+    left, right = fig.axes
+    # the right panel: eco only, x the largest cross-track, and both target lines
+    x, _ = right.lines[0].get_data()
+    assert list(x) == [0.41, 0.40, 0.6]
+    hlines = [ln for ln in right.lines if ln.get_linestyle() == "--"]
+    assert hlines and hlines[0].get_ydata()[0] == pytest.approx(0.8 * 29911.8)
+    assert any(ln.get_linestyle() == ":" and ln.get_xdata()[0] == 0.5 for ln in right.lines)
+    # the incomplete point is hollow; the baselines are on the left only
+    hollow = [ln for ln in right.lines if ln.get_marker() == "o"
+              and ln.get_markerfacecolor() == "white"]
+    assert len(hollow) == 1
+    assert {t.get_text() for t in left.get_legend().get_texts()} >= {"Proposed", "LOS"}
+    # without the largest errors, one panel
+    one = plots.eco_tradeoff_figure({"k": [{k: p[k] for k in p if k != "max_cross_track_m"}
+                                           for p in pts]})
+    assert len(one.axes) == 1
+    assert plots.plot_eco_tradeoff({"k": pts}, tmp_path / "t.png").stat().st_size > 0

@@ -1094,49 +1094,74 @@ def write_run_figures(result: SimulationResult, path_for: Callable[[str], Path |
 
 def eco_tradeoff_figure(sweeps: Mapping[str, list[Mapping]], *,
                         baseline: Mapping[str, Mapping] | None = None,
-                        title: str | None = None) -> Figure:
+                        title: str | None = None, energy_target: float | None = 0.8,
+                        cross_track_bar_m: float | None = 0.5) -> Figure:
     """Energy against cross-track error as each of eco's knobs moves (one line per knob).
 
     Parameters
     ----------
     sweeps : Mapping[str, list of dict]
         Knob name (a :class:`auvpf.turns.TurnSettings` field) -> points in the order of the
-        knob's values, each ``{"value", "energy_J", "cross_track_m", "completed"}``: the
-        energy summed over the cases (J), the mean of their 3D cross-track errors (m), and
-        whether every case completed (an incomplete point is drawn hollow). Each point is
-        labelled with its value.
+        knob's values, each ``{"value", "energy_J", "cross_track_m", "completed"}`` and
+        optionally ``"max_cross_track_m"``: the energy summed over the cases (J), the mean
+        and the largest of their 3D cross-track errors (m), and whether every case completed
+        (an incomplete point is drawn hollow). Each point is labelled with its value.
     baseline : Mapping[str, dict] or None
         Other methods over the same cases, ``{label: {"energy_J", "cross_track_m"}}``,
         drawn as single markers (e.g. ``"proposed"``, ``"los"``).
     title : str or None
+    energy_target, cross_track_bar_m : float or None
+        Drawn on the right panel as dashed lines: ``energy_target`` times the baseline
+        ``"proposed"`` energy (if given), and the bar on the largest cross-track error (m).
 
     Returns
     -------
     matplotlib.figure.Figure
-        One axes: x the mean cross-track error (m), y the summed energy (J).
+        Left: x the mean cross-track error (m), y the summed energy (J), with the baselines.
+        Right (when the points carry ``max_cross_track_m``): eco's points only, x the largest
+        cross-track error of any case, with the targets.
     """
-    fig = _new_figure(7.0, 4.8)
-    ax = fig.add_subplot(1, 1, 1)
-    for i, (knob, points) in enumerate(sweeps.items()):
-        color = _method_color(i + 2)
-        x = [p["cross_track_m"] for p in points]
-        y = [p["energy_J"] for p in points]
-        ax.plot(x, y, color=color, linewidth=1.2, label=knob)
-        for p in points:
-            ax.plot(p["cross_track_m"], p["energy_J"], "o", color=color, markersize=5,
-                    markerfacecolor=color if p.get("completed", True) else "white")
-            ax.annotate(f"{p['value']:g}", (p["cross_track_m"], p["energy_J"]),
-                        textcoords="offset points", xytext=(4, 3), fontsize=7, color=color)
+    zoom = all("max_cross_track_m" in p for points in sweeps.values() for p in points)
+    fig = _new_figure(12.0 if zoom else 7.0, 4.8)
+    axes = [fig.add_subplot(1, 2 if zoom else 1, 1)]
+    if zoom:
+        axes.append(fig.add_subplot(1, 2, 2))
+    for ax, x_key in zip(axes, ("cross_track_m", "max_cross_track_m"), strict=False):
+        for i, (knob, points) in enumerate(sweeps.items()):
+            color = _method_color(i + 2)
+            x = [p[x_key] for p in points]
+            y = [p["energy_J"] for p in points]
+            ax.plot(x, y, color=color, linewidth=1.2, label=knob)
+            for p in points:
+                ax.plot(p[x_key], p["energy_J"], "o", color=color, markersize=5,
+                        markerfacecolor=color if p.get("completed", True) else "white")
+                if ax is axes[-1]:
+                    ax.annotate(f"{p['value']:g}", (p[x_key], p["energy_J"]),
+                                textcoords="offset points", xytext=(4, 3), fontsize=7,
+                                color=color)
+        ax.grid(True, alpha=0.3)
+        _style_axes(ax)
+    ax = axes[0]
     for j, (label, point) in enumerate((baseline or {}).items()):
         ax.plot(point["cross_track_m"], point["energy_J"], "s", color=_method_color(j),
                 markersize=7, label=_display(label))
     ax.set_xlabel("mean 3D cross-track error (m)", fontsize=_FONT_LABEL)
     ax.set_ylabel("summed propulsion energy (J)", fontsize=_FONT_LABEL)
-    ax.set_title(title or "Eco: energy against cross-track error as each knob moves",
-                 fontsize=_FONT_TITLE)
-    ax.grid(True, alpha=0.3)
     ax.legend(fontsize=_FONT_LEGEND)
-    _style_axes(ax)
+    if zoom:
+        ax = axes[1]
+        proposed = (baseline or {}).get("proposed")
+        if energy_target is not None and proposed is not None:
+            ax.axhline(energy_target * proposed["energy_J"], color="0.4", linestyle="--",
+                       linewidth=1.0, label=f"{energy_target:g} x proposed")
+        if cross_track_bar_m is not None:
+            ax.axvline(cross_track_bar_m, color="0.4", linestyle=":", linewidth=1.0,
+                       label=f"{cross_track_bar_m:g} m bar")
+        ax.set_xlabel("largest 3D cross-track error of any case (m)", fontsize=_FONT_LABEL)
+        ax.set_title("eco's knobs, with the targets", fontsize=_FONT_LABEL)
+        ax.legend(fontsize=_FONT_LEGEND - 1, loc="center right")
+    fig.suptitle(title or "Eco: energy against cross-track error as each knob moves",
+                 fontsize=_FONT_TITLE)
     return fig
 
 

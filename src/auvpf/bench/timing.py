@@ -157,7 +157,9 @@ def time_controller_steps(vehicle: Vehicle, result: SimulationResult,
     log, wps = result.log, result.mission.waypoints
     states = _log_columns(log, STATE_COLUMNS)
     logged = _log_columns(log, THRUST_COLUMNS)
-    segments = [Segment(wps[int(k) - 1], wps[int(k)]) for k in log["target"]]
+    segments = [Segment(wps[int(k) - 1], wps[int(k)],
+                        wps[int(k) + 1] if int(k) + 1 < len(wps) else None)
+                for k in log["target"]]  # with the next waypoint, as simulate gives it
     currents = [np.asarray(current.velocity(s[0:3], float(t)), dtype=float)
                 for s, t in zip(states, log["t"], strict=True)]
     warm = make_controller(result.method, vehicle)
