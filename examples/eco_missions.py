@@ -74,7 +74,8 @@ def main(argv=None) -> None:
     def cell(kind, ref, i):
         (_c, e), (_c2, p) = results[(kind, ref, i, "eco")], results[(kind, ref, i, "proposed")]
         done = "" if e["completed"] else " (incomplete)"
-        return f"{e['energy_J']:.1f} / {p['energy_J']:.1f} ({e['energy_J'] / p['energy_J']:.3f}){done}"
+        ratio = e["energy_J"] / p["energy_J"]
+        return f"{e['energy_J']:.1f} / {p['energy_J']:.1f} ({ratio:.3f}){done}"
 
     print("| current | " + " | ".join(files) + " |")
     print("|---|" + "---|" * len(files))
@@ -84,7 +85,7 @@ def main(argv=None) -> None:
     if args.random:
         eco = [results[("random", "", i, "eco")][1] for i in range(args.random)]
         prop = [results[("random", "", i, "proposed")][1] for i in range(args.random)]
-        both = [(i, e, p) for i, (e, p) in enumerate(zip(eco, prop)) if e["completed"]
+        both = [(i, e, p) for i, (e, p) in enumerate(zip(eco, prop, strict=True)) if e["completed"]
                 and p["completed"]]
         worse = [(i, e["energy_J"] / p["energy_J"]) for i, e, p in both
                  if e["energy_J"] > p["energy_J"]]
