@@ -6,8 +6,8 @@ properties; and eco against the proposed method on whole missions (the issue's t
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
-import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -24,7 +24,7 @@ from auvpf.vehicle import default_vehicle
 V = default_vehicle()
 K = V.N_r / V.l_2
 R_MAX = 0.8 * 2 * V.T_max / K
-EXAMPLES = __import__("pathlib").Path(__file__).parent.parent / "examples"
+EXAMPLES = Path(__file__).parent.parent / "examples"
 
 
 def _plan(course_1, course_2, heading_1, dpsi, u, cx=0.0, cy=0.0, ug1=None, ug2=None,
