@@ -67,6 +67,7 @@ from .setpoints import (
 )
 from .turns import (
     TurnSettings,
+    committed_change,
     eco_horizontal_plan,
     landing_rate,
     mean_ramp_reference,
@@ -421,7 +422,6 @@ def _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_
         m.eco_has_corner = False
         m.eco_latched = False
     guide_start = seg_start
-    m.eco_lead = 0.0
     len1 = math.hypot(seg_end[0] - seg_start[0], seg_end[1] - seg_start[1])
     len2 = math.hypot(seg_next[0] - seg_end[0], seg_next[1] - seg_end[1])
     if _all_finite(seg_next) and len1 > 1e-6 and len2 > 1e-6:
@@ -438,44 +438,46 @@ def _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_
         gamma2 = horizontal_path_angle(seg_end, seg_next)
         v2 = m.eco_next_speed if math.isfinite(m.eco_next_speed) else v
         beta2 = crab_angle(current_ned, gamma2, v2)
-        dchi = ssa(gamma2 - gamma)
-        dpsi = dchi - ssa(beta2 - beta)
-        u_g1 = _course_ground_speed(current_ned, gamma, v, beta)
-        u_g2 = _course_ground_speed(current_ned, gamma2, v2, beta2)
-        planned = False
-        lead, r_turn = math.nan, math.nan
-        if c.turn_trochoid:
-            # the shorter way round first (a crab that flips across a strong current turns
-            # through the current, not with the course), the other if it has no plan
-            other = dpsi - math.copysign(2.0 * math.pi, dpsi)
-            for way in range(2):
-                dpsi_way = dpsi if (way == 0) == (abs(dpsi) <= math.pi) else other
-                planned, lead, r_turn, _energy = trochoid_plan(
-                    gamma, gamma2, gamma - beta, dpsi_way, 0.5 * (v + v2), current_ned[0],
-                    current_ned[1], u_g1, u_g2, min(c.turn_leg_fraction * len1, c.turn_max_lead),
-                    min(c.turn_leg_fraction * len2, c.turn_max_lead), p0,
-                    c.turn_thrust_per_rate, p.alpha, c.turn_miss_distance,
-                    c.turn_deviation_distance, c.turn_max_rate)
-                if planned:
-                    dpsi = dpsi_way
-                    break
-        if not planned:
-            lead, r_turn = turn_plan(dchi, dpsi, 0.5 * (u_g1 + u_g2), rate,
-                                     c.turn_miss_distance,
-                                     c.turn_leg_fraction * min(len1, len2), c.turn_max_rate,
-                                     math.hypot(current_ned[0], current_ned[1]),
-                                     c.turn_drift_distance)
-        m.eco_lead = lead
-        m.eco_corner_rate = r_turn
-        m.eco_corner_sign = 1.0 if dpsi >= 0.0 else -1.0
+        if not m.eco_latched:  # a latched turn flies its plan: no new one until it ends
+            dchi = ssa(gamma2 - gamma)
+            dpsi = dchi - ssa(beta2 - beta)
+            u_g1 = _course_ground_speed(current_ned, gamma, v, beta)
+            u_g2 = _course_ground_speed(current_ned, gamma2, v2, beta2)
+            planned = False
+            lead, r_turn = math.nan, math.nan
+            if c.turn_trochoid:
+                # the shorter way round first (a crab that flips across a strong current turns
+                # through the current, not with the course), the other if it has no plan
+                other = dpsi - math.copysign(2.0 * math.pi, dpsi)
+                for way in range(2):
+                    dpsi_way = dpsi if (way == 0) == (abs(dpsi) <= math.pi) else other
+                    planned, lead, r_turn, _energy = trochoid_plan(
+                        gamma, gamma2, gamma - beta, dpsi_way, 0.5 * (v + v2), current_ned[0],
+                        current_ned[1], u_g1, u_g2,
+                        min(c.turn_leg_fraction * len1, c.turn_max_lead),
+                        min(c.turn_leg_fraction * len2, c.turn_max_lead), p0,
+                        c.turn_thrust_per_rate, p.alpha, c.turn_miss_distance,
+                        c.turn_deviation_distance, c.turn_max_rate)
+                    if planned:
+                        dpsi = dpsi_way
+                        break
+            if not planned:
+                lead, r_turn = turn_plan(dchi, dpsi, 0.5 * (u_g1 + u_g2), rate,
+                                         c.turn_miss_distance,
+                                         c.turn_leg_fraction * min(len1, len2), c.turn_max_rate,
+                                         math.hypot(current_ned[0], current_ned[1]),
+                                         c.turn_drift_distance)
+            m.eco_lead = lead
+            m.eco_corner_rate = r_turn
+            m.eco_corner_sign = 1.0 if dpsi >= 0.0 else -1.0
         remaining = (seg_end[0] - state[0]) * math.cos(gamma) \
             + (seg_end[1] - state[1]) * math.sin(gamma)
         distance = math.sqrt((seg_end[0] - state[0]) ** 2 + (seg_end[1] - state[1]) ** 2
                              + (seg_end[2] - state[2]) ** 2)
-        if not m.eco_latched and not m.eco_aborted and remaining <= lead:
+        if not m.eco_latched and not m.eco_aborted and remaining <= m.eco_lead:
             m.eco_latched = True
             m.eco_closest = distance
-            _begin_turn(mem, r_turn, m.eco_corner_sign)
+            _begin_turn(mem, m.eco_corner_rate, m.eco_corner_sign)
         if m.eco_latched:
             m.eco_closest = min(m.eco_closest, distance)
             if distance > m.eco_closest + TURN_ABORT_DISTANCE:
@@ -488,6 +490,7 @@ def _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_
     else:
         m.eco_has_corner = False
         m.eco_latched = False
+        m.eco_lead = 0.0
     if not m.eco_turning:
         m.eco_rate_limit = rate
         m.eco_turn_sign = 0.0
@@ -496,9 +499,7 @@ def _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_
     previous = m.psi_s if m.has_setpoints else state[5]
     if c.turn_landing:
         # never slower than the rate that lands the heading change on the guided leg
-        remaining = ssa(gamma - beta - previous)
-        if m.eco_turn_sign * remaining < 0.0 and abs(remaining) > 0.5 * math.pi:
-            remaining += math.copysign(2.0 * math.pi, m.eco_turn_sign)
+        remaining = committed_change(previous, gamma - beta, m.eco_turn_sign)
         if m.eco_turn_sign * remaining >= 0.0:
             m.eco_rate_limit = max(m.eco_rate_limit, landing_rate(
                 y_e, gamma, previous, remaining, v, current_ned[0], current_ned[1],

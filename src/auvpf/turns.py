@@ -265,6 +265,17 @@ def turn_plan(course_change, heading_change, ground_speed, rate, miss_distance, 
 
 
 @njit(cache=True)
+def committed_change(previous, target, direction):
+    """``delta = ssa(psi_target - psi_prev)`` (rad), taken the long way (``delta -+ 2 pi``)
+    when it is more than pi/2 against ``direction`` (+1 increasing ``psi``, -1 decreasing,
+    0 free): the heading change still to come of a turn committed to one way round."""
+    step = ssa(target - previous)
+    if direction * step < 0.0 and abs(step) > 0.5 * math.pi:
+        step += math.copysign(2.0 * math.pi, direction)
+    return step
+
+
+@njit(cache=True)
 def rate_limited_heading(previous, target, turn_rate, dt, direction=0.0):
     """``psi_s = psi_prev + clip(delta, -r dt, r dt)`` (rad), ``delta = ssa(psi_target -
     psi_prev)``.
@@ -275,9 +286,7 @@ def rate_limited_heading(previous, target, turn_rate, dt, direction=0.0):
     not flown back and forth as the target crosses the antipode. Returns
     ``(psi_s, saturated)``: ``saturated`` when the limit was active.
     """
-    step = ssa(target - previous)
-    if direction * step < 0.0 and abs(step) > 0.5 * math.pi:
-        step += math.copysign(2.0 * math.pi, direction)
+    step = committed_change(previous, target, direction)
     limit = turn_rate * dt
     if step > limit:
         return previous + limit, True
@@ -315,6 +324,16 @@ def eco_horizontal_plan(hp, x0, theta, speed_ref, angle_ref, horizon, dt, speed_
     bound = np.full(2 * horizon, t_max)
     U, status, iterations = box_qp(H, f, -bound, bound, BOX_QP_MAX_ITER, BOX_QP_TOL, warm)
     return U, _shift_plan(U, status, warm), iterations
+
+
+@njit(cache=True)
+def _turn_displacement(relative_speed, sign, sin_0, cos_0, psi, turned, current_x, current_y):
+    """``Q = (U_r / s) (sin psi - sin psi_0, cos psi_0 - cos psi) + V_c |psi - psi_0|`` (m/s
+    times rad): ``r`` times the ground displacement of a turn at the rate ``r`` from the
+    heading ``psi_0`` (``sin_0, cos_0``) to ``psi`` (``turned = |psi - psi_0|``,
+    ``sign = s = +-1``); see :func:`trochoid_plan`."""
+    return (relative_speed * sign * (math.sin(psi) - sin_0) + current_x * turned,
+            relative_speed * sign * (cos_0 - math.cos(psi)) + current_y * turned)
 
 
 #: Points (besides the start) at which :func:`trochoid_plan` samples the planned ground track.
@@ -423,8 +442,8 @@ def trochoid_plan(course_1, course_2, heading_1, heading_change, relative_speed,
     sign = 1.0 if heading_change >= 0.0 else -1.0
     sin_1, cos_1 = math.sin(heading_1), math.cos(heading_1)
     heading_2 = heading_1 + heading_change
-    qx = relative_speed * sign * (math.sin(heading_2) - sin_1) + current_x * dpsi
-    qy = relative_speed * sign * (cos_1 - math.cos(heading_2)) + current_y * dpsi
+    qx, qy = _turn_displacement(relative_speed, sign, sin_1, cos_1, heading_2, dpsi,
+                                current_x, current_y)
     # a turn that would land on leg 2 only if begun past W begins at W: its landing
     # offset, n_2 . Q / r, is then bounded with the deviation
     lead_1 = max((-s2 * qx + c2 * qy) / n_dot_e1, 0.0)
@@ -434,8 +453,9 @@ def trochoid_plan(course_1, course_2, heading_1, heading_change, relative_speed,
     for j in range(1, TROCHOID_SAMPLES + 1):
         turned = dpsi * j / TROCHOID_SAMPLES
         psi = heading_1 + sign * turned
-        gx = relative_speed * sign * (math.sin(psi) - sin_1) + current_x * turned - lead_1 * c1
-        gy = relative_speed * sign * (cos_1 - math.cos(psi)) + current_y * turned - lead_1 * s1
+        qx, qy = _turn_displacement(relative_speed, sign, sin_1, cos_1, psi, turned,
+                                    current_x, current_y)
+        gx, gy = qx - lead_1 * c1, qy - lead_1 * s1
         passing = min(passing, math.hypot(gx, gy))
         deviation = max(deviation, min(_ray_distance(gx, gy, -c1, -s1),
                                        _ray_distance(gx, gy, c2, s2)))
@@ -485,8 +505,8 @@ def landing_rate(cross_track, course, heading, heading_remaining, relative_speed
     for j in range(1, LANDING_SAMPLES + 1):
         turned = rem * j / LANDING_SAMPLES
         psi = heading + sign * turned
-        qx = relative_speed * sign * (math.sin(psi) - sin_0) + current_x * turned
-        qy = relative_speed * sign * (cos_0 - math.cos(psi)) + current_y * turned
+        qx, qy = _turn_displacement(relative_speed, sign, sin_0, cos_0, psi, turned,
+                                    current_x, current_y)
         k = n_x * qx + n_y * qy
         if k * cross_track < 0.0:
             rate = max(rate, abs(k) / (overshoot + abs(cross_track)))
