@@ -151,6 +151,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--max-time", default=None, metavar="S", dest="max_time",
                      help="stop the run after S seconds of simulated time "
                           "(default: from the path length)")
+    run.add_argument("--formats", default=None, metavar="LIST",
+                     help="trajectory files, comma-separated: csv (trajectory.csv), mcap "
+                          "(trajectory.mcap, Foxglove; needs the extra 'logs'), netcdf "
+                          "(trajectory.nc, CF-1.8 trajectory) (default: csv)")
 
     bench = sub.add_parser(
         "bench", help="run the benchmark suite, write bench/results.json",
@@ -410,7 +414,7 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     from .controllers import ControllerSettings, make_controller
     from .io import OutputSet
     from .metrics import summarize
-    from .simulation import LOG_CSV_NAMES, SimulationSettings, log_with_units, simulate
+    from .simulation import SimulationSettings, simulate
     from .vehicle import default_vehicle, load_vehicle
 
     # validate everything first; nothing is created before this block is through
@@ -421,8 +425,12 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     mission = _load_mission(args.mission)
     max_time = parse_max_time(args.max_time)
     check_time_limit(mission, max_time)
+    from .exports import output_names, parse_formats, write_formats
+
+    formats = parse_formats(args.formats)
     current = _current_argument(args, mission, vehicle, max_time)
-    out_dir = prepare_output(args.out, names=RUN_OUTPUTS)  # checked, probed and locked
+    names = [n for n in RUN_OUTPUTS if n != "trajectory.csv"] + list(output_names(formats))
+    out_dir = prepare_output(args.out, names=names)  # checked, probed and locked
     write_run_figures = _import_plots()[2]
 
     from .experiments import warm_up
@@ -439,7 +447,7 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
 
     with OutputSet(out_dir) as out:
         out.write_json("summary.json", summary)
-        out.write_csv("trajectory.csv", log_with_units(result.log), LOG_CSV_NAMES.values())
+        write_formats(out, result, formats)
         write_run_figures(result, out.path)
     stdout.write(format_run_summary(summary, out_dir))
     if not result.completed:
