@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -307,7 +308,42 @@ def test_bench_parser_has_the_suites_arguments():
     from auvpf.cli import build_parser
 
     args = build_parser().parse_args(["bench", "--quick"])
-    assert args.quick and args.out == suite.DEFAULT_OUT
+    assert args.quick and suite.out_file(args) == suite.DEFAULT_QUICK_OUT
+    assert suite.out_file(build_parser().parse_args(["bench"])) == suite.DEFAULT_OUT
+
+
+@pytest.mark.parametrize("argv, expected", [
+    (["--quick"], os.path.join("results", "bench_quick.json")),
+    ([], os.path.join("bench", "results.json")),
+    (["--quick", "--out", os.path.join("bench", "results.json")],
+     os.path.join("bench", "results.json")),
+])
+def test_bench_quick_leaves_the_committed_results_alone(tmp_path, monkeypatch, capsys, argv,
+                                                        expected):
+    """--quick writes to results/ (ignored) by default; bench/results.json needs --out."""
+    written = []
+
+    def fake_run(path, quick=False, progress=None):
+        written.append((Path(path), quick))
+        return {"quick": quick}
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(suite, "run_benchmarks", fake_run)
+    monkeypatch.setattr(suite, "format_results_table", lambda results: "table\n")
+    code, out, _ = _bench(argv, capsys)
+    assert code == 0
+    assert written == [(Path(expected), "--quick" in argv)]
+    assert out.endswith(f"written to {expected}\n")
+    help_text = suite_help()
+    assert "results/bench_quick.json" in help_text and "--quick" in help_text
+
+
+def suite_help() -> str:
+    from auvpf.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    return " ".join(sub.choices["bench"].format_help().split())
 
 
 # ---------------------------------------------------------------------- CasADi + IPOPT

@@ -157,7 +157,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "(trajectory.nc, CF-1.8 trajectory) (default: csv)")
 
     bench = sub.add_parser(
-        "bench", help="run the benchmark suite, write bench/results.json",
+        "bench", help="run the benchmark suite, write bench/results.json (--quick: "
+                      "results/bench_quick.json)",
         description="Time the controller step, the plant, Table I and the waypoint-count "
                     "scaling, and compare our MPC with CasADi + IPOPT and do-mpc on the same "
                     "problems (those two need the optional extra: pip install 'auvpf[bench]').")

@@ -52,8 +52,11 @@ BENCH_METHODS: tuple[str, ...] = ("proposed", "los", "eco")
 NMPC_LOOP_BUDGET_S = 900.0
 #: The shorter mission of the NMPC loop when the lawnmower would exceed the budget.
 NMPC_FALLBACK_MISSION = "inspection"
-#: Default results file of ``auvpf bench``.
+#: Default results file of ``auvpf bench`` (committed: the README quotes it).
 DEFAULT_OUT = os.path.join("bench", "results.json")
+#: Default results file of ``auvpf bench --quick``: in the ignored ``results/`` folder, so a
+#: quick look never replaces the committed :data:`DEFAULT_OUT` (that needs ``--out``).
+DEFAULT_QUICK_OUT = os.path.join("results", "bench_quick.json")
 
 #: ``progress(message)``: where the benchmark reports what it is doing.
 ProgressCallback = Callable[[str], None]
@@ -463,11 +466,22 @@ def format_results_table(results: dict) -> str:
 # ---------------------------------------------------------------------- command line
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ``--out FILE`` and ``--quick`` to the ``auvpf bench`` parser."""
-    parser.add_argument("--out", default=DEFAULT_OUT, metavar="FILE",
-                        help=f"results file (default: {DEFAULT_OUT})")
+    parser.add_argument("--out", default=None, metavar="FILE",
+                        help=f"results file (default: {DEFAULT_OUT}; with --quick "
+                             f"{DEFAULT_QUICK_OUT}, so a quick run never replaces the "
+                             f"committed {DEFAULT_OUT} unless --out names it)")
     parser.add_argument("--quick", action="store_true",
                         help="skip Table I, the waypoint scaling and the NMPC loop; "
-                             "6 states side by side")
+                             f"6 states side by side; written to {DEFAULT_QUICK_OUT} by "
+                             f"default")
+
+
+def out_file(args: argparse.Namespace) -> str:
+    """The results file of ``auvpf bench``: ``--out``, else :data:`DEFAULT_QUICK_OUT` with
+    ``--quick`` and :data:`DEFAULT_OUT` without."""
+    if args.out is not None:
+        return args.out
+    return DEFAULT_QUICK_OUT if args.quick else DEFAULT_OUT
 
 
 def run(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
@@ -476,7 +490,8 @@ def run(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        ``out`` (str) and ``quick`` (bool), from :func:`add_arguments`.
+        ``out`` (str or None, see :func:`out_file`) and ``quick`` (bool), from
+        :func:`add_arguments`.
     stdout, stderr : text streams
         The table goes to ``stdout``; progress messages to ``stderr``.
 
@@ -490,7 +505,7 @@ def run(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
     InputError
         ``--out`` is not a writable file name (:func:`check_out_file`); nothing was run.
     """
-    path = check_out_file(args.out, "--out")
+    path = check_out_file(out_file(args), "--out")
 
     def progress(message: str) -> None:
         stderr.write(f"{message}\n")
