@@ -503,16 +503,17 @@ def test_long_missions_thinned_and_fast(tmp_path, n_waypoints):
     fig = plots.trajectory_figure({"proposed": result}, m)
     (ax,) = fig.axes
     numbers = [t.get_text() for t in ax.texts if t.get_gid() != "current"]
-    assert len(numbers) == 25 and "0" in numbers and last in numbers
+    # at most 25 numbered, fewer where they would overlap; the ends always
+    assert 10 <= len(numbers) <= 25 and "0" in numbers and last in numbers
     assert len(ax.lines[0].get_markevery()) == 25          # markers thinned too
     assert ax.lines[0].get_data_3d()[0].size == n_waypoints   # but the path is whole
     assert fig.get_suptitle() == (f"Vehicle trajectory (long mission, {CURRENT_TITLE}, "
-                                  f"25 of {n_waypoints} waypoints numbered)")
+                                  f"{len(numbers)} of {n_waypoints} waypoints numbered)")
     views = plots.trajectory_views_figure({"proposed": result}, m)
     ax_h = views.axes[0]
     plan_numbers = [n for t in ax_h.texts if t.get_gid() != "current"
                     for n in t.get_text().split(", ")]
-    assert len(plan_numbers) == 25 and "0" in plan_numbers and last in plan_numbers
+    assert 10 <= len(plan_numbers) <= 25 and "0" in plan_numbers and last in plan_numbers
     assert len(ax_h.lines[0].get_markevery()) == 25
     # time series: too many course transitions to draw
     ts = plots.time_series_figure(result)

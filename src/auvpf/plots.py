@@ -229,6 +229,12 @@ def _label_offsets(xy: np.ndarray, centre: np.ndarray | None = None) -> np.ndarr
     return out
 
 
+def _group_text(ks: list[int]) -> str:
+    """The label of waypoints on top of each other: ``"1, 7"``; ``"0, 8, ..., 24"`` (first,
+    second and last) for more than three, so a stack stays one short label."""
+    return ", ".join(map(str, ks)) if len(ks) <= 3 else f"{ks[0]}, {ks[1]}, ..., {ks[-1]}"
+
+
 def _thinning_note(n_waypoints: int, labelled: np.ndarray) -> str:
     return "" if len(labelled) == n_waypoints else \
         f"{len(labelled)} of {n_waypoints} waypoints numbered"
@@ -253,6 +259,26 @@ def _start_end_markers(ax, wps: np.ndarray, three_d: bool) -> None:
 
 def _format_speed(value: float) -> str:
     return f"{value + 0.0:.4g}"
+
+
+#: Instants (from 0 to the end of the run) at which a current's speed range is sampled.
+RANGE_TIMES = 13
+
+
+def speed_range(speeds) -> str:
+    """The range of ``speeds`` (m/s) as text: ``"0.0902-0.122 m/s"``, with more digits
+    (up to 6) while the two ends would read the same, ``"constant 0.122 m/s"`` when they
+    are equal, ``"no finite samples"`` for none."""
+    v = np.asarray(speeds, dtype=float)
+    v = v[np.isfinite(v)]
+    if len(v) == 0:
+        return "no finite samples"
+    lo, hi = float(v.min()), float(v.max())
+    for digits in range(3, 7):
+        a, b = f"{lo:.{digits}g}", f"{hi:.{digits}g}"
+        if a != b:
+            return f"{a}-{b} m/s"
+    return f"constant {hi:.3g} m/s"
 
 
 def _run_current(results: Mapping[str, SimulationResult]):
@@ -282,10 +308,14 @@ class _CurrentSamples:
         The field declares ``is_constant`` (one arrow stands for all of it).
     text : str
         For a title: ``"current [0.0417, 0.0963] m/s"`` (north, east; the down component
-        too when it is not zero), or for other fields ``"current <kind>, 0.02-0.11 m/s"``.
+        too when it is not zero), or for other fields ``"current <kind>, 0.02-0.11 m/s"``:
+        the range of the speed over the samples and over the run's duration ``t_end``
+        (:data:`RANGE_TIMES` instants from 0 to ``t_end`` s), with as many digits as it
+        takes to tell the ends apart, or ``"current <kind>, constant 0.122 m/s"`` when
+        every sample has the same speed.
     """
 
-    def __init__(self, field, wps: np.ndarray, grid: int = 4):
+    def __init__(self, field, wps: np.ndarray, grid: int = 4, t_end: float = 0.0):
         lo, hi = wps.min(axis=0), wps.max(axis=0)
         depth = float(np.median(wps[:, 2]))
         self.uniform = bool(getattr(field, "is_constant", False))
@@ -310,9 +340,14 @@ class _CurrentSamples:
             describe = getattr(field, "describe", None)
             kind = describe().get("kind") if callable(describe) else None
             kind = kind or type(field).__name__
-            span = (f"{speed.min():.3g}-{speed.max():.3g} m/s"
-                    if len(speed) else "no finite samples")
-            self.text = f"current {kind}, {span}"
+            speeds = [speed]
+            if t_end > 0.0 and np.isfinite(t_end):
+                for t in np.linspace(0.0, float(t_end), RANGE_TIMES)[1:]:
+                    v = np.array([np.asarray(field.velocity(pt, float(t)), dtype=float)
+                                  .reshape(3) for pt in points])
+                    speeds.append(np.linalg.norm(v[np.all(np.isfinite(v), axis=1)], axis=1))
+            every = np.concatenate(speeds)
+            self.text = f"current {kind}, {speed_range(every)}"
 
     @property
     def speed(self) -> np.ndarray:
@@ -320,9 +355,67 @@ class _CurrentSamples:
         return np.linalg.norm(self.velocity, axis=1)
 
 
+def _run_end(results) -> float:
+    """The latest logged time (s) of the runs (0 without any)."""
+    ends = [float(np.nanmax(r.log["t"])) for r in results.values()
+            if getattr(r, "log", None) is not None and len(r.log)]
+    return max(ends, default=0.0)
+
+
 def _current_samples(results, wps) -> _CurrentSamples | None:
     field = _run_current(results)
-    return None if field is None else _CurrentSamples(field, wps)
+    return None if field is None else _CurrentSamples(field, wps, t_end=_run_end(results))
+
+
+def structures(field, depth_m: float = 0.0) -> list[tuple[float, float, float]]:
+    """The vertical structures (spars, piles) of a current field: ``(north, east, radius)``
+    (m, mission frame).
+
+    Every :class:`auvpf.currents.CylinderFlow` in the field (in a ``sum`` too), exactly;
+    and, for a gridded field (a NetCDF file such as ``examples/spar_current.py`` writes),
+    each island of no-water (NaN) nodes at the level nearest ``depth_m`` that does not
+    touch the edge of the loaded grid (land along a coast does), as the circle of the same
+    area about its centroid.
+    """
+    from scipy import ndimage
+
+    from .currents import CylinderFlow
+    from .currents.grid import GriddedCurrent
+
+    found, stack = [], [field]
+    while stack:
+        f = stack.pop(0)
+        if isinstance(f, CylinderFlow):
+            found.append((float(f.center_m[0]), float(f.center_m[1]), float(f.radius_m)))
+        elif isinstance(f, GriddedCurrent):
+            g = f.arrays
+            level = int(np.argmin(np.abs(g.z_m - depth_m)))
+            dry = np.isnan(g.velocity_mps[0, level, :, :, 0])
+            islands, count = ndimage.label(dry)
+            for k in range(1, count + 1):
+                ii, jj = np.nonzero(islands == k)
+                if ii.min() == 0 or jj.min() == 0 or ii.max() == dry.shape[0] - 1 \
+                        or jj.max() == dry.shape[1] - 1:
+                    continue
+                cell = float(np.mean(np.diff(g.x_m)) * np.mean(np.diff(g.y_m)))
+                found.append((float(g.x_m[ii].mean()), float(g.y_m[jj].mean()),
+                              float(np.sqrt(len(ii) * cell / np.pi))))
+        stack.extend(getattr(f, "fields", ()) or ())
+    return found
+
+
+def _run_structures(results, wps) -> list[tuple[float, float, float]]:
+    field = _run_current(results)
+    return [] if field is None else structures(field, float(np.median(wps[:, 2])))
+
+
+def _structure_label(found) -> str:
+    radii = sorted({float(f"{r:.2g}") for _, _, r in found})
+    return (f"spar (radius {radii[0]:g} m)" if len(found) == 1 else
+            f"{len(found)} spars (radius {', '.join(f'{r:g}' for r in radii)} m)")
+
+
+_SPAR_FACE, _SPAR_EDGE = "0.75", "0.3"
 
 
 def _title(base: str, mission, current: _CurrentSamples | None, *parts: str | None,
@@ -354,18 +447,19 @@ def _project(ax, ned: np.ndarray) -> np.ndarray:
 
 
 def _draw_current_3d(ax, current: _CurrentSamples, occupied: np.ndarray, hull: np.ndarray,
-                     xlim, ylim, zlim) -> None:
+                     xlim, ylim, zlim):
     """Arrows of the current in the 3D axes (plot axes: east, north, depth), ``gid="current"``.
 
     A constant field is one arrow of fixed length (15 % of the larger horizontal span of the
     axes) labelled with its speed, put where it is farthest on the screen from the path,
     the tracks and the waypoint numbers (``occupied``, NED, m) inside the box's projected
     ``hull``; a non-uniform field is drawn at its samples, lengths proportional to speed
-    (the fastest 12 % of the span, labelled). Call after the view is set.
+    (the fastest 12 % of the span, labelled). Call after the view is set. Returns the
+    label (None without arrows).
     """
     speed = current.speed
     if len(speed) == 0 or float(speed.max()) == 0.0:
-        return
+        return None
     span = max(xlim[1] - xlim[0], ylim[1] - ylim[0])
     v = current.velocity
     if current.uniform:
@@ -406,13 +500,14 @@ def _draw_current_3d(ax, current: _CurrentSamples, occupied: np.ndarray, hull: n
     q = ax.quiver(tails[:, 1], tails[:, 0], tails[:, 2], vec[:, 1], vec[:, 0], vec[:, 2],
                   color=_CURRENT_COLOR, linewidth=2.0, arrow_length_ratio=0.35)
     q.set_gid("current")
-    # the label a little below the arrow's middle on the screen
-    M = ax.get_proj()
-    px, py, pz = proj3d.proj_transform(label_at[1:2], label_at[0:1], label_at[2:3], M)
-    size = float(np.max(np.ptp(hull, axis=0)))
-    x, y, z = proj3d.inv_transform(px, py - 0.025 * size, pz, np.linalg.inv(M))
-    ax.text(float(x[0]), float(y[0]), float(z[0]), f"current\n{label}", fontsize=8,
-            color=_CURRENT_COLOR, ha="center", va="top", gid="current", linespacing=1.1)
+    # the label a little below the arrow's middle on the screen (an annotation in the
+    # projected plane, so that its extent is known before drawing; _declutter may move it)
+    px, py, _ = proj3d.proj_transform(label_at[1:2], label_at[0:1], label_at[2:3],
+                                      ax.get_proj())
+    return ax.annotate(f"current\n{label}", (float(px[0]), float(py[0])),
+                       xytext=(0.0, -0.6), textcoords="offset fontsize", fontsize=8,
+                       color=_CURRENT_COLOR, ha="center", va="top", gid="current",
+                       linespacing=1.1, annotation_clip=False, zorder=10)
 
 
 def _freest(candidates: np.ndarray, vec: np.ndarray, occupied: np.ndarray,
@@ -433,7 +528,7 @@ def _freest(candidates: np.ndarray, vec: np.ndarray, occupied: np.ndarray,
     return int(np.argmax(clearance))
 
 
-def _draw_current_plan(ax, current: _CurrentSamples, occupied: np.ndarray) -> None:
+def _draw_current_plan(ax, current: _CurrentSamples, occupied: np.ndarray):
     """The current in the horizontal view (east right, north up, equal scale), with
     ``gid="current"``: a constant field is one arrow (12 % of the larger span of the
     axes) where it is farthest from ``occupied`` (``(m, 2)`` plot points: east, north),
@@ -460,11 +555,10 @@ def _draw_current_plan(ax, current: _CurrentSamples, occupied: np.ndarray) -> No
                                         "linewidth": 2.0, "mutation_scale": 14,
                                         "shrinkA": 0.0, "shrinkB": 0.0}, zorder=4)
         arrow.set_gid("current")
-        ax.annotate(f"current\n{speed[0]:.3g} m/s", tuple(centre),
-                    xytext=(0.0, -0.6), textcoords="offset fontsize",
-                    fontsize=8, color=_CURRENT_COLOR, ha="center", va="top", gid="current",
-                    linespacing=1.1)
-        return
+        return ax.annotate(f"current\n{speed[0]:.3g} m/s", tuple(centre),
+                           xytext=(0.0, -0.6), textcoords="offset fontsize",
+                           fontsize=8, color=_CURRENT_COLOR, ha="center", va="top",
+                           gid="current", linespacing=1.1)
     scale = float(speed.max()) / (0.12 * span)      # m/s per m of arrow
     p = current.points
     q = ax.quiver(p[:, 1], p[:, 0], v[:, 1], v[:, 0], color=_CURRENT_COLOR, angles="xy",
@@ -473,6 +567,183 @@ def _draw_current_plan(ax, current: _CurrentSamples, occupied: np.ndarray) -> No
     # the scale in the title (a key arrow would crowd a narrow axes)
     ax.set_title(f"{ax.get_title()}\ncurrent arrows to scale, longest {speed.max():.3g} m/s",
                  fontsize=_FONT_LABEL)
+    return None
+
+
+# --------------------------------------------------------------------------------------
+# text that must not overlap
+# --------------------------------------------------------------------------------------
+
+def laid_out_renderer(fig: Figure):
+    """Lay ``fig`` out (constrained layout, 3D projections) and return its Agg renderer, so
+    that text extents (:func:`text_extent`) are those of the saved picture."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    if not isinstance(fig.canvas, FigureCanvasAgg):
+        FigureCanvasAgg(fig)
+    fig.draw_without_rendering()
+    return fig.canvas.get_renderer()
+
+
+def text_extent(text, renderer):
+    """Display-space box of a text artist, a 3D one (``ax.text(x, y, z, ...)``) included:
+    matplotlib projects a :class:`~mpl_toolkits.mplot3d.art3d.Text3D` only while drawing
+    it, so its own ``get_window_extent`` outside a draw is that of the unprojected
+    coordinates."""
+    from matplotlib.text import Text
+    from mpl_toolkits.mplot3d.art3d import Text3D
+
+    if isinstance(text, Text3D):
+        x, y, z = text.get_position_3d()
+        px, py, _ = proj3d.proj_transform([x], [y], [z], text.axes.get_proj())
+        saved = text._x, text._y
+        text._x, text._y = float(px[0]), float(py[0])
+        try:
+            return Text.get_window_extent(text, renderer)
+        finally:
+            text._x, text._y = saved
+    return text.get_window_extent(renderer)
+
+
+def drawn_ticklabels(axis) -> list:
+    """The tick labels that ``axis`` draws (those of the ticks in its view; ``get_ticklabels``
+    also returns labels of ticks outside it, at stale positions)."""
+    ticks = axis._update_ticks()
+    return [label for tick in ticks for label in (tick.label1, tick.label2)
+            if label.get_visible() and label.get_text()]
+
+
+def fixed_texts(fig: Figure) -> list:
+    """The texts of ``fig`` that stay where matplotlib puts them: tick labels, axis labels,
+    axes and figure titles, legend entries."""
+    out = [fig._suptitle] if fig._suptitle is not None else []
+    for ax in fig.axes:
+        axes = [ax.xaxis, ax.yaxis] + ([ax.zaxis] if hasattr(ax, "zaxis") else [])
+        for axis in axes:
+            out += drawn_ticklabels(axis)
+            out.append(axis.label)
+        out += [ax.title, ax._left_title, ax._right_title]
+        legend = ax.get_legend()
+        if legend is not None:
+            out += legend.get_texts()
+    for legend in fig.legends:
+        out += legend.get_texts()
+    return [t for t in out if t is not None and t.get_visible() and t.get_text()]
+
+
+def _boxes(texts, renderer, pad: float = 1.0) -> list:
+    return [text_extent(t, renderer).padded(pad) for t in texts]
+
+
+def _hits(box, boxes) -> bool:
+    return any(box.overlaps(b) for b in boxes)
+
+
+def _keep_apart(texts, renderer, taken: list) -> list:
+    """Remove each of ``texts`` (in priority order) whose box overlaps ``taken`` (boxes) or
+    a text kept before it; returns the kept ones (``taken`` gains their boxes)."""
+    kept = []
+    for text in texts:
+        box = text_extent(text, renderer).padded(1.0)
+        if _hits(box, taken):
+            text.remove()
+            continue
+        taken.append(box)
+        kept.append(text)
+    return kept
+
+
+def _priority(n: int) -> list[int]:
+    """``0 .. n-1`` in the order their labels are kept: the ends, then the midpoints of the
+    gaps, coarse to fine (so whatever is kept is spread evenly)."""
+    if n <= 2:
+        return list(range(n))
+    order, seen, gaps = [0, n - 1], {0, n - 1}, [(0, n - 1)]
+    while gaps:
+        nxt = []
+        for a, b in gaps:
+            m = (a + b) // 2
+            if m not in seen:
+                seen.add(m)
+                order.append(m)
+            if m - a > 1:
+                nxt.append((a, m))
+            if b - m > 1:
+                nxt.append((m, b))
+        gaps = nxt
+    return order
+
+
+def _place_current_label(label, renderer, taken: list, frame, offsets) -> None:
+    """Move the current's label (an annotation) to the first of ``offsets`` (``(dx, dy,
+    ha, va)`` in font sizes) where it is inside ``frame`` and clear of ``taken``."""
+    first = None
+    for dx, dy, ha, va in offsets:
+        label.set_position((dx, dy))
+        label.set_ha(ha)
+        label.set_va(va)
+        box = label.get_window_extent(renderer).padded(1.0)
+        first = first or (dx, dy, ha, va)
+        inside = frame.x0 <= box.x0 and box.x1 <= frame.x1 and frame.y0 <= box.y0 \
+            and box.y1 <= frame.y1
+        if inside and not _hits(box, taken):
+            taken.append(box)
+            return
+    dx, dy, ha, va = first
+    label.set_position((dx, dy))
+    label.set_ha(ha)
+    label.set_va(va)
+    taken.append(label.get_window_extent(renderer).padded(1.0))
+
+
+#: Where the current's label may go around its anchor (font sizes): below, above, right,
+#: left, and further out.
+_LABEL_OFFSETS = ((0.0, -0.6, "center", "top"), (0.0, 0.6, "center", "bottom"),
+                  (1.0, 0.0, "left", "center"), (-1.0, 0.0, "right", "center"),
+                  (0.0, -2.0, "center", "top"), (0.0, 2.0, "center", "bottom"),
+                  (3.0, 0.0, "left", "center"), (-3.0, 0.0, "right", "center"))
+
+
+def _legend_below_axis_labels(fig: Figure, ax, legend):
+    """Move the figure ``legend`` under the lowest tick or axis label of the 3D ``ax``.
+
+    The constrained layout leaves room for an outside legend by the axes' tight box, which
+    for a 3D box misses parts of its slanted axis labels; when the legend would overlap
+    them, the layout is frozen as it is and the legend is anchored just below them (the
+    saved picture is cropped to its content, so it grows to hold the legend). Returns the
+    renderer of the layout when nothing moved (else None: the figure needs laying out)."""
+    renderer = laid_out_renderer(fig)
+    axis_texts = [t for axis in (ax.xaxis, ax.yaxis, ax.zaxis)
+                  for t in [*drawn_ticklabels(axis), axis.label]
+                  if t.get_visible() and t.get_text()]
+    boxes = _boxes(axis_texts, renderer, pad=2.0)
+    if not boxes or not _hits(legend.get_window_extent(renderer), boxes):
+        return renderer
+    lowest = min(b.y0 for b in boxes)
+    handles, labels = legend.legend_handles, [t.get_text() for t in legend.get_texts()]
+    ncols = legend._ncols
+    legend.remove()
+    fig.set_layout_engine("none")
+    x = fig.transFigure.inverted().transform((0.0, lowest))[1]
+    fig.legend(handles=handles, labels=labels, loc="upper center", bbox_to_anchor=(0.5, x),
+               ncols=ncols, fontsize=_FONT_LEGEND, frameon=False)
+    return None
+
+
+def _declutter(fig: Figure, ax, numbers: list, current_label, renderer=None) -> list:
+    """After the figure is complete: put the current's label where no fixed text is (tick
+    and axis labels, titles, legends), then keep the waypoint ``numbers`` (in the order of
+    :func:`labelled_waypoints`) that overlap neither those nor each other, the ends and an
+    even spread first. Returns the kept numbers. ``renderer``: of a layout of the figure as
+    it is (None: lay it out)."""
+    renderer = renderer or laid_out_renderer(fig)
+    taken = _boxes(fixed_texts(fig), renderer)
+    if current_label is not None:
+        _place_current_label(current_label, renderer, taken, ax.get_window_extent(renderer),
+                             _LABEL_OFFSETS)
+    order = [numbers[k] for k in _priority(len(numbers))]
+    kept = set(map(id, _keep_apart(order, renderer, taken)))
+    return [t for t in numbers if id(t) in kept]
 
 
 # --------------------------------------------------------------------------------------
@@ -619,6 +890,21 @@ def trajectory_figure(results: Mapping[str, SimulationResult], mission: Mission,
         ax.plot(pos[:, 1], pos[:, 0], pos[:, 2], color=_method_color(i), linewidth=1.6,
                 label=_display(label))
     _start_end_markers(ax, wps, three_d=True)
+    spars = _run_structures(results, wps)
+    handles = list(ax.get_lines())
+    if spars:
+        from matplotlib.patches import Patch
+
+        angle = np.linspace(0.0, 2.0 * np.pi, 49)
+        for north, east, radius in spars:
+            ee = east + radius * np.sin(angle)[None, :].repeat(2, axis=0)
+            nn = north + radius * np.cos(angle)[None, :].repeat(2, axis=0)
+            zz = np.array([[zlim[0]], [zlim[1]]]).repeat(len(angle), axis=1)
+            surface = ax.plot_surface(ee, nn, zz, color=_SPAR_FACE, alpha=0.35,
+                                      linewidth=0.0, shade=False, zorder=1)
+            surface.set_gid("spar")
+        handles.append(Patch(facecolor=_SPAR_FACE, edgecolor=_SPAR_EDGE,
+                             label=_structure_label(spars)))
 
     ax.set_xlim(*ylim)
     ax.set_ylim(*xlim)
@@ -627,12 +913,13 @@ def trajectory_figure(results: Mapping[str, SimulationResult], mission: Mission,
     ax.view_init(elev=elev, azim=azim)
 
     label_at, hull = _label_positions_3d(ax, wps, labelled)
-    for k, (x, y, z) in zip(labelled, label_at, strict=True):
-        ax.text(x, y, z, str(k), fontsize=8, color="black", ha="center", va="center",
-                zorder=5)
+    numbers = [ax.text(x, y, z, str(k), fontsize=8, color="black", ha="center",
+                       va="center", zorder=5)
+               for k, (x, y, z) in zip(labelled, label_at, strict=True)]
+    current_label = None
     if current is not None:
         occupied = np.vstack((_occupied_points(wps, tracks), label_at[:, [1, 0, 2]]))
-        _draw_current_3d(ax, current, occupied, hull, xlim, ylim, zlim)
+        current_label = _draw_current_3d(ax, current, occupied, hull, xlim, ylim, zlim)
 
     ax.set_xlabel("east y (m)", fontsize=_FONT_LABEL, labelpad=4)
     ax.set_ylabel("north x (m)", fontsize=_FONT_LABEL, labelpad=4)
@@ -640,11 +927,17 @@ def trajectory_figure(results: Mapping[str, SimulationResult], mission: Mission,
     for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
         axis.set_major_locator(MaxNLocator(nbins=5, steps=[1, 2, 2.5, 5, 10]))
     _style_axes(ax)
-    fig.legend(handles=ax.get_lines(), loc="outside lower center",
-               ncols=min(len(results) + 3, 4), fontsize=_FONT_LEGEND, frameon=False)
-    fig.suptitle(title if title is not None else
-                 _title("Vehicle trajectory", mission, current,
-                        note=_thinning_note(len(wps), labelled)), fontsize=_FONT_TITLE)
+    legend = fig.legend(handles=handles, loc="outside lower center",
+                        ncols=min(len(results) + 3, 4), fontsize=_FONT_LEGEND, frameon=False)
+
+    def full_title(shown):
+        return title if title is not None else _title(
+            "Vehicle trajectory", mission, current, note=_thinning_note(len(wps), shown))
+
+    fig.suptitle(full_title(labelled), fontsize=_FONT_TITLE)
+    renderer = _legend_below_axis_labels(fig, ax, legend)
+    kept = _declutter(fig, ax, numbers, current_label, renderer)
+    fig.suptitle(full_title([t.get_text() for t in kept]), fontsize=_FONT_TITLE)
     return fig
 
 
@@ -701,6 +994,18 @@ def trajectory_views_figure(results: Mapping[str, SimulationResult], mission: Mi
         ax_d.plot(log["t"], path_depth_at_vehicle(log, wps), color=color, linewidth=1.0,
                   linestyle="--")
     _start_end_markers(ax_h, wps, three_d=False)
+    spars = _run_structures(results, wps)
+    handles = list(ax_h.get_lines())
+    if spars:
+        from matplotlib.patches import Circle
+
+        for k, (north, east, radius) in enumerate(spars):
+            disc = Circle((east, north), radius, facecolor=_SPAR_FACE, edgecolor=_SPAR_EDGE,
+                          linewidth=1.0, zorder=2, gid="spar",
+                          label=_structure_label(spars) if k == 0 else None)
+            ax_h.add_patch(disc)
+            if k == 0:
+                handles.append(disc)
 
     # waypoints on top of each other in the horizontal plane share one label ("1, 7"),
     # listing the numbered ones only
@@ -713,13 +1018,14 @@ def trajectory_views_figure(results: Mapping[str, SimulationResult], mission: Mi
         members.setdefault(int(group[k]), []).append(int(k))
     heads = np.array([ks[0] for ks in members.values()])
     directions = _label_offsets(wps[heads, :2], centre=wps[:, :2].mean(axis=0))
+    numbers = []
     for ks, (dx, dy) in zip(members.values(), directions, strict=True):
         head = ks[0]
-        ax_h.annotate(", ".join(map(str, ks)), (wps[head, 1], wps[head, 0]),
+        numbers.append(ax_h.annotate(_group_text(ks), (wps[head, 1], wps[head, 0]),
                       xytext=(7.0 * dy, 7.0 * dx), textcoords="offset points", fontsize=8,
                       ha="left" if dy > 0.3 else ("right" if dy < -0.3 else "center"),
                       va="bottom" if dx > 0.3 else ("top" if dx < -0.3 else "center"),
-                      annotation_clip=False)
+                      annotation_clip=False))
     # room for the waypoint numbers: pad by 10 % of the larger span on every side
     horiz = np.vstack([wps[:, :2]] + [_positions(r.log)[:, :2] for r in results.values()])
     horiz = horiz[np.all(np.isfinite(horiz), axis=1)]
@@ -737,25 +1043,40 @@ def trajectory_views_figure(results: Mapping[str, SimulationResult], mission: Mi
         heads_xy = wps[heads][:, [1, 0]]
         label_xy = heads_xy + 0.3 * pad * directions[:, [1, 0]]
         occupied = _occupied_points(wps, [_positions(r.log) for r in results.values()])
-        _draw_current_plan(ax_h, current, np.vstack((occupied[:, [1, 0]], label_xy)))
+        current_label = _draw_current_plan(ax_h, current,
+                                           np.vstack((occupied[:, [1, 0]], label_xy)))
+    else:
+        current_label = None
 
     ax_d.invert_yaxis()
     ax_d.set_xlabel("time t (s)", fontsize=_FONT_LABEL)
     ax_d.set_ylabel("depth z (m)", fontsize=_FONT_LABEL)
     ax_d.set_title("Depth over time", fontsize=_FONT_LABEL)
     if results:
-        style_key = [Line2D([], [], color="0.2", linewidth=1.4, label="vehicle"),
-                     Line2D([], [], color="0.2", linewidth=1.0, linestyle="--",
-                            label="path at the vehicle's position")]
+        # each entry in the colour of the trace it names
+        style_key = []
+        for i, label in enumerate(results):
+            name = "" if len(results) == 1 else f"{_display(label)}: "
+            style_key += [Line2D([], [], color=_method_color(i), linewidth=1.4,
+                                 label=f"{name}vehicle"),
+                          Line2D([], [], color=_method_color(i), linewidth=1.0,
+                                 linestyle="--", label=f"{name}path at the vehicle's position")]
         ax_d.legend(handles=style_key, fontsize=_FONT_LEGEND - 1, loc="best",
                     framealpha=0.9)
     for ax in (ax_h, ax_d):
         ax.grid(True, linewidth=0.4, alpha=0.5)
         _style_axes(ax)
-    fig.legend(handles=ax_h.get_lines(), loc="outside lower center",
+    fig.legend(handles=handles, loc="outside lower center",
                ncols=min(len(results) + 3, 5), fontsize=_FONT_LEGEND, frameon=False)
     fig.suptitle(title if title is not None else _title("Vehicle trajectory", mission, current),
                  fontsize=_FONT_TITLE)
+    kept = set(map(id, _declutter(fig, ax_h, numbers, current_label)))
+    if len(kept) < len(numbers):
+        shown = sum(len(ks) for ks, t in zip(members.values(), numbers, strict=True)
+                    if id(t) in kept)
+        heading = ax_h.get_title().split("\n")
+        heading[0] = f"Horizontal plane ({shown} of {len(wps)} waypoints numbered)"
+        ax_h.set_title("\n".join(heading), fontsize=_FONT_LABEL)
     return fig
 
 
@@ -938,7 +1259,8 @@ def time_series_figure(result: SimulationResult, *, title: str | None = None) ->
         current = None
         if getattr(result, "current", None) is not None and mission is not None:
             current = _CurrentSamples(result.current,
-                                      np.asarray(mission.waypoints, dtype=float))
+                                      np.asarray(mission.waypoints, dtype=float),
+                                      t_end=_run_end({"run": result}))
         title = _title("Tracking", mission, current, _display(method) if method else None)
     fig.suptitle(title, fontsize=_FONT_TITLE)
     return fig
