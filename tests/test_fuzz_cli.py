@@ -15,7 +15,10 @@ ends with exit code 2. A subprocess smoke test runs a few of the same inputs thr
 ``python -m auvpf``.
 
 The number of examples run per test is printed at the end of the module
-("fuzz_cli: ... inputs") for the README's Reliability section.
+("fuzz_cli: ... inputs") for the README's Reliability section, and each test asserts a floor
+on it (:func:`floor`): enough examples ran (a strategy that filters nearly everything away,
+the ``filter_too_much`` health check being off, fails), and for the tests with an oracle,
+enough of them were valid and enough invalid, so a generator that drifts to one side fails.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from __future__ import annotations
 import collections
 import contextlib
 import csv
+import functools
 import io
 import math
 import os
@@ -57,6 +61,24 @@ TOP_SPEED = 2.0 * V.T_max / V.X_u  # what check_current_speed compares with (m/s
 EXAMPLES: collections.Counter[str] = collections.Counter()
 VALID: collections.Counter[str] = collections.Counter()
 
+
+
+def floor(tag: str, examples: int, valid: int = 0, invalid: int = 0):
+    """Fail the decorated test (put it above ``@fuzz`` and ``@given``) when fewer than
+    ``examples`` examples of ``tag`` ran, or fewer than ``valid`` of them were valid
+    (``VALID``) or fewer than ``invalid`` were not."""
+    def decorate(test):
+        @functools.wraps(test)
+        def wrapper(*args, **kwargs):
+            ran_before, valid_before = EXAMPLES[tag], VALID[tag]
+            test(*args, **kwargs)
+            ran, ok = EXAMPLES[tag] - ran_before, VALID[tag] - valid_before
+            assert ran >= examples, f"{tag}: only {ran} examples ran (floor {examples})"
+            assert ok >= valid, f"{tag}: only {ok} of {ran} examples valid (floor {valid})"
+            assert ran - ok >= invalid, \
+                f"{tag}: only {ran - ok} of {ran} examples invalid (floor {invalid})"
+        return wrapper
+    return decorate
 
 
 def fuzz(max_examples: int) -> settings:
@@ -266,6 +288,7 @@ def bad_mission_text(draw):
     return VALID_MISSION_TEXT.replace("  - [3, 0", "\t- [3, 0")
 
 
+@floor("mission yaml", 250)
 @fuzz(300)
 @given(data=bad_mission_data())
 def test_fuzz_yaml_mission_files(data, capsys, no_runs):
@@ -273,6 +296,7 @@ def test_fuzz_yaml_mission_files(data, capsys, no_runs):
                           tag="mission yaml"), "m.yaml")
 
 
+@floor("mission yaml text", 60)
 @fuzz(100)
 @given(text=bad_mission_text())
 def test_fuzz_yaml_mission_text(text, capsys, no_runs):
@@ -319,6 +343,7 @@ def bad_mission_csv(draw):
     return _csv(rows)
 
 
+@floor("mission csv", 250)
 @fuzz(300)
 @given(text=bad_mission_csv())
 def test_fuzz_csv_mission_files(text, capsys, no_runs):
@@ -326,6 +351,7 @@ def test_fuzz_csv_mission_files(text, capsys, no_runs):
                           tag="mission csv"), "m.csv")
 
 
+@floor("mission garbage", 150)
 @fuzz(200)
 @given(content=st.one_of(st.binary(max_size=200), st.text(max_size=200)),
        suffix=st.sampled_from([".yaml", ".csv", ".txt"]))
@@ -373,6 +399,7 @@ def bad_vehicle_data(draw):
     return data
 
 
+@floor("vehicle yaml", 250)
 @fuzz(300)
 @given(data=bad_vehicle_data())
 def test_fuzz_vehicle_files(data, capsys, no_runs):
@@ -380,6 +407,7 @@ def test_fuzz_vehicle_files(data, capsys, no_runs):
                           tag="vehicle yaml"), "v.yaml")
 
 
+@floor("vehicle yaml text", 80)
 @fuzz(100)
 @given(text=st.one_of(
     st.sampled_from(PARAMETER_NAMES).map(lambda k: f"{k}: 1\n{k}: 1\n"),
@@ -404,6 +432,7 @@ def _maybe_valid_vehicle_yaml(content) -> bool:
         for k in data)
 
 
+@floor("vehicle garbage", 150, valid=1, invalid=100)
 @fuzz(200)
 @given(content=st.one_of(st.binary(max_size=200), st.text(max_size=200)))
 def test_fuzz_garbage_vehicle_files(content, capsys, no_runs):
@@ -449,6 +478,7 @@ def _check_argument(result, valid: bool, tag: str):
         _assert_rejected(result)
 
 
+@floor("--current", 250, valid=5, invalid=100)
 @fuzz(300)
 @given(text=current_text)
 def test_fuzz_current(text, capsys, no_runs):
@@ -464,6 +494,7 @@ def _oracle_max_time(text: str) -> bool:
     return math.isfinite(value) and 0.0 < value <= cli.MAX_SIMULATED_TIME_S
 
 
+@floor("--max-time", 150, valid=20, invalid=50)
 @fuzz(200)
 @given(text=st.one_of(st.text(max_size=12), number_text,
                       st.floats(min_value=1e4, max_value=1e6).map(repr)))
@@ -472,6 +503,7 @@ def test_fuzz_max_time(text, capsys, no_runs):
                     _oracle_max_time(text), "--max-time")
 
 
+@floor("--method", 80, valid=2, invalid=50)
 @fuzz(100)
 @given(text=st.one_of(st.text(max_size=12), st.sampled_from(
     ["proposed", "los", "LOS", "Proposed", " los", "los ", "pid", "", "prop"])))
@@ -487,6 +519,7 @@ def _oracle_jobs(text: str) -> bool:
     return int(text.strip()) >= 1
 
 
+@floor("--jobs", 120, valid=5, invalid=50)
 @fuzz(150)
 @given(text=st.one_of(st.text(max_size=8), st.integers(-3, 4).map(str), number_text,
                       st.sampled_from(["1.0", "2 ", " 1", "+2", "1e1", "two", "0"])))
@@ -495,6 +528,7 @@ def test_fuzz_jobs(text, capsys, no_runs):
                     _oracle_jobs(text), "--jobs")
 
 
+@floor("--out", 80)
 @fuzz(100)
 @given(path=st.one_of(
     st.sampled_from(["", " ", "a\x00b", "x" * 300, "f.txt", "ok/" + "y" * 300]),
@@ -506,8 +540,10 @@ def test_fuzz_out(path, command, capsys, no_runs):
     _assert_rejected(_cli(capsys, argv, {"f.txt": "a file\n"}, tag="--out"), "--out")
 
 
+@floor("file names", 120, valid=2, invalid=50)
 @fuzz(150)
-@given(name=st.text(max_size=20), option=st.sampled_from(["--mission", "--vehicle"]))
+@given(name=st.one_of(st.text(max_size=20), st.sampled_from(["lawnmower", "inspection"])),
+       option=st.sampled_from(["--mission", "--vehicle"]))
 def test_fuzz_file_names(name, option, capsys, no_runs):
     # a fresh, empty folder: no name but a built-in mission can be valid
     result = _cli(capsys, _run_argv(**{option: name}), tag="file names")
@@ -520,6 +556,7 @@ WORDS = ["run", "table1", "--mission", "--method", "--current", "--vehicle", "--
          "out", "-1", "--", "-", "=", "--current=-0.1,0"]
 
 
+@floor("argument lists", 150, valid=1, invalid=100)
 @fuzz(200)
 @given(argv=st.lists(st.one_of(st.sampled_from(WORDS), st.text(max_size=8)), max_size=8))
 def test_fuzz_argument_lists(argv, capsys, no_runs):
@@ -541,6 +578,7 @@ number_like = st.text(alphabet=st.sampled_from(list("0123456789+-._:eExXoObBinfa
                       min_size=1, max_size=8)
 
 
+@floor("number grammar", 300, valid=100, invalid=50)
 @fuzz(400)
 @given(text=st.one_of(number_like, st.from_regex(_ORACLE_NUMBER, fullmatch=True)))
 def test_fuzz_number_grammar(text):
@@ -580,6 +618,7 @@ SMOKE = st.one_of(
         lambda t: ("--current", t, None)))
 
 
+@floor("subprocess", 6)
 @fuzz(8)
 @given(case=SMOKE)
 def test_fuzz_subprocess_smoke(case):
