@@ -622,8 +622,9 @@ def test_shipped_vehicle_is_well_inside_the_bounds():
 
 
 @pytest.mark.parametrize("values, way", [
-    ({"W": 220.0}, "sinks"),  # 18.4 N down; the vertical thrusters hold 15.72 N
-    ({"W": 1000.0}, "sinks"), ({"B": 250.0}, "rises"), ({"T_max": 0.5}, "rises")])
+    ({"m": 22.45, "W": 220.0}, "sinks"),  # 18.4 N down; the vertical thrusters hold 15.72 N
+    ({"m": 25.0, "B": 201.586}, "sinks"),  # W = m g = 245 N
+    ({"m": 102.0, "W": 1000.0}, "sinks"), ({"B": 250.0}, "rises"), ({"T_max": 0.5}, "rises")])
 def test_net_buoyancy_must_be_within_the_vertical_thrust(values, way):
     err = _error(vehicle_from_mapping, values, source="v.yaml", defaults=V)
     assert err.field == "W, B, T_max" and way in err.message and "cannot hold" in err.message
@@ -637,14 +638,14 @@ def test_roll_needs_a_restoring_moment():
 
 def test_ill_conditioned_mass_matrix_is_named_as_such():
     # every bound holds, but 1e12 kg against 1e-2 kg m^2: 14 orders of magnitude
-    values = {"m": 1e12, "X_u": 1e12, "Y_v": 1e12, "Z_w": 1e12, "T_max": 1e12, "z_g": 0.0,
-              "I_x": 1e-2, "K_pdot": 0.0, "K_p": 1.0}
+    values = {"m": 1e12, "B": 9.8e12, "X_u": 1e12, "Y_v": 1e12, "Z_w": 1e12, "T_max": 1e12,
+              "z_g": 0.0, "I_x": 1e-2, "K_pdot": 0.0, "K_p": 1.0}
     err = _error(vehicle_from_mapping, values, source="v.yaml", defaults=V)
     assert "ill-conditioned" in err.message and "too small" not in err.message
 
 
 @pytest.mark.parametrize("values", [
-    {}, {"Z_w": 10.0, "M_q": 10.0}, {"z_g": 0.0}, {"T_max": 5}, {"m": 25.0, "X_u": 12.0},
+    {}, {"Z_w": 10.0, "M_q": 10.0}, {"z_g": 0.0}, {"T_max": 5}, {"m": 21.0, "X_u": 12.0},
     {"T_max": 0.8}, {"I_x": 1.0e-2, "K_pdot": -1.0e-3}])
 def test_vehicles_used_by_the_tests_stay_valid(values):
     vehicle_from_mapping(values, source="v.yaml", defaults=V)

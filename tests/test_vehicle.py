@@ -1,6 +1,6 @@
 """Tests of the 6-DOF plant (eqs. 1-3) and of the vehicle parameter files.
 
-Expected numbers are derived by hand from the DROP-Sphere table (../shared/drop-sphere.md);
+Expected numbers are derived by hand from the DROP-Sphere table (docs/vehicle_parameters.md);
 each derivation is written next to the assertion. Frequently used hand values:
 
 * ``B - W = 201.586 - 200.116 = 1.47 N`` (positively buoyant);
@@ -23,6 +23,7 @@ from auvpf.fossen import Rzyx, Smtrx, Tzyx, eulerang, gvect, m2c, sat, ssa
 from auvpf.inputs import InputError
 from auvpf.setpoints import steady_state_thrusts
 from auvpf.vehicle import (
+    GRAVITY_MPS2,
     damping_matrix,
     default_vehicle,
     free_ascent_speed,
@@ -35,8 +36,9 @@ from auvpf.vehicle import (
     vehicle_from_mapping,
 )
 
-# The hand-derived numbers below use drop-sphere.md's assumed Z_w = 10 and M_q = 10 (the shipped
-# defaults were fitted to 15 and 5, see README); every other value is the shipped default.
+# The hand-derived numbers below use docs/vehicle_parameters.md's assumed Z_w = 10 and M_q = 10
+# (the shipped defaults were fitted to 15 and 5, see README); every other value is the shipped
+# default.
 V = default_vehicle().with_values(Z_w=10.0, M_q=10.0)
 
 
@@ -55,10 +57,11 @@ def _state(eta=(0, 0, 0, 0, 0, 0), nu=(0, 0, 0, 0, 0, 0)) -> np.ndarray:
 # ---------------------------------------------------------------------- parameters
 def test_default_vehicle_is_the_drop_sphere_table():
     shipped = default_vehicle()
-    # The two fitted values (README, "Parameter fit"); the rest is drop-sphere.md's table.
+    # The two fitted values (README, "Parameter fit"); the rest is the table of
+    # docs/vehicle_parameters.md.
     assert shipped.Z_w == 15.0 and shipped.M_q == 5.0
     assert shipped.with_values(Z_w=10.0, M_q=10.0) == V
-    assert V.name == "DROP-Sphere"
+    assert shipped.name == "DROP-Sphere" and V.name == "DROP-Sphere (modified)"
     table = {"m": 20.42, "W": 200.116, "B": 201.586, "I_x": 0.12052, "I_y": 0.943099,
              "I_z": 1.006087, "x_g": 0.0, "y_g": 0.0, "z_g": 0.00178, "x_b": 0.0, "y_b": 0.0,
              "z_b": -0.009, "X_udot": -10.0, "Y_vdot": -20.0, "Z_wdot": -20.0, "K_pdot": -0.1,
@@ -335,13 +338,15 @@ def test_roll_mode_is_stiff():
 # ---------------------------------------------------------------------- vehicle files
 def test_yaml_vehicle_keeps_defaults_for_missing_keys(tmp_path):
     path = tmp_path / "heavy.yaml"
-    path.write_text("name: heavy\nm: 25.0\nX_u: {value: 12.0, unit: N s/m, source: test}\n")
+    path.write_text("name: heavy\nm: 21.0\nX_u: {value: 12.0, unit: N s/m, source: test}\n")
     v = load_vehicle(path)
     assert v.name == "heavy"
-    assert v.m == 25.0 and v.X_u == 12.0
-    assert v.B == V.B and v.l_1 == V.l_1 and v.alpha == V.alpha
+    assert v.m == 21.0 and v.X_u == 12.0
+    # W follows m (W = m g, g = 9.8 m/s^2 as in the lab code); B, the displacement, is kept
+    assert v.W == pytest.approx(21.0 * 9.8) and v.B == V.B
+    assert v.l_1 == V.l_1 and v.alpha == V.alpha
     assert v.Z_w == default_vehicle().Z_w
-    assert v.mass_matrix[0, 0] == pytest.approx(35.0)  # 25 + 10
+    assert v.mass_matrix[0, 0] == pytest.approx(31.0)  # 21 + 10
 
 
 def test_yaml_vehicle_parameters_layout(tmp_path):
@@ -397,6 +402,140 @@ def test_vehicle_from_mapping_without_defaults_requires_every_key():
     with pytest.raises(InputError) as info:
         vehicle_from_mapping({"m": -3.0}, source="test", defaults=V)
     assert info.value.field == "m"
-    assert V.with_values(m=30.0).m == 30.0
+    assert V.with_values(m=21.0).W == pytest.approx(21.0 * 9.8)
     with pytest.raises(InputError):
         V.with_values(Z_w=-1.0)
+
+
+# ---------------------------------------------------------------------- mass, weight, buoyancy
+def _vehicle_file(tmp_path, text, name="v.yaml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_mass_alone_gives_a_consistent_weight(tmp_path):
+    # was: m = 25 kg with W = 200.116 N left over, i.e. g = 8.0 m/s^2
+    v = load_vehicle(_vehicle_file(tmp_path, "m: 25\nB: 246\n"))
+    assert v.W / v.m == pytest.approx(GRAVITY_MPS2, rel=1e-12) and v.B == 246.0
+    assert v.plant_arrays[0]["W"] == pytest.approx(245.0)
+
+
+def test_mass_alone_that_sinks_the_vehicle_asks_for_the_buoyancy(tmp_path):
+    # 25 kg in DROP-Sphere's hull: W = 245 N against B = 201.6 N, more than 2 T_max = 15.7 N
+    path = _vehicle_file(tmp_path, "m: 25\n")
+    with pytest.raises(InputError) as info:
+        load_vehicle(path)
+    err = info.value
+    assert err.field == "m, B" and "\n" not in str(err) and "sinks" in err.message
+    assert "W = m g = 245 N from m = 25 kg: give B" in err.message
+
+
+def test_weight_alone_must_agree_with_the_mass(tmp_path):
+    # a camera frame of 0.08 kg: W = 200.9 N is within 1 % of m g, accepted as given
+    v = load_vehicle(_vehicle_file(tmp_path, "W: 200.9\n"))
+    assert (v.m, v.W, v.B) == (default_vehicle().m, 200.9, default_vehicle().B)
+    with pytest.raises(InputError) as info:
+        load_vehicle(_vehicle_file(tmp_path, "W: 220\n"))
+    assert info.value.field == "W" and "m g = 200.116 N" in info.value.message
+
+
+@pytest.mark.parametrize("g", [9.8, 9.81, 9.80665])
+def test_mass_and_weight_within_local_gravity_are_accepted(tmp_path, g):
+    v = load_vehicle(_vehicle_file(tmp_path, f"m: 21\nW: {21 * g!r}\n"))
+    assert v.W == 21 * g
+
+
+def test_mass_and_weight_that_disagree_are_refused(tmp_path):
+    path = _vehicle_file(tmp_path, "m: 25\nW: 200.116\n")
+    with pytest.raises(InputError) as info:
+        load_vehicle(path)
+    err = info.value
+    assert err.source == str(path) and err.field == "m, W" and "\n" not in str(err)
+    assert "m g = 245 N" in err.message and "9.8 m/s^2" in err.message
+
+
+def test_the_default_vehicle_is_unchanged_by_the_weight_rule():
+    shipped = default_vehicle()
+    assert (shipped.m, shipped.W, shipped.B) == (20.42, 200.116, 201.586)
+
+
+# ---------------------------------------------------------------------- vehicle names
+def test_a_vehicle_file_is_named_by_its_name_key_or_its_stem(tmp_path):
+    assert load_vehicle(_vehicle_file(tmp_path, "m: 21\n", "heavy_sphere.yaml")).name == \
+        "heavy_sphere"
+    assert load_vehicle(_vehicle_file(tmp_path, "name: Mk II\nm: 21\n")).name == "Mk II"
+
+
+def test_the_package_vehicle_file_keeps_its_name():
+    from importlib import resources
+
+    path = resources.files("auvpf").joinpath("data/drop_sphere.yaml")
+    assert load_vehicle(str(path)).name == "DROP-Sphere" == default_vehicle().name
+
+
+def test_a_modified_vehicle_is_not_called_by_the_default_name():
+    shipped = default_vehicle()
+    assert shipped.with_values(hotel_load_W=20.0).name == "DROP-Sphere (modified)"
+    assert shipped.with_values(hotel_load_W=0.0).name == "DROP-Sphere"  # nothing changed
+    assert shipped.with_values(T_max=7.0, name="weak").name == "weak"
+    assert vehicle_from_mapping({"X_u": 14.0}, defaults=shipped).name == "DROP-Sphere (modified)"
+
+
+# ---------------------------------------------------------------------- unknown keys
+def test_every_unknown_key_is_reported_with_a_suggestion(tmp_path):
+    path = _vehicle_file(tmp_path, "hotel_load: 20\nmass: 21\nX_u: 15\nzzz_qqq: 1\n")
+    with pytest.raises(InputError) as info:
+        load_vehicle(path)
+    err = info.value
+    assert err.field == "hotel_load, mass, zzz_qqq" and "\n" not in str(err)
+    assert "3 unknown keys" in err.message
+    assert "'hotel_load' (did you mean 'hotel_load_W'?)" in err.message
+    assert "'mass' (did you mean 'm'?)" in err.message
+    assert "'zzz_qqq';" in err.message and "zzz_qqq' (did you mean" not in err.message
+
+
+def test_unknown_key_suggestion_ignores_case_and_reaches_the_entry_keys(tmp_path):
+    with pytest.raises(InputError) as info:
+        load_vehicle(_vehicle_file(tmp_path, "HOTEL_LOAD_W: 20\n"))
+    assert "did you mean 'hotel_load_W'?" in info.value.message
+    with pytest.raises(InputError) as info:
+        load_vehicle(_vehicle_file(tmp_path, "X_u: {value: 15, units: N s/m, sourc: me}\n"))
+    assert info.value.field == "X_u.units, X_u.sourc"
+    assert "did you mean 'X_u.unit'?" in info.value.message
+    assert "did you mean 'X_u.source'?" in info.value.message
+
+
+# ---------------------------------------------------------------------- units
+@pytest.mark.parametrize("text, key, expected", [
+    ("hotel_load_W: {value: 20, unit: kW}", "hotel_load_W", 20000.0),
+    ("hotel_load_W: {value: 500, unit: mW}", "hotel_load_W", 0.5),
+    ("hotel_load_W: {value: 20, unit: W}", "hotel_load_W", 20.0),
+    ("m: {value: 21000, unit: g}", "m", 21.0),
+    ("l_1: {value: 27.9, unit: cm}", "l_1", 0.279),
+    ("z_g: {value: 0.1, unit: in}", "z_g", 0.00254),
+    ("l_2: {value: 0.5, unit: ft}", "l_2", 0.1524),
+    ("T_max: {value: 0.00786, unit: kN}", "T_max", 7.86),
+    ("I_z: {value: 1.0, unit: kg*m²}", "I_z", 1.0),
+    ("X_u: {value: 15, unit: kg/s}", "X_u", 15.0),
+])
+def test_the_unit_of_an_entry_is_converted(tmp_path, text, key, expected):
+    v = load_vehicle(_vehicle_file(tmp_path, text + "\n"))
+    assert getattr(v, key) == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("text, needles", [
+    ("hotel_load_W: {value: 20, unit: kg}", ["'kg' is a unit of mass", "W, mW, kW"]),
+    ("l_1: {value: 1, unit: N}", ["'N' is a unit of force", "m, cm, mm, km, ft, in"]),
+    ("l_1: {value: 1, unit: furlong}", ["unit 'furlong' not supported for l_1 (a length)",
+                                        "use m, cm"]),
+    ("alpha: {value: 0.4, unit: W/N}", ["not supported for alpha", "use W/N^2"]),
+])
+def test_a_unit_of_another_quantity_is_refused(tmp_path, text, needles):
+    path = _vehicle_file(tmp_path, text + "\n")
+    key = text.split(":")[0]
+    with pytest.raises(InputError) as info:
+        load_vehicle(path)
+    assert info.value.field == f"{key}.unit" and "\n" not in str(info.value)
+    for needle in needles:
+        assert needle in info.value.message, info.value.message

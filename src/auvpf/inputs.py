@@ -9,6 +9,7 @@ This module also holds the checks shared by the loaders:
 * :func:`parse_finite_float` -- text (a command-line value, a CSV cell) in the plain ASCII
   decimal grammar :data:`DECIMAL_NUMBER`, finite;
 * :func:`check_keys` -- no unknown keys;
+* :func:`check_known_keys` -- every unknown key in one error, each with a "did you mean";
 * :func:`check_name` -- a mission or vehicle name: one printable line;
 * :func:`read_input_text` -- a regular, UTF-8 text file of at most ``max_bytes``;
 * :func:`load_yaml_text` -- YAML with duplicate keys rejected, where only plain decimal
@@ -27,6 +28,7 @@ refused as not finite).
 
 from __future__ import annotations
 
+import difflib
 import errno
 import math
 import numbers
@@ -183,6 +185,41 @@ def check_keys(mapping: Mapping, allowed: set[str] | frozenset[str], source: str
             shown = key if isinstance(key, str) else _REPR.repr(key)
             raise InputError(source, f"{prefix}{shown}",
                              f"unknown key; expected one of: {', '.join(sorted(allowed))}")
+
+
+def close_key(key: str, allowed: set[str] | frozenset[str]) -> str | None:
+    """The allowed key closest to the unknown ``key`` (:func:`difflib.get_close_matches`,
+    case ignored), or None when none is close enough."""
+    by_lower = {}
+    for name in sorted(allowed):
+        by_lower.setdefault(name.lower(), name)
+    match = difflib.get_close_matches(key.lower(), list(by_lower), n=1, cutoff=0.6)
+    return by_lower[match[0]] if match else None
+
+
+def check_known_keys(mapping: Mapping, allowed: set[str] | frozenset[str], source: str,
+                     prefix: str = "", hints: Mapping[str, str] | None = None) -> None:
+    """Raise one :class:`InputError` naming *every* key of ``mapping`` not in ``allowed``.
+
+    Each unknown key gets a suggestion when an allowed key is close to it
+    (``'hotel_load' (did you mean 'hotel_load_W'?)``), or when ``hints`` maps its lower-case
+    spelling to one (``{"mass": "m"}``); the allowed keys are listed at the end. The error's
+    field is the unknown keys, comma-separated, each with ``prefix``.
+    """
+    unknown = [key for key in mapping if not isinstance(key, str) or key not in allowed]
+    if not unknown:
+        return
+    shown, parts = [], []
+    for key in unknown:
+        name = key if isinstance(key, str) else _REPR.repr(key)
+        shown.append(f"{prefix}{name}")
+        hint = None
+        if isinstance(key, str):
+            hint = (hints or {}).get(key.lower()) or close_key(key, allowed)
+        parts.append(f"'{prefix}{name}'" + (f" (did you mean '{prefix}{hint}'?)" if hint else ""))
+    what = "unknown key" if len(unknown) == 1 else f"{len(unknown)} unknown keys"
+    raise InputError(source, ", ".join(shown),
+                     f"{what} {', '.join(parts)}; expected one of: {', '.join(sorted(allowed))}")
 
 
 def check_name(name, source: str, field: str = "name") -> str:

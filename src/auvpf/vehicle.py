@@ -27,13 +27,15 @@ from numba import njit
 
 from .fossen import Rzyx, Smtrx, Tzyx, gvect, rk4
 from .inputs import (
+    MAX_NAME_LENGTH,
     MAX_VEHICLE_FILE_BYTES,
     InputError,
     as_finite_float,
-    check_keys,
+    check_known_keys,
     check_name,
     describe,
     load_yaml_text,
+    printable,
     read_input_text,
 )
 from .records import record
@@ -61,6 +63,42 @@ TIME_CONSTANT_RANGE_S = (1e-3, 1e4)
 #: the time limits; above 20 m/s no AUV moves, and the speed searches of the setpoint stage
 #: would scan a meaningless range (``X_u = 1e-300`` made their limit infinite).
 TOP_SPEED_RANGE_MPS = (0.01, 20.0)
+#: Gravitational acceleration (m/s^2) relating mass and weight, ``W = m g``: DROP-Sphere's lab
+#: code writes ``W = m * 9.8`` (docs/vehicle_parameters.md).
+GRAVITY_MPS2 = 9.8
+#: Largest relative difference between a file's ``W`` and ``m g``: local gravity on Earth lies
+#: between 9.78 and 9.83 m/s^2, so a weight worked out with 9.81 or 9.80665 is accepted.
+WEIGHT_TOLERANCE = 0.01
+#: Words for a parameter that are far from its symbol, for the "did you mean" of an unknown key.
+KEY_HINTS = {"mass": "m", "weight": "W", "buoyancy": "B", "hotel_load": "hotel_load_W",
+             "hotel": "hotel_load_W", "thrust_max": "T_max", "max_thrust": "T_max"}
+#: Appended to the defaults' name for a vehicle changed without a name of its own.
+MODIFIED_SUFFIX = " (modified)"
+#: The quantities of the parameters: a name for the messages, the SI unit (what the vehicle
+#: holds) and the units a ``{value, unit}`` entry may give, with their factor to SI. Spelling:
+#: ``*`` or ``·`` may separate the factors and ``²`` stands for ``^2``.
+QUANTITIES = {
+    "mass": ("kg", {"kg": 1.0, "g": 1e-3, "lb": 0.45359237}),
+    "force": ("N", {"N": 1.0, "kN": 1e3, "mN": 1e-3}),
+    "length": ("m", {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "km": 1e3, "ft": 0.3048,
+                     "in": 0.0254}),
+    "moment of inertia": ("kg m^2", {"kg m^2": 1.0, "g cm^2": 1e-7}),
+    "linear damping": ("N s/m", {"N s/m": 1.0, "kg/s": 1.0}),
+    "rotational damping": ("N m s/rad", {"N m s/rad": 1.0, "N m s": 1.0}),
+    "power per squared thrust": ("W/N^2", {"W/N^2": 1.0}),
+    "power": ("W", {"W": 1.0, "mW": 1e-3, "kW": 1e3}),
+}
+#: The quantity of each parameter (a key of :data:`QUANTITIES`).
+PARAMETER_QUANTITIES = {
+    "m": "mass", "W": "force", "B": "force",
+    "I_x": "moment of inertia", "I_y": "moment of inertia", "I_z": "moment of inertia",
+    "x_g": "length", "y_g": "length", "z_g": "length", "x_b": "length", "y_b": "length",
+    "z_b": "length", "X_udot": "mass", "Y_vdot": "mass", "Z_wdot": "mass",
+    "K_pdot": "moment of inertia", "M_qdot": "moment of inertia", "N_rdot": "moment of inertia",
+    "X_u": "linear damping", "Y_v": "linear damping", "Z_w": "linear damping",
+    "K_p": "rotational damping", "M_q": "rotational damping", "N_r": "rotational damping",
+    "l_1": "length", "l_2": "length", "T_max": "force", "alpha": "power per squared thrust",
+    "hotel_load_W": "power"}
 #: Each degree of freedom: its name and the symbols of its mass (or inertia), added mass and
 #: linear damping.
 _DOF_TIME_CONSTANTS = (
@@ -174,10 +212,13 @@ class Vehicle:
         return self.z_g * self.W - self.z_b * self.B
 
     def with_values(self, **values: float) -> Vehicle:
-        """A copy with some parameters changed (validated)."""
-        data = {**self.as_dict(), "name": self.name}
-        data.update(values)
-        return vehicle_from_mapping(data, source="Vehicle.with_values", defaults=None)
+        """A copy with some parameters changed (validated).
+
+        As in a vehicle file (:func:`vehicle_from_mapping`): a changed ``m`` alone changes
+        ``W = m g`` (``B`` is kept), and the copy is named ``"<name> (modified)"`` unless
+        ``name=`` is given.
+        """
+        return vehicle_from_mapping(values, source="Vehicle.with_values", defaults=self)
 
     def as_dict(self) -> dict[str, float]:
         """Parameters as a plain ``{symbol: value}`` dict (no name)."""
@@ -264,6 +305,84 @@ def _validate(values: dict[str, float], source: str) -> None:
                      f"inertias are implausibly far apart")
 
 
+def _unit_key(unit: str) -> str:
+    """A unit's spelling reduced to the keys of :data:`QUANTITIES` (``kg*m²`` -> ``kg m^2``)."""
+    text = unit.replace("\u00b7", " ").replace("*", " ").replace("\u00b2", "^2")
+    return " ".join(text.split())
+
+
+def unit_factor(key: str, unit: str, source: str) -> float:
+    """The factor from ``unit`` to the SI unit of parameter ``key`` (``kW`` -> 1000 for W).
+
+    Raises
+    ------
+    InputError
+        ``unit`` is a unit of another quantity (``kg`` for a power), or one not supported for
+        this quantity; the message names the units accepted.
+    """
+    quantity = PARAMETER_QUANTITIES[key]
+    si, units = QUANTITIES[quantity]
+    spelled = _unit_key(unit)
+    if spelled in units:
+        return units[spelled]
+    accepted = ", ".join(units)
+    other = next((q for q, (_, u) in QUANTITIES.items() if spelled in u), None)
+    if other is not None:
+        raise InputError(source, f"{key}.unit",
+                         f"{printable(repr(unit))} is a unit of {other}, but {key} is a "
+                         f"{quantity}; use {accepted} (converted to {si})")
+    raise InputError(source, f"{key}.unit",
+                     f"unit {printable(repr(unit))} not supported for {key} (a {quantity}); "
+                     f"use {accepted} (converted to {si})")
+
+
+def _parameter_value(key: str, raw, source: str) -> float:
+    """One parameter's value in SI units: a number, or ``{value, unit, source}`` with the unit
+    converted (:func:`unit_factor`)."""
+    factor = 1.0
+    if isinstance(raw, Mapping):
+        check_known_keys(raw, {"value", "unit", "source"}, source, prefix=f"{key}.")
+        if "value" not in raw:
+            raise InputError(source, f"{key}.value", "missing")
+        for note in ("unit", "source"):
+            if note in raw and not isinstance(raw[note], str):
+                raise InputError(source, f"{key}.{note}",
+                                 f"expected a string, got {describe(raw[note])}")
+        if "unit" in raw:
+            factor = unit_factor(key, raw["unit"], source)
+        raw = raw["value"]
+    value = as_finite_float(raw, source, key)
+    if factor != 1.0:
+        value = as_finite_float(value * factor, source, key)
+    return value
+
+
+def _derive_weight(values: dict[str, float], given: set[str],
+                   defaults: Vehicle | None) -> bool:
+    """``W = m g`` (:data:`GRAVITY_MPS2`) when ``m`` is given and ``W`` is not; whether it was.
+
+    ``B`` is the weight of the water the hull displaces, not a function of the mass: it keeps
+    its value (given or the defaults'). Without defaults every value is given.
+    """
+    if defaults is None or "m" not in given or "W" in given or not values["m"] > 0.0:
+        return False
+    values["W"] = values["m"] * GRAVITY_MPS2
+    return True
+
+
+def _check_weight(values: dict[str, float], given: set[str], source: str) -> None:
+    """``W`` agrees with ``m g`` within :data:`WEIGHT_TOLERANCE` (a value <= 0 is left to
+    :func:`_validate`); the error names ``W`` when only ``W`` was given."""
+    m, W = values["m"], values["W"]
+    mg = m * GRAVITY_MPS2
+    if m > 0.0 and W > 0.0 and not abs(W - mg) <= WEIGHT_TOLERANCE * mg:
+        field = "W" if "m" not in given else "m, W"
+        raise InputError(source, field,
+                         f"the weight W = {W:.6g} N is not m g = {mg:.6g} N (m = {m:.6g} kg, "
+                         f"g = {GRAVITY_MPS2:g} m/s^2) within {100 * WEIGHT_TOLERANCE:g} %; "
+                         f"give m (W = m g is derived from it), or a W that agrees with it")
+
+
 def vehicle_from_mapping(mapping: Mapping, source: str = "vehicle",
                          defaults: Vehicle | None = None) -> Vehicle:
     """Build a validated :class:`Vehicle` from ``{symbol: value}``.
@@ -271,18 +390,32 @@ def vehicle_from_mapping(mapping: Mapping, source: str = "vehicle",
     Parameters
     ----------
     mapping : Mapping
-        Parameter values; a value may also be ``{value: x, unit: ..., source: ...}`` as in the
-        package's data file. An optional ``name`` key names the vehicle.
+        Parameter values in SI units; a value may also be ``{value: x, unit: ..., source:
+        ...}`` as in the package's data file, where ``unit`` is converted (``{value: 20,
+        unit: kW}`` is 20,000 W; the units accepted per quantity are in :data:`QUANTITIES`)
+        and a unit of another quantity is refused. An optional ``name`` key names the
+        vehicle; without it the vehicle is called ``defaults.name``, with
+        :data:`MODIFIED_SUFFIX` when a value differs from the defaults.
     source : str
         Name of the input (file path) for error messages.
     defaults : Vehicle or None
         Values for keys left out. ``None`` means every parameter is required.
 
+    Notes
+    -----
+    Weight follows mass: with ``defaults``, ``m`` without ``W`` gives ``W = m g`` (``g`` =
+    :data:`GRAVITY_MPS2`); a given ``W`` that differs from ``m`` (given or the defaults') times
+    ``g`` by more than :data:`WEIGHT_TOLERANCE` is refused. ``B``,
+    the weight of the displaced water, keeps its value unless given: a much heavier ``m`` alone
+    makes a vehicle that sinks faster than its thrusters hold, which is refused with a line
+    that asks for ``B``.
+
     Raises
     ------
     InputError
-        Unknown key, missing key, a value that is not a number (booleans and strings are
-        not), non-finite or out of range (see :func:`_validate`).
+        Unknown keys (all of them in one error, each with the closest known key), missing key,
+        a value that is not a number (booleans and strings are not), a unit not of the
+        parameter's quantity, non-finite or out of range (see :func:`_validate`).
     """
     if not isinstance(mapping, Mapping):
         raise InputError(source, "", f"expected a mapping {{symbol: value}} of vehicle "
@@ -291,27 +424,36 @@ def vehicle_from_mapping(mapping: Mapping, source: str = "vehicle",
     if defaults is not None and not isinstance(defaults, Vehicle):
         raise InputError(source, "", f"defaults: expected a Vehicle or None, got "
                                      f"{describe(defaults)}")
-    check_keys(mapping, set(PARAMETER_NAMES) | {"name"}, source)
+    check_known_keys(mapping, set(PARAMETER_NAMES) | {"name"}, source, hints=KEY_HINTS)
     values: dict[str, float] = {} if defaults is None else defaults.as_dict()
+    given = set()
     for key in PARAMETER_NAMES:
         if key not in mapping:
             if key not in values:
                 raise InputError(source, key, "missing")
             continue
-        raw = mapping[key]
-        if isinstance(raw, Mapping):
-            check_keys(raw, {"value", "unit", "source"}, source, prefix=f"{key}.")
-            if "value" not in raw:
-                raise InputError(source, f"{key}.value", "missing")
-            for note in ("unit", "source"):
-                if note in raw and not isinstance(raw[note], str):
-                    raise InputError(source, f"{key}.{note}",
-                                     f"expected a string, got {describe(raw[note])}")
-            raw = raw["value"]
-        values[key] = as_finite_float(raw, source, key)
-    _validate(values, source)
-    name = check_name(mapping.get("name", defaults.name if defaults is not None else "vehicle"),
-                      source)
+        values[key] = _parameter_value(key, mapping[key], source)
+        given.add(key)
+    derived = _derive_weight(values, given, defaults)
+    _check_weight(values, given, source)
+    try:
+        _validate(values, source)
+    except InputError as exc:
+        if derived and exc.field == "W, B, T_max" and "B" not in given:
+            raise InputError(source, "m, B", f"{exc.message}; W = m g = {values['W']:.6g} N "
+                                             f"from m = {values['m']:.6g} kg: give B (the "
+                                             f"buoyancy of the displaced water) too") from None
+        raise
+    if "name" in mapping:
+        name = check_name(mapping["name"], source)
+    elif defaults is None:
+        name = "vehicle"
+    elif values == defaults.as_dict():
+        name = defaults.name
+    elif defaults.name.endswith(MODIFIED_SUFFIX):
+        name = defaults.name
+    else:
+        name = (defaults.name[:MAX_NAME_LENGTH - len(MODIFIED_SUFFIX)] + MODIFIED_SUFFIX)
     return Vehicle(**values, name=name)
 
 
@@ -336,7 +478,9 @@ def load_vehicle(path: Path | str) -> Vehicle:
 
     The file is a mapping ``{symbol: value}`` (or the package's ``parameters:`` layout). An
     empty file (or one with only comments) is the default vehicle. UTF-8 text of at most
-    :data:`auvpf.inputs.MAX_VEHICLE_FILE_BYTES`; duplicate keys are an error.
+    :data:`auvpf.inputs.MAX_VEHICLE_FILE_BYTES`; duplicate keys are an error. The vehicle is
+    named by the file's ``name`` key, else by the file's stem (``heavy.yaml`` is ``heavy``).
+    Mass and weight, units and buoyancy: see :func:`vehicle_from_mapping`.
 
     Raises
     ------
@@ -347,7 +491,7 @@ def load_vehicle(path: Path | str) -> Vehicle:
     source = str(path)
     data = _read_yaml(path)
     if isinstance(data, Mapping) and "parameters" in data:
-        check_keys(data, {"name", "parameters"}, source)
+        check_known_keys(data, {"name", "parameters"}, source)
         params = data["parameters"]
         if not isinstance(params, Mapping):
             raise InputError(source, "parameters", f"expected a mapping {{symbol: value}}, "
@@ -355,7 +499,15 @@ def load_vehicle(path: Path | str) -> Vehicle:
         data = {**params, **({"name": data["name"]} if "name" in data else {})}
     if data is None:
         data = {}
+    if isinstance(data, Mapping) and "name" not in data:
+        data = {**data, "name": _name_from_path(path)}
     return vehicle_from_mapping(data, source=source, defaults=default_vehicle())
+
+
+def _name_from_path(path: Path | str) -> str:
+    """A vehicle name from its file name: the stem, control characters escaped."""
+    stem = printable(Path(path).stem).strip()[:MAX_NAME_LENGTH]
+    return stem or "vehicle"
 
 
 # ---------------------------------------------------------------------- kinetics (eq. 1b)
