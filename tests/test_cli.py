@@ -126,7 +126,8 @@ def _check_run_outputs(out, method, max_steps=None):
         rows = list(csv.reader(fh))
     assert tuple(rows[0]) == tuple(LOG_CSV_NAMES[c] for c in LOG_COLUMNS)  # units in the header
     assert rows[0][:3] == ["t_s", "x_m", "y_m"] and "u_r_mps" in rows[0] and "T1_N" in rows[0]
-    assert len(rows) - 1 == summary["steps"]
+    # one row per control step and the final state (issue 20, hostile 17)
+    assert len(rows) - 1 == summary["steps"] + 1 == summary["trajectory_rows"]
     assert all(len(r) == len(LOG_COLUMNS) for r in rows)
     assert float(rows[1][0]) == 0.0 and float(rows[2][0]) == pytest.approx(0.1)
     if max_steps is not None:

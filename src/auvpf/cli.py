@@ -436,10 +436,12 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     summary = summarize(result)
     if args.current_field is not None:
         summary["current_field"]["file"] = args.current_field
+    trajectory = result.trajectory  # the control steps and the final state
+    summary["trajectory_rows"] = len(trajectory)
 
     with OutputSet(out_dir) as out:
         out.write_json("summary.json", summary)
-        out.write_csv("trajectory.csv", log_with_units(result.log), LOG_CSV_NAMES.values())
+        out.write_csv("trajectory.csv", log_with_units(trajectory), LOG_CSV_NAMES.values())
         write_run_figures(result, out.path)
     stdout.write(format_run_summary(summary, out_dir))
     if not result.completed:

@@ -22,7 +22,9 @@ Outcomes (:attr:`SimulationResult.termination`):
 Only ``completed`` sets :attr:`SimulationResult.completed`.
 
 The log is a NumPy structured array with named columns (:data:`LOG_COLUMNS`, units in
-:data:`LOG_UNITS`), filled from named per-group buffers preallocated for the time limit.
+:data:`LOG_UNITS`), filled from named per-group buffers preallocated for the time limit: one
+row per control step. :attr:`SimulationResult.trajectory` adds the final state, the one at
+which completion was decided (what ``trajectory.csv`` holds); the metrics use the log.
 """
 
 from __future__ import annotations
@@ -167,6 +169,9 @@ class SimulationResult:
         Of the ``mission.n_segments`` waypoints to reach (``WP_1 .. WP_Nw``).
     travel_time_s : float
         Time at which the path was finished (s); NaN if it was not.
+    final : numpy.ndarray or None
+        The state at which the run ended as 0 or 1 rows of the log's dtype;
+        :attr:`trajectory` is the log with it.
     """
 
     log: np.ndarray
@@ -187,6 +192,25 @@ class SimulationResult:
     controller_settings: ControllerSettings = field(default_factory=ControllerSettings)
     max_time_s: float = math.nan
     controller_vehicle: Vehicle | None = None  #: the vehicle the controller believes in
+    #: the state at which the run ended, as 0 or 1 log rows (see :attr:`trajectory`)
+    final: np.ndarray | None = None
+
+    @property
+    def trajectory(self) -> np.ndarray:
+        """The log with the final state appended: what ``trajectory.csv`` holds.
+
+        :attr:`log` has one row per control step, the state at its start and the thrusts
+        held over it, so its last state is one period before the end. This adds the state
+        at which the run ended (completion decided, or the time limit reached), with zero
+        thrusts (no thrust is delivered after the end; summing ``alpha T^2 dt`` over the rows
+        still gives the propulsion energy), the last setpoints held and the current there;
+        the final waypoint's distance can be checked from it. Nothing is added when that
+        state is not finite (a diverged run) or the current is undefined there. The metrics
+        are computed from :attr:`log` alone.
+        """
+        if self.final is None or not len(self.final):
+            return self.log
+        return np.concatenate((self.log, self.final))
 
     @property
     def steps(self) -> int:
@@ -205,10 +229,13 @@ class SimulationResult:
         return summarize(self)
 
     def to_pandas(self) -> pandas.DataFrame:
-        """The log as a :class:`pandas.DataFrame` (units in ``df.attrs["units"]``)."""
+        """The :attr:`trajectory` (the log and the final state) as a
+        :class:`pandas.DataFrame` with the log's column names (units in ``df.attrs["units"]``);
+        ``trajectory.csv`` names the columns with their units (:func:`log_with_units`)."""
         import pandas as pd
 
-        df = pd.DataFrame({name: self.log[name] for name in LOG_COLUMNS})
+        trajectory = self.trajectory
+        df = pd.DataFrame({name: trajectory[name] for name in LOG_COLUMNS})
         df.attrs["units"] = dict(LOG_UNITS)
         return df
 
@@ -451,6 +478,7 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
             log[name] = group[:n, i]
     log["target"] = targets[:n]
     log["feasible"] = feasible[:n]
+    final = _final_row(x, t, current, target, log)
     return SimulationResult(
         log=log, mission=mission, vehicle=vehicle, method=controller.name, current=current,
         current_estimate=estimate, completed=termination == "completed",
@@ -458,7 +486,38 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
         travel_time_s=travel_time, solver_fallbacks=controller.solver_fallbacks,
         infeasible_setpoints=controller.infeasible_setpoints, dt=dt, settings=settings,
         controller_settings=controller.settings, max_time_s=float(max_time),
-        controller_vehicle=getattr(controller, "vehicle", None))
+        controller_vehicle=getattr(controller, "vehicle", None), final=final)
+
+
+def _final_row(x: np.ndarray, t: float, current: CurrentField, target: int,
+               log: np.ndarray) -> np.ndarray:
+    """The log row of the state at which the run ended (0 or 1 rows of :data:`LOG_DTYPE`).
+
+    The state ``x`` at time ``t`` (s) where completion (or the time limit) was decided, the
+    current there, the target of the last segment flown, zero thrusts (the thrusters stop)
+    and the setpoints and feasibility of the last control step held (at rest on the initial
+    heading for a run without a step). Empty when the state or the current there is not
+    finite (a diverged run, or one that left the current field).
+    """
+    row = np.zeros(1, dtype=LOG_DTYPE)
+    if not np.all(np.isfinite(x)):
+        return row[:0]
+    v = np.asarray(current.velocity(x[0:3], t), dtype=float)
+    if not np.all(np.isfinite(v)):
+        return row[:0]
+    row["t"] = t
+    for i, name in enumerate(STATE_COLUMNS):
+        row[name] = x[i]
+    for i, name in enumerate(CURRENT_COLUMNS):
+        row[name] = v[i]
+    row["target"] = target
+    if len(log):
+        for name in (*SETPOINT_COLUMNS, "feasible"):
+            row[name] = log[name][-1]
+    else:
+        row["psi_s"] = x[5]
+        row["feasible"] = True
+    return row
 
 
 def _segment(wps: np.ndarray, target: int) -> Segment:
