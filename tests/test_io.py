@@ -294,11 +294,15 @@ def test_load_run_reads_back_a_run(tmp_path):
                      str(out)]) == 0
     df = auvpf.load_run(out)
     summary = df.attrs["summary"]
-    assert len(df) == summary["steps"] and summary["completed"]
-    assert df.columns[0] == "t" and "T1" in df.columns and df.attrs["units"]["T1"] == "N"
+    # the control steps and the final state; the CSV's column names (with units)
+    assert len(df) == summary["steps"] + 1 and summary["completed"]
+    assert df.columns[0] == "t_s" and "T1_N" in df.columns and df.attrs["units"]["T1_N"] == "N"
     alpha = 0.4052
-    energy = alpha * 0.1 * float((df[["T1", "T2", "T3", "T4"]] ** 2).to_numpy().sum())
+    energy = alpha * 0.1 * float((df[["T1_N", "T2_N", "T3_N", "T4_N"]] ** 2).to_numpy().sum())
     assert energy == pytest.approx(summary["energy_J"])
+    old = auvpf.load_run(out, columns="log")  # the log's names, as before
+    assert list(old.columns[:2]) == ["t", "x"] and old.attrs["units"]["T1"] == "N"
+    assert (old.to_numpy() == df.to_numpy()).all()
 
 
 def test_load_run_refuses_a_folder_that_is_not_a_run(tmp_path):
