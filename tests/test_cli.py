@@ -183,7 +183,7 @@ def test_python_m_auvpf_run(tmp_path, mission_file, subprocess_env):
     assert "Traceback" not in proc.stderr
 
 
-def test_run_replaces_previous_outputs(tmp_path, mission_file, plots):
+def test_run_replaces_previous_outputs(tmp_path, mission_file, plots, capsys):
     out = tmp_path / "out"
     out.mkdir()
     (out / "summary.json").write_text("stale")
@@ -192,6 +192,9 @@ def test_run_replaces_previous_outputs(tmp_path, mission_file, plots):
                      "--out", str(out), "--max-time", "0.5"]) == 3
     assert json.loads((out / "summary.json").read_text())["steps"] == 5
     assert (out / "keep.txt").read_text() == "mine"
+    # said, not silent (issue 20, item 8)
+    notes = [line for line in capsys.readouterr().err.splitlines() if line.startswith("note:")]
+    assert notes == [f"note: replaced the previous outputs in {out} (summary.json)"]
 
 
 def test_run_failing_after_validation_writes_nothing(tmp_path, mission_file, plots,

@@ -8,6 +8,10 @@ refused), and it is locked for the whole command (:class:`auvpf.io.OutputLock`),
 run on the same folder stops at once. Outputs are staged and published together
 (:class:`auvpf.io.OutputSet`), so a run that fails later writes nothing either (exit code 1).
 
+Besides ``error:`` lines, stderr may carry ``note:`` lines: that the numba kernels are being
+compiled (a first run waits about a minute; also when stderr is not a terminal), and that the
+outputs of a previous run in ``--out`` were replaced.
+
 An environment fault (a full disk, a closed or full stdout, an output folder that cannot be
 written or is in use) is one ``error:`` line on stderr and exit code 1, never a traceback; text
 the terminal's encoding cannot show is written with backslash escapes. When ``auvpf`` runs as a
@@ -391,17 +395,31 @@ class Progress:
         self.stream.flush()
 
 
-def _say_on_terminal(stream: TextIO, line: str) -> None:
-    """One line on ``stream`` at once, when it is a terminal (a note for the person waiting;
-    scripts and logs that read stderr get only progress and ``error:`` lines)."""
-    isatty = getattr(stream, "isatty", None)
-    if callable(isatty) and isatty():
-        stream.write(line + "\n")
+def _note(stream: TextIO, line: str) -> None:
+    """One ``note:`` line on ``stream`` at once, on a terminal or not (a piped first run is not
+    silent while it compiles); a stream that cannot be written is left alone (the command's
+    own output and ``error:`` lines say what matters)."""
+    try:
+        stream.write(f"note: {line}\n")
         stream.flush()
+    except (OSError, ValueError):
+        pass
 
 
-#: What ``run`` and ``table1`` print before compiling the numba kernels (not when cached).
-COMPILING_MESSAGE = "compiling kernels (once, about 25 s)"
+#: What ``run`` and ``table1`` print (a ``note:`` line on stderr) before compiling the numba
+#: kernels; not when they are cached on disk or already loaded.
+COMPILING_MESSAGE = "compiling the numba kernels (once; about a minute, cached afterwards)"
+
+
+def previous_outputs(out_dir: Path, names: Sequence[str]) -> list[str]:
+    """The files of ``names`` already in ``out_dir`` (a previous run that will be replaced)."""
+    return [name for name in names if (out_dir / name).is_file()]
+
+
+def _note_replaced(stream: TextIO, out_dir: Path, replaced: Sequence[str]) -> None:
+    """Say that the outputs of a previous run in ``out_dir`` were replaced (if there were)."""
+    if replaced:
+        _note(stream, f"replaced the previous outputs in {out_dir} ({', '.join(replaced)})")
 
 
 # ---------------------------------------------------------------------- commands
@@ -423,11 +441,12 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     check_time_limit(mission, max_time)
     current = _current_argument(args, mission, vehicle, max_time)
     out_dir = prepare_output(args.out, names=RUN_OUTPUTS)  # checked, probed and locked
+    replaced = previous_outputs(out_dir, RUN_OUTPUTS)
     write_run_figures = _import_plots()[2]
 
     from .experiments import warm_up
 
-    warm_up(controller_vehicle, on_compile=lambda: _say_on_terminal(sys.stderr, COMPILING_MESSAGE))
+    warm_up(controller_vehicle, on_compile=lambda: _note(sys.stderr, COMPILING_MESSAGE))
     controller = make_controller(args.method, controller_vehicle,
                                  ControllerSettings().for_mission(mission))
     result = simulate(vehicle, mission, controller, current,
@@ -443,6 +462,7 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
         out.write_json("summary.json", summary)
         out.write_csv("trajectory.csv", log_with_units(trajectory), LOG_CSV_NAMES.values())
         write_run_figures(result, out.path)
+    _note_replaced(sys.stderr, out_dir, replaced)
     stdout.write(format_run_summary(summary, out_dir))
     if not result.completed:
         sys.stderr.write(f"error: {incomplete_reason(result)}; the outputs are in {out_dir}\n")
@@ -499,9 +519,11 @@ def incomplete_reason(result) -> str:
 
 def format_run_summary(summary: dict, out_dir: Path | str) -> str:
     """A few lines describing a run's summary (units in the labels)."""
-    def num(value, fmt):
-        return "n/a" if value is None or (isinstance(value, float) and math.isnan(value)) \
-            else format(value, fmt)
+    def num(value, fmt, unit="", missing="n/a"):
+        """``value`` with its unit, or ``missing`` (no unit) when there is none."""
+        if value is None or (isinstance(value, float) and math.isnan(value)):
+            return missing
+        return f"{format(value, fmt)}{unit}"
 
     dof = summary.get("energy_by_dof_J", {})
     dof_text = ", ".join(f"{k} {v:.1f}" for k, v in dof.items())
@@ -517,16 +539,19 @@ def format_run_summary(summary: dict, out_dir: Path | str) -> str:
             current += f" ({printable(str(field['file']))})"
     hotel = ""
     if summary.get("hotel_energy_J"):
-        hotel = (f"\n  hotel         {num(summary['hotel_energy_J'], '.1f')} J, total "
-                 f"{num(summary['total_energy_J'], '.1f')} J")
+        hotel = (f"\n  hotel         {num(summary['hotel_energy_J'], '.1f', ' J')}, total "
+                 f"{num(summary['total_energy_J'], '.1f', ' J')}")
+    travel = num(summary["travel_time_s"], ".1f", " s", "n/a (not completed)")
+    cross = num(summary["cross_track_m"], ".4f", " m (3D, mean)",
+                "n/a (no sample away from the waypoints)")
     return (f"{printable(str(summary['mission']))} / {summary['method']} under {current}: "
             f"{status}, "
             f"{summary['waypoints_reached']} of {summary['waypoints_total']} waypoints reached"
             f"{missed_text} (WP_1..WP_{summary['waypoints_total']}; WP_0 is the start)\n"
-            f"  energy        {num(summary['energy_J'], '.1f')} J propulsion ({dof_text})"
+            f"  energy        {num(summary['energy_J'], '.1f', ' J')} propulsion ({dof_text})"
             f"{hotel}\n"
-            f"  travel time   {num(summary['travel_time_s'], '.1f')} s\n"
-            f"  cross-track   {num(summary['cross_track_m'], '.4f')} m (3D, mean)\n"
+            f"  travel time   {travel}\n"
+            f"  cross-track   {cross}\n"
             f"  steps         {summary['steps']}, solver fallbacks "
             f"{summary['solver_fallbacks']}, infeasible setpoints "
             f"{summary['infeasible_setpoints']}\n"
@@ -545,12 +570,13 @@ def cmd_table1(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
 
     jobs = parse_jobs(args.jobs)
     out_dir = prepare_output(args.out, names=TABLE1_OUTPUTS)  # checked, probed and locked
+    replaced = previous_outputs(out_dir, TABLE1_OUTPUTS)
     paper = ex.load_paper_table()
     plot_trajectory, plot_energy_by_dof, _ = _import_plots()
 
     run = ex.run_table1(jobs=jobs, progress=Progress(stderr),
                         cases=ex.table1_cases(methods=ex.TABLE1_ALL_METHODS),
-                        on_compile=lambda: _say_on_terminal(stderr, COMPILING_MESSAGE))
+                        on_compile=lambda: _note(stderr, COMPILING_MESSAGE))
     compared = ex.compare_with_paper(run.cases, run.rows, paper)
     summary = ex.savings_summary(run.cases, compared)
     stdout.write(ex.format_comparison_text(compared, summary))
@@ -566,6 +592,7 @@ def cmd_table1(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
             plot_trajectory(results, mission, out.path(f"trajectory_{stem}.png"))
             plot_energy_by_dof(run.rows_for(mission, ex.FIGURE_CURRENT),
                                out.path(f"energy_by_dof_{stem}.png"))
+    _note_replaced(stderr, out_dir, replaced)
     stdout.write(f"\nwritten to {out_dir}: table1.csv, table1.md, trajectory_*.png, "
                  f"energy_by_dof_*.png\n")
     incomplete = run.incomplete()
