@@ -26,8 +26,9 @@ from auvpf.vehicle import (
     thrust_allocation_matrix,
 )
 
-# The hand-derived numbers below use drop-sphere.md's assumed Z_w = 10 and M_q = 10 (the shipped
-# defaults were fitted to 15 and 5, see README); every other value is the shipped default.
+# The hand-derived numbers below use docs/vehicle_parameters.md's assumed Z_w = 10 and M_q = 10
+# (the shipped defaults were fitted to 15 and 5, see README); every other value is the shipped
+# default.
 V = default_vehicle().with_values(Z_w=10.0, M_q=10.0)
 TOL_T = 1e-9
 

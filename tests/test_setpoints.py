@@ -31,8 +31,9 @@ from auvpf.setpoints import (
 )
 from auvpf.vehicle import default_vehicle, relative_acceleration, thrust_allocation_matrix
 
-# The hand-derived numbers below use drop-sphere.md's assumed Z_w = 10 and M_q = 10 (the shipped
-# defaults were fitted to 15 and 5, see README); every other value is the shipped default.
+# The hand-derived numbers below use docs/vehicle_parameters.md's assumed Z_w = 10 and M_q = 10
+# (the shipped defaults were fitted to 15 and 5, see README); every other value is the shipped
+# default.
 V = default_vehicle().with_values(Z_w=10.0, M_q=10.0)
 STRONG = math.hypot(0.0841, -0.1718)  # 0.19128 m/s, Table I's strongest current
 #: The optimiser searches |theta| <= 60 deg only (setpoints.PITCH_LIMIT, "the steady model is

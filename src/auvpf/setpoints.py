@@ -2,7 +2,7 @@
 
 The steady-state model (eq. 5) is derived from the same 6-DOF model the plant integrates
 (:mod:`auvpf.vehicle`), with ``p = q = r = v_r = phi = 0`` and constant ``u_r, w_r, theta``.
-This corrects two slips of the printed eq. 5 (see ``../shared/drop-sphere.md``):
+This corrects two slips of the printed eq. 5 (see ``docs/vehicle_parameters.md``):
 
 * heave: Fossen's restoring vector gives ``T3 + T4 = Z_w w_r - (W - B) cos(theta)``; the paper
   prints ``+ (W - B) cos(theta)``, which points the wrong way for a buoyant vehicle;

@@ -28,9 +28,9 @@ parameters:
   N_rdot:  {value: -2.0,     unit: kg m^2,    source: lab code}
   X_u:     {value: 15.0,     unit: N s/m,     source: "lab code (linear damping)"}
   Y_v:     {value: 10.0,     unit: N s/m,     source: lab code}
-  Z_w:     {value: 15.0,     unit: N s/m,     source: "fitted on the zero-current rows of Table I within [Y_v, X_u] = [10, 15] (drop-sphere.md assumes = Y_v = 10); see README"}
+  Z_w:     {value: 15.0,     unit: N s/m,     source: "fitted on the zero-current rows of Table I within [Y_v, X_u] = [10, 15] (docs/vehicle_parameters.md assumes = Y_v = 10); see README"}
   K_p:     {value: 10.0,     unit: N m s/rad, source: "assumed = N_r"}
-  M_q:     {value: 5.0,      unit: N m s/rad, source: "fitted on the zero-current rows of Table I within [2, 10] (drop-sphere.md assumes = N_r = 10); see README"}
+  M_q:     {value: 5.0,      unit: N m s/rad, source: "fitted on the zero-current rows of Table I within [2, 10] (docs/vehicle_parameters.md assumes = N_r = 10); see README"}
   N_r:     {value: 10.0,     unit: N m s/rad, source: lab code}
   l_1:     {value: 0.279,    unit: m,         source: "lab code (thruster allocation matrix): vertical thrusters T3, T4 from midship"}
   l_2:     {value: 0.1694,   unit: m,         source: "lab code: horizontal thrusters T1 port, T2 starboard from centre line"}
