@@ -474,7 +474,6 @@ def _current_argument(args: argparse.Namespace, mission, vehicle, max_time: floa
     """The run's current: ``--current`` (constant) or ``--current-field`` (checked to cover
     the mission's box and time limit), not both."""
     from .currents import ConstantCurrent, check_covers, load_current_field, parse_current
-    from .missions import parse_origin
     from .simulation import default_max_time
 
     if args.current_field is None:
@@ -489,16 +488,53 @@ def _current_argument(args: argparse.Namespace, mission, vehicle, max_time: floa
     if args.current is not None:
         raise InputError("--current", "", "give either --current or --current-field, not both")
     path = check_path_text(args.current_field, "--current-field")
-    origin = mission.origin if args.origin is None else \
-        parse_origin(args.origin, "--origin", "LAT,LON")
+    origin, named = _origin_argument(args, mission)
     duration = default_max_time(mission) if max_time is None else max_time
     wps = mission.waypoints
     bbox = np.array([wps.min(axis=0), wps.max(axis=0)])
     margin = FIELD_MARGIN_M + mission.acceptance_radius_m
-    field = load_current_field(path, origin=origin, start_time=args.start_time,
-                               bbox_ned_m=bbox, duration_s=duration, margin_m=margin)
+    try:
+        field = load_current_field(path, origin=origin, start_time=args.start_time,
+                                   bbox_ned_m=bbox, duration_s=duration, margin_m=margin)
+    except InputError as exc:
+        if exc.field != "origin":
+            raise
+        if origin is None:  # a gridded field, and nothing says where the mission is
+            raise InputError(exc.source, exc.field,
+                             f"{exc.message}: pass --origin LAT,LON, or give the mission file "
+                             f"an origin: [LAT, LON]") from None
+        # the origin is fine in itself but not on this grid: say where it came from
+        raise InputError(exc.source, f"origin ({named} {origin[0]:g},{origin[1]:g})",
+                         exc.message) from None
     check_covers(field, bbox, duration, margin)
     return field
+
+
+def _origin_argument(args: argparse.Namespace, mission) -> tuple[tuple | None, str]:
+    """The mission frame's origin (``--origin``, else the mission file's ``origin``) checked
+    for a tangent plane (``|latitude| < 89.9 deg``), and what it is called in messages.
+
+    Raises
+    ------
+    InputError
+        Malformed, or too near a pole; named ``--origin`` or the mission file's ``origin``.
+    """
+    from .currents.grid import TangentPlane
+    from .missions import parse_origin
+
+    if args.origin is not None:
+        origin, source, named = parse_origin(args.origin, "--origin", "LAT,LON"), "--origin", \
+            "--origin"
+    else:
+        origin, source, named = mission.origin, mission.source, "the mission's origin"
+    if origin is not None:
+        try:
+            TangentPlane(*origin)
+        except InputError as exc:
+            field = exc.field if source == "--origin" else f"origin.{exc.field}"
+            raise InputError(source, field, f"{exc.message} (the local tangent plane of the "
+                                            f"mission frame degenerates at a pole)") from None
+    return origin, named
 
 
 def incomplete_reason(result) -> str:
