@@ -126,7 +126,8 @@ def _check_run_outputs(out, method, max_steps=None):
         rows = list(csv.reader(fh))
     assert tuple(rows[0]) == tuple(LOG_CSV_NAMES[c] for c in LOG_COLUMNS)  # units in the header
     assert rows[0][:3] == ["t_s", "x_m", "y_m"] and "u_r_mps" in rows[0] and "T1_N" in rows[0]
-    assert len(rows) - 1 == summary["steps"]
+    # one row per control step and the final state (issue 20, hostile 17)
+    assert len(rows) - 1 == summary["steps"] + 1 == summary["trajectory_rows"]
     assert all(len(r) == len(LOG_COLUMNS) for r in rows)
     assert float(rows[1][0]) == 0.0 and float(rows[2][0]) == pytest.approx(0.1)
     if max_steps is not None:
@@ -182,7 +183,7 @@ def test_python_m_auvpf_run(tmp_path, mission_file, subprocess_env):
     assert "Traceback" not in proc.stderr
 
 
-def test_run_replaces_previous_outputs(tmp_path, mission_file, plots):
+def test_run_replaces_previous_outputs(tmp_path, mission_file, plots, capsys):
     out = tmp_path / "out"
     out.mkdir()
     (out / "summary.json").write_text("stale")
@@ -191,6 +192,9 @@ def test_run_replaces_previous_outputs(tmp_path, mission_file, plots):
                      "--out", str(out), "--max-time", "0.5"]) == 3
     assert json.loads((out / "summary.json").read_text())["steps"] == 5
     assert (out / "keep.txt").read_text() == "mine"
+    # said, not silent (issue 20, item 8)
+    notes = [line for line in capsys.readouterr().err.splitlines() if line.startswith("note:")]
+    assert notes == [f"note: replaced the previous outputs in {out} (summary.json)"]
 
 
 def test_run_failing_after_validation_writes_nothing(tmp_path, mission_file, plots,

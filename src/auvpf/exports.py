@@ -233,7 +233,7 @@ def write_mcap(path: Path | str, result: SimulationResult) -> Path:
     from .simulation import LOG_CSV_NAMES
 
     m = _foxglove_messages()
-    log = result.log
+    log = result.trajectory
     frame, start = geo_reference(result)
     if start is not None and start < np.datetime64("1970-01-01", "ns"):
         start = None  # MCAP times are unsigned: no dates before 1970
@@ -319,7 +319,8 @@ def _scene(m, result: SimulationResult):
                                  size=m.Vector3(x=diameter, y=diameter, z=diameter),
                                  color=m.Color(r=1.0, g=0.5, b=0.0, a=0.35))
                for p in wps]
-    track = np.column_stack([result.log["x"], result.log["y"], result.log["z"]])
+    traj = result.trajectory
+    track = np.column_stack([traj["x"], traj["y"], traj["z"]])
     track = track[np.all(np.isfinite(track), axis=1)]
     stamp = m.Timestamp(0, 0)
     return m.SceneUpdate(entities=[
@@ -390,7 +391,7 @@ def trajectory_dataset(result: SimulationResult):
 
     from .simulation import LOG_COLUMNS, LOG_UNITS
 
-    log = result.log
+    log = result.trajectory
     frame, start = geo_reference(result)
     dated = start is not None
     time_attrs = {"standard_name": "time", "long_name": "time since the start of the run",
@@ -466,7 +467,7 @@ def write_formats(out, result: SimulationResult, formats: Sequence[str]) -> None
 
     for name in formats:
         if name == "csv":
-            out.write_csv(FORMATS[name], log_with_units(result.log), LOG_CSV_NAMES.values())
+            out.write_csv(FORMATS[name], log_with_units(result.trajectory), LOG_CSV_NAMES.values())
         elif name == "mcap":
             write_mcap(out.path(FORMATS[name]), result)
         elif name == "netcdf":
