@@ -409,7 +409,7 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     """``auvpf run``: one mission, one method; summary.json, trajectory.csv and the figures."""
     from .controllers import ControllerSettings, make_controller
     from .io import OutputSet
-    from .metrics import summarize
+    from .metrics import current_field_record, summarize
     from .simulation import LOG_CSV_NAMES, SimulationSettings, log_with_units, simulate
     from .vehicle import default_vehicle, load_vehicle
 
@@ -434,7 +434,8 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
                       settings=SimulationSettings(max_time_s=max_time,
                                                   current_knowledge=args.current_knowledge))
     summary = summarize(result)
-    if args.current_field is not None:
+    if args.current_field is not None:  # a constant field from a file has no record yet
+        summary.setdefault("current_field", current_field_record(result.current))
         summary["current_field"]["file"] = args.current_field
 
     with OutputSet(out_dir) as out:
