@@ -17,7 +17,9 @@ and CF times. Variables are found by what the file says, not by guessing:
   or km. No vertical axis: uniform in depth; no time axis: steady.
 
 The file's grid is converted once into the mission frame (:class:`~.grid.TangentPlane`) and
-only the mission's sub-box plus one cell of margin is read into memory.
+only the mission's sub-box plus one cell of margin is read into memory. A classic (NetCDF3)
+file shorter than its header says is refused first (:mod:`.netcdf3`): the library would read
+the missing data as zeros.
 
 Writing (:func:`write_sample_netcdf`) samples any current field into a small CMEMS-like file
 (``uo``/``vo``[/``wo``], latitude/longitude/depth/time, CF attributes) for docs and tests.
@@ -38,6 +40,7 @@ from .grid import (
     check_axes_cover,
     make_grid_arrays,
 )
+from .netcdf3 import check_netcdf3_complete
 
 _EAST, _NORTH, _UP = "eastward_sea_water_velocity", "northward_sea_water_velocity", \
     "upward_sea_water_velocity"
@@ -112,8 +115,11 @@ def open_netcdf_current(path, origin, start_time=None, bbox_ned_m=None,
     """
     source = str(path) if source is None else source
     name = os.fspath(path)
+    if os.path.isdir(name):
+        raise InputError(source, "", "is a directory, not a NetCDF file")
     if not os.path.isfile(name):
         raise InputError(source, "", "file not found")
+    check_netcdf3_complete(name, source)
     xr = _xarray()
     try:
         ds = xr.open_dataset(name, engine="netcdf4", mask_and_scale=True, decode_times=True,
