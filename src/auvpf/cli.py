@@ -490,6 +490,12 @@ def incomplete_reason(result) -> str:
     if result.termination == "missed_waypoints":
         return (f"the run did not complete: {result.missed_waypoints} of {total} waypoints "
                 f"were passed without coming within {result.mission.acceptance_radius_m:g} m")
+    if result.termination == "surfaced":
+        from .simulation import SURFACE_MARGIN_M
+
+        return (f"the run did not complete: the vehicle surfaced (rose more than "
+                f"{SURFACE_MARGIN_M:g} m above the sea) at t = {t_end:.1f} s with "
+                f"{result.waypoints_reached} of {total} waypoints reached")
     if result.termination == "timeout":
         return (f"the run did not complete: the time limit of {result.max_time_s:g} s ran out "
                 f"with {result.waypoints_reached} of {total} waypoints reached")

@@ -438,14 +438,13 @@ def _draw_current_plan(ax, current: _CurrentSamples, occupied: np.ndarray) -> No
     ``gid="current"``: a constant field is one arrow (12 % of the larger span of the
     axes) where it is farthest from ``occupied`` (``(m, 2)`` plot points: east, north),
     labelled ``"current\\n<speed> m/s"``; another field is a quiver of its samples to
-    scale, the scale stated in the axes title. Nothing for a zero current. Call after the
-    limits and the title."""
-    speed = current.speed
-    if len(speed) == 0 or float(speed.max()) == 0.0:
+    scale, the scale stated in the axes title. Nothing for a current with no horizontal
+    part (zero, or purely vertical). Call after the limits and the title."""
+    speed, v = current.speed, current.velocity
+    if len(v) == 0 or float(np.hypot(v[:, 0], v[:, 1]).max()) == 0.0:
         return
     xlim, ylim = ax.get_xlim(), ax.get_ylim()
     span = max(xlim[1] - xlim[0], ylim[1] - ylim[0])
-    v = current.velocity
     if current.uniform:
         vec = 0.12 * span * np.array([v[0, 1], v[0, 0]]) / float(np.hypot(v[0, 0], v[0, 1]))
         fr = np.linspace(0.15, 0.85, 11)

@@ -17,7 +17,16 @@ Outcomes (:attr:`SimulationResult.termination`):
 * ``timeout``: the time limit ran out first;
 * ``diverged``: the plant's state became non-finite or implausibly fast;
 * ``outside_current_field``: the current is not defined at the vehicle (land or a structure
-  in a gridded field, the inside of the cylinder flow, or the edge of the grid).
+  in a gridded field, the inside of the cylinder flow, or the edge of the grid);
+* ``surfaced``: the vehicle's centre rose more than :data:`SURFACE_MARGIN_M` above the sea
+  surface (``z < -SURFACE_MARGIN_M``): it is out of the water, where eq. 1 (a submerged
+  vehicle with constant buoyancy) no longer holds.
+
+The sea surface is ``z = 0``. Waypoints are at ``z >= 0``
+(:func:`auvpf.missions.make_mission`); a vehicle may break the surface a little (a mission
+that starts at ``z = 0`` does), and above ``z = 0`` every current field holds its surface
+value (:class:`~auvpf.currents.ShearCurrent`, the top level of a
+:class:`~auvpf.currents.GriddedCurrent`; the other fields are uniform in depth).
 
 Only ``completed`` sets :attr:`SimulationResult.completed`.
 
@@ -84,8 +93,13 @@ MIN_FORECAST_SPEED = 0.05
 #: What :func:`simulate` uses of a controller (a wrapper around one needs the same).
 CONTROLLER_PROTOCOL = ("step", "reset", "name", "dt", "settings", "solver_fallbacks",
                        "infeasible_setpoints")
+#: How far (m) the vehicle's centre may rise above the sea surface (z = 0) before the run ends
+#: ``surfaced``. DROP-Sphere's thrusters sit 0.28 m from its centre (``l_1``): at 1 m above
+#: the surface all of it is out of the water.
+SURFACE_MARGIN_M = 1.0
 #: Outcomes of a run.
-TERMINATIONS = ("completed", "missed_waypoints", "timeout", "diverged", "outside_current_field")
+TERMINATIONS = ("completed", "missed_waypoints", "timeout", "diverged", "outside_current_field",
+                "surfaced")
 
 
 def log_with_units(log: np.ndarray) -> np.ndarray:
@@ -442,6 +456,9 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
             if not constant and not _current_defined_along(current, states[n - 1],
                                                           current_log[n - 1], t - dt, dt):
                 termination = "outside_current_field"
+            break
+        if x[2] < -SURFACE_MARGIN_M:
+            termination = "surfaced"
             break
     log = np.zeros(n, dtype=LOG_DTYPE)
     log["t"] = times[:n]
