@@ -321,15 +321,14 @@ def check_current_speed(current, vehicle, source: str = "--current",
     """Reject a current at least as fast as the vehicle's top steady relative speed.
 
     The top speed is ``2 T_max / X_u`` (m/s, both horizontal thrusters at ``T_max``); the
-    vehicle cannot make headway against a current at least that fast.
+    vehicle cannot make headway against a current at least that fast. A field file is
+    checked by :func:`auvpf.currents.check_speed` (every loaded node of a grid).
     """
-    top_speed = vehicle.max_surge_speed
-    if current.speed >= top_speed:
-        of = f" of {vehicle_source}" if vehicle_source else ""
-        raise InputError(source, "speed",
-                         f"current speed {current.speed:.4g} m/s is not below the vehicle's "
-                         f"maximum steady relative speed 2 T_max / X_u = {top_speed:.4g} m/s"
-                         f"{of}")
+    from .currents import check_speed
+
+    of = f" of {vehicle_source}" if vehicle_source else ""
+    check_speed(current, vehicle.max_surge_speed,
+                f"2 T_max / X_u = {vehicle.max_surge_speed:.4g} m/s{of}", source)
 
 
 def _load_mission(text: str):
@@ -477,6 +476,7 @@ def _current_argument(args: argparse.Namespace, mission, vehicle, max_time: floa
     field = load_current_field(path, origin=origin, start_time=args.start_time,
                                bbox_ned_m=bbox, duration_s=duration, margin_m=margin)
     check_covers(field, bbox, duration, margin)
+    check_current_speed(field, vehicle, source=path, vehicle_source=args.vehicle)
     return field
 
 

@@ -16,8 +16,16 @@ some of these assumptions (each docstring says which):
   kernels :func:`grid_current` and :func:`grid_current_into` (in place);
 * :mod:`.netcdf` -- CF-convention NetCDF reader and a sample writer (need xarray, netCDF4);
 * :mod:`.files` -- YAML specs by ``kind`` and :func:`load_current_field`.
+
+Checks against a mission and a vehicle: :func:`check_covers` (a grid covers the mission's box
+and time limit) and :func:`check_speed` (no current the vehicle cannot stem).
 """
 
+import math
+
+import numpy as np
+
+from ..inputs import InputError
 from .analytic import (
     ConstantCurrent,
     CurrentField,
@@ -51,6 +59,49 @@ def check_covers(field, bbox_ned_m, duration_s, margin_m: float = 0.0, source=No
         field.check_covers(bbox_ned_m, duration_s, margin_m, source)
 
 
+def check_speed(field, top_speed_mps: float, limit: str, source: str | None = None) -> None:
+    """Refuse a current at least as fast as ``top_speed_mps`` (the one home of this rule).
+
+    A vehicle cannot make headway against a current at least as fast as its top steady
+    relative speed (``--current``'s rule, :func:`auvpf.cli.check_current_speed`). Checked:
+    a constant field or a sum of them (its speed ``|V|``), every node of a gridded field
+    that the run loaded (the largest, with the variable and the node), each part of any
+    other sum. The other analytic fields are not checked.
+
+    Parameters
+    ----------
+    field : CurrentField
+    top_speed_mps : float
+        The vehicle's top steady relative speed (m/s).
+    limit : str
+        The limit in the message (``"2 T_max / X_u = 1.048 m/s of v.yaml"``).
+    source : str or None
+        The input blamed for a constant field (``--current``); a gridded field names its file.
+
+    Raises
+    ------
+    InputError
+        The field reaches ``top_speed_mps`` (or is not finite).
+    """
+    def refuse(where_source, field_name, speed, at=""):
+        raise InputError(where_source, field_name,
+                         f"current speed {speed:.4g} m/s{at} is not below the vehicle's "
+                         f"maximum steady relative speed {limit}")
+
+    if getattr(field, "is_constant", False):  # a constant field, or a sum of them
+        v = np.asarray(field.velocity(np.zeros(3), 0.0), dtype=float)
+        speed = math.hypot(*(float(c) for c in v))  # ConstantCurrent.speed's for vz = 0
+        if not speed < top_speed_mps:
+            refuse(source or "current", "speed", speed)
+    elif isinstance(field, SumCurrent):
+        for part in field.fields:
+            check_speed(part, top_speed_mps, limit, source)
+    elif isinstance(field, GriddedCurrent):
+        fastest = field.fastest()
+        if fastest is not None and not fastest[0] < top_speed_mps:
+            refuse(field.source, fastest[1], fastest[0], f" (at {fastest[2]})")
+
+
 def open_netcdf_current(*args, **kwargs):
     """:func:`auvpf.currents.netcdf.open_netcdf_current` (imports xarray on first use)."""
     from .netcdf import open_netcdf_current as _open
@@ -68,7 +119,7 @@ def write_sample_netcdf(*args, **kwargs):
 __all__ = [
     "ConstantCurrent", "CurrentField", "CylinderFlow", "GaussMarkovCurrent", "GridArrays",
     "GriddedCurrent", "ShearCurrent", "SumCurrent", "TangentPlane", "TidalConstituent",
-    "TidalCurrent", "bbox_of", "check_covers", "field_from_spec", "grid_current",
+    "TidalCurrent", "bbox_of", "check_covers", "check_speed", "field_from_spec", "grid_current",
     "grid_current_into", "load_current_field", "make_grid_arrays", "open_netcdf_current",
     "parse_current", "write_sample_netcdf",
 ]

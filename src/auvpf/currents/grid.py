@@ -438,6 +438,28 @@ class GriddedCurrent:
                          duration_s, margin_m, self.source if source is None else source,
                          self.convention_360)
 
+    def fastest(self) -> tuple[float, str, str] | None:
+        """The largest speed ``|V|`` (m/s, 3D) among the loaded nodes: ``(speed, variable,
+        where)``, the variable being the file's name of the largest component there
+        (``uo``) and ``where`` the node in degrees, m and UTC; None if every node is NaN."""
+        vel = self.arrays.velocity_mps
+        speed = np.sqrt(np.sum(vel * vel, axis=-1))
+        if vel.size == 0 or np.all(np.isnan(speed)):
+            return None
+        flat = int(np.nanargmax(speed))
+        it, iz, ix, iy = np.unravel_index(flat, speed.shape)
+        k = int(np.argmax(np.abs(vel[it, iz, ix, iy])))
+        role = ("north", "east", "up")[k]
+        variable = ((self.info or {}).get("variables") or {}).get(role, f"{role}ward velocity")
+        g = self.arrays
+        lon = float(self.frame.longitude(g.y_m[iy], self.convention_360))
+        where = (f"{float(self.frame.latitude(g.x_m[ix])):.5f} deg N, {lon:.5f} deg E, "
+                 f"{g.z_m[iz]:g} m")
+        if self.start_time is not None:
+            when = self.start_time + np.timedelta64(int(round(g.t_s[it] * 1e9)), "ns")
+            where += f", {_iso(when)}"
+        return float(speed[it, iz, ix, iy]), str(variable), where
+
     def describe(self) -> dict:
         """Provenance (``summary.json``): the file, origin, start time, the loaded grid and
         the file's variables, units and extents (not a spec to rebuild the field from)."""

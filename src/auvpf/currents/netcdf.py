@@ -184,9 +184,12 @@ def _read(ds, source, frame, start_time, bbox, duration_s, margin_m, names):
     # axes in the mission frame, each sorted (files may run north to south, 0..360, ...)
     lat = _coordinate(ds, by_role["latitude"], source)
     lon = _coordinate(ds, by_role["longitude"], source)
-    for role, values in (("latitude", lat), ("longitude", lon)):
+    for role, values, bound in (("latitude", lat, 90.0), ("longitude", lon, 360.0)):
         if len(values) < 2:
             raise InputError(source, role, f"expected at least 2 points, got {len(values)}")
+        if np.max(np.abs(values)) > bound:
+            raise InputError(source, role, f"values {values.min():.6g}..{values.max():.6g} "
+                                           f"deg are not all within -{bound:g}..{bound:g} deg")
     convention_360 = bool(np.max(lon) > 180.0)
     x_all, x_order = _sorted_axis(frame.north_m(lat), source, "latitude")
     y_all, y_order = _sorted_axis(frame.east_m(lon), source, "longitude")
@@ -240,6 +243,8 @@ def _read(ds, source, frame, start_time, bbox, duration_s, margin_m, names):
         if found[role] is None:
             continue
         vel[..., k] = sign * scale[role] * _load(ds[found[role]], squeeze, pick, roles, shape)
+        if np.any(np.isinf(vel[..., k])):
+            raise InputError(source, found[role], "infinite values in the mission's box")
     arrays = make_grid_arrays(x_all[keep_x], y_all[keep_y], z_all[keep_z], t_all[keep_t],
                               vel, source)
     info = {"variables": {r: v for r, v in found.items() if v},
