@@ -191,8 +191,9 @@ def _read(ds, source, frame, start_time, bbox, duration_s, margin_m, names):
             raise InputError(source, role, f"values {values.min():.6g}..{values.max():.6g} "
                                            f"deg are not all within -{bound:g}..{bound:g} deg")
     convention_360 = bool(np.max(lon) > 180.0)
-    x_all, x_order = _sorted_axis(frame.north_m(lat), source, "latitude")
-    y_all, y_order = _sorted_axis(frame.east_m(lon), source, "longitude")
+    repeats = {}  # role -> (positions in the sorted axis, file indices of the repeats)
+    x_all, x_order, repeats["latitude"] = _sorted_axis(frame.north_m(lat))
+    y_all, y_order, repeats["longitude"] = _sorted_axis(frame.east_m(lon))
     # the widest step of the file's own longitudes (m): a wider step of the wrapped, sorted
     # axis is the gap of a regional file seen across the antimeridian of the origin
     y_step = 1.01 * np.max(np.abs(frame.east_m(frame.lon_deg + np.diff(lon))))
@@ -206,12 +207,12 @@ def _read(ds, source, frame, start_time, bbox, duration_s, margin_m, names):
         raise InputError(source, "origin", f"longitude {origin_lon:.5f} deg E is off the "
                                            f"grid's {lon.min():.5f}..{lon.max():.5f} deg E")
     if "depth" in by_role:
-        z_all, z_order = _sorted_axis(_depth(ds, by_role["depth"], source), source, "depth")
+        z_all, z_order, repeats["depth"] = _sorted_axis(_depth(ds, by_role["depth"], source))
     else:
         z_all, z_order = np.zeros(1), np.zeros(1, dtype=int)
     if "time" in by_role:
         times = _times(ds, by_role["time"], source)
-        t_sorted, t_order = _sorted_times(times, source)
+        t_sorted, t_order, repeats["time"] = _sorted_axis(times)
         start = t_sorted[0] if start_time is None else as_datetime64(start_time, source)
         t_all = (t_sorted - start) / np.timedelta64(1, "s")
     else:
@@ -238,6 +239,11 @@ def _read(ds, source, frame, start_time, bbox, duration_s, margin_m, names):
     if "time" in by_role:
         pick[by_role["time"]] = t_order[keep_t]
     shape = [len(t_all[keep_t]), len(z_all[keep_z]), len(x_all[keep_x]), len(y_all[keep_y])]
+    keeps = {"latitude": (keep_x, x_order), "longitude": (keep_y, y_order),
+             "depth": (keep_z, z_order), "time": (keep_t, t_order)}
+    for role, (positions, indices) in repeats.items():
+        _check_repeats(ds, found, squeeze, pick, roles, by_role[role], role, positions,
+                       indices, keeps[role], source)
     vel = np.zeros((*shape, 3))
     for role, k, sign in (("north", 0, 1.0), ("east", 1, 1.0), ("up", 2, -1.0)):
         if found[role] is None:
@@ -284,6 +290,15 @@ def _load(var, squeeze, pick, roles, shape) -> np.ndarray:
     values = np.asarray(data.transpose(*order).values, dtype=np.float64)
     values = values[np.ix_(*[inner[d] for d in order])]
     return values.reshape(shape)
+
+
+def _load_points(var, squeeze, pick, roles) -> np.ndarray:
+    """:func:`_load` of the picked indices, in the file's axis order (time, depth, lat, lon
+    among those present), without the reshape to four axes."""
+    order = [d for r in ("time", "depth", "latitude", "longitude")
+             for d, rr in roles.items() if rr == r]
+    shape = [len(pick[d]) for d in order]
+    return _load(var, squeeze, pick, roles, shape)
 
 
 def _find_velocity(ds, role: str, explicit: str | None, source: str) -> str | None:
@@ -363,12 +378,31 @@ def _coordinate(ds, dim, source: str) -> np.ndarray:
     return values
 
 
-def _sorted_axis(values: np.ndarray, source: str, name: str):
-    """Strictly increasing axis and the file's index of each point (duplicates dropped)."""
-    sorted_values, index = np.unique(values, return_index=True)
-    if len(sorted_values) < len(values) and not name == "longitude":
-        raise InputError(source, name, "repeated coordinate values")
-    return sorted_values, index
+def _sorted_axis(values: np.ndarray):
+    """Strictly increasing axis, the file's index of each point (its first occurrence), and
+    the repeated points: ``(their positions in the sorted axis, their file indices)``."""
+    sorted_values, index, inverse = np.unique(values, return_index=True, return_inverse=True)
+    again = np.setdiff1d(np.arange(len(values)), index)
+    return sorted_values, index, (inverse.reshape(-1)[again], again)
+
+
+def _check_repeats(ds, found, squeeze, pick, roles, dim, role, positions, indices, keep,
+                   source) -> None:
+    """A coordinate value given twice (a global file's 0 and 360 deg, a time written twice)
+    is one point only if its data are the same (NaN equal to NaN) in every velocity of the
+    mission's box; otherwise the file is ambiguous and refused."""
+    window, order = keep
+    kept = np.arange(len(order))[window]
+    inside = np.isin(positions, kept)
+    if not np.any(inside):
+        return
+    for i, j in zip(order[positions[inside]], indices[inside], strict=True):
+        for var in (v for v in found.values() if v):
+            a = _load_points(ds[var], squeeze, {**pick, dim: np.array([i])}, roles)
+            b = _load_points(ds[var], squeeze, {**pick, dim: np.array([j])}, roles)
+            if not np.array_equal(a, b, equal_nan=True):
+                raise InputError(source, role, f"{dim} {ds[dim].values[j]} is given twice "
+                                               f"(indices {i} and {j}) with different {var}")
 
 
 def _depth(ds, dim, source: str) -> np.ndarray:
@@ -400,13 +434,6 @@ def _times(ds, dim, source: str) -> np.ndarray:
     if np.any(np.isnat(values)):
         raise InputError(source, str(dim), "missing time values")
     return values.astype("datetime64[ns]")
-
-
-def _sorted_times(times: np.ndarray, source: str):
-    sorted_times, index = np.unique(times, return_index=True)
-    if len(sorted_times) < len(times):
-        raise InputError(source, "time", "repeated times")
-    return sorted_times, index
 
 
 # ---------------------------------------------------------------------- writing
