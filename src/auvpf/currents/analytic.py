@@ -434,8 +434,9 @@ class GaussMarkovCurrent:
     variance between points is a little lower, by at most ``(1 - phi) / 2``); before ``t = 0``
     the first value is held.
 
-    The series is generated lazily in blocks of :data:`GAUSS_MARKOV_BLOCK` steps (at most
-    :data:`GAUSS_MARKOV_MAX_BLOCKS`, a ``ValueError`` beyond); block ``b``
+    The series is generated lazily in blocks of :data:`GAUSS_MARKOV_BLOCK` steps, at most
+    :data:`GAUSS_MARKOV_MAX_BLOCKS` of them (:attr:`series_s` seconds; after that the last value
+    is held, and :meth:`check_covers` refuses a mission longer than the series); block ``b``
     draws its innovations from ``SeedSequence(seed, spawn_key=(b,))`` and starts from the end
     of block ``b - 1``, so the same seed gives the same series whatever the order of the
     queries. The generated blocks are a memo of that deterministic series, not state.
@@ -480,11 +481,24 @@ class GaussMarkovCurrent:
             raise InputError(src, "seed", f"expected an integer >= 0, got {describe(seed)}")
         object.__setattr__(self, "seed", int(seed))
 
+    @property
+    def series_s(self) -> float:
+        """Length (s) of the longest series generated: ``MAX_BLOCKS * BLOCK * dt_s``."""
+        return GAUSS_MARKOV_MAX_BLOCKS * GAUSS_MARKOV_BLOCK * self.dt_s
+
+    def check_covers(self, bbox_ned_m=None, duration_s: float | None = None,
+                     margin_m: float = 0.0, source: str | None = None) -> None:
+        """Raise :class:`InputError` (field ``dt_s``) if the series is shorter than the
+        mission's time limit ``duration_s`` (s); uniform in space, so any box is covered."""
+        steps = GAUSS_MARKOV_MAX_BLOCKS * GAUSS_MARKOV_BLOCK
+        if duration_s is not None and not duration_s < self.series_s:
+            raise InputError(source or "GaussMarkovCurrent", "dt_s",
+                             f"the series of {steps} steps of {self.dt_s:g} s covers "
+                             f"{self.series_s:.6g} s, less than the mission's time limit of "
+                             f"{duration_s:.6g} s; use dt_s >= {1.01 * duration_s / steps:.3g}")
+
     def _block(self, b: int) -> np.ndarray:
         """Deviations ``V'`` at the grid points ``b N .. (b + 1) N`` (``N + 1`` rows, m/s)."""
-        if b >= GAUSS_MARKOV_MAX_BLOCKS:
-            raise ValueError(f"GaussMarkovCurrent: t beyond the longest series generated "
-                             f"({GAUSS_MARKOV_MAX_BLOCKS * GAUSS_MARKOV_BLOCK * self.dt_s:g} s)")
         while len(self._blocks) <= b:
             k = len(self._blocks)
             rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(k,)))
@@ -508,6 +522,9 @@ class GaussMarkovCurrent:
         s = max(float(t), 0.0) / self.dt_s
         k = math.floor(s)
         b, i = divmod(k, GAUSS_MARKOV_BLOCK)
+        if b >= GAUSS_MARKOV_MAX_BLOCKS:  # after the series: its last value held
+            last = self._block(GAUSS_MARKOV_MAX_BLOCKS - 1)[-1]
+            return last, last, 0.0
         block = self._block(b)
         return block[i], block[i + 1], s - k
 

@@ -62,6 +62,7 @@ from .analytic import (
     SumCurrent,
     TidalCurrent,
 )
+from .grid import as_datetime64
 
 #: Largest YAML current file read (bytes).
 MAX_CURRENT_FILE_BYTES = 2**20
@@ -164,6 +165,13 @@ def _simple(cls):
     return build
 
 
+def _gauss_markov(args, source, prefix, base_dir, grid, stack):
+    with errors_from(source, prefix):
+        field = GaussMarkovCurrent(**args)
+        field.check_covers(duration_s=grid["duration_s"])  # a series as long as the mission
+    return field
+
+
 def _constant(args, source, prefix, base_dir, grid, stack):
     v = as_vector(args["velocity_mps"], (2, 3), source, f"{prefix}velocity_mps")
     return ConstantCurrent(*v)
@@ -202,8 +210,8 @@ def _netcdf(args, source, prefix, base_dir, grid, stack):
                              f"the file gives {list(origin)} but the mission's origin is "
                              f"{list(grid['origin'])}")
         grid["origin"] = origin
-    if "start_time" in args:
-        grid["start_time"] = args["start_time"]
+    if "start_time" in args:  # checked here, so that an error names this file
+        grid["start_time"] = as_datetime64(args["start_time"], source, f"{prefix}start_time")
     variables = args.get("variables")
     if variables is not None:
         if not isinstance(variables, Mapping):
@@ -237,7 +245,7 @@ _KINDS = {
     GaussMarkovCurrent.kind: (frozenset({"mean_mps", "sigma_mps", "time_constant_s", "seed",
                                          "dt_s"}),
                               frozenset({"mean_mps", "sigma_mps", "time_constant_s", "seed"}),
-                              _simple(GaussMarkovCurrent)),
+                              _gauss_markov),
     SumCurrent.kind: (frozenset({"fields"}), frozenset({"fields"}), _sum),
     "netcdf": (frozenset({"path", "origin_deg", "start_time", "variables"}),
                frozenset({"path"}), _netcdf),
