@@ -94,3 +94,14 @@ def test_after_its_series_a_gauss_markov_current_holds_its_last_value(monkeypatc
     gm.check_covers(duration_s=math.nextafter(end, 0.0))
     with pytest.raises(InputError):
         gm.check_covers(duration_s=end)
+
+
+def test_a_grid_without_an_origin_says_how_to_give_one(grid, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert cli.main(["run", "--mission", "lawnmower", "--method", "los", "--current-field",
+                     str(grid), "--out", str(out)]) == 2
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {grid}: origin: "), lines
+    for way in ("--origin LAT,LON", "origin: [lat, lon]", "origin_deg"):
+        assert way in lines[0]
+    assert not out.exists()

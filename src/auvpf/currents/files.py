@@ -134,7 +134,9 @@ def _load_file(name: str, source: str, grid: dict, stack: tuple):
 def _grid_arguments(grid: dict, source: str) -> dict:
     if grid["origin"] is None:
         raise InputError(source, "origin", "a gridded current needs the latitude and "
-                                           "longitude of the mission frame's origin")
+                                           "longitude of the mission frame's origin: give "
+                                           "--origin LAT,LON, 'origin: [lat, lon]' in the "
+                                           "mission file, or origin_deg in a netcdf spec")
     return dict(grid)
 
 
