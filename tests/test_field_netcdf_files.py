@@ -156,3 +156,27 @@ def test_the_cli_refuses_a_truncated_file_and_a_directory(tmp_path, capsys):
                          str(field), "--origin", "43.2,7.3", "--out", str(out)]) == 2
         _one_error(capsys, *needles)
         assert not out.exists()
+
+
+@pytest.mark.parametrize("units, scale, ok", [
+    ("ft", 0.3048, True), ("feet", 0.3048, True), ("km", 1000.0, True), ("fathom", 1.0, False),
+])
+def test_depth_units(units, scale, ok, tmp_path):
+    from test_netcdf import cmems_file
+
+    metres = np.array([0.5, 5.0, 10.0, 20.0])
+    path = cmems_file(tmp_path / "m.nc", depths=metres)
+    ds = xr.open_dataset(path).load()
+    ds = ds.assign_coords(depth=("depth", metres / scale, {**ds["depth"].attrs,
+                                                           "units": units}))
+    ds["uo"].values[:, :, :, :] = np.arange(4.0)[None, :, None, None] * 0.01
+    ds.to_netcdf(tmp_path / f"{units}.nc", engine="netcdf4")
+    if not ok:
+        with pytest.raises(InputError) as info:
+            open_netcdf_current(tmp_path / f"{units}.nc", ORIGIN)
+        assert info.value.field == "depth" and repr(units) in info.value.message
+        assert "m, km or ft" in info.value.message
+        return
+    field = open_netcdf_current(tmp_path / f"{units}.nc", ORIGIN)
+    assert np.allclose(field.arrays.z_m, metres)
+    assert field.velocity(np.array([0.0, 0.0, 7.5]), 0.0)[1] == pytest.approx(0.015)

@@ -13,8 +13,9 @@ and CF times. Variables are found by what the file says, not by guessing:
 * axes by ``standard_name``, ``units`` (``degrees_north``, ``degrees_east``), ``positive``,
   ``axis`` and then names. Longitudes may be -180..180 or 0..360. The vertical axis is depth
   positive down unless ``positive: up`` (or, without a ``positive`` attribute, a
-  ``height``/``altitude`` standard name or all values <= 0 as in ROMS z-level output), in m
-  or km. No vertical axis: uniform in depth; no time axis: steady.
+  ``height``/``altitude`` standard name or all values <= 0 as in ROMS z-level output), in m,
+  km or ft (international foot, 0.3048 m). No vertical axis: uniform in depth; no time
+  axis: steady.
 
 The file's grid is converted once into the mission frame (:class:`~.grid.TangentPlane`) and
 only the mission's sub-box plus one cell of margin is read into memory. A classic (NetCDF3)
@@ -60,7 +61,8 @@ _CMPS = {"cm s-1", "cm/s", "cm s^-1", "cm.s-1", "cm*s-1", "cm s**-1", "cm sec-1"
 _LAT_UNITS = {"degrees_north", "degree_north", "degree_n", "degrees_n", "degreen", "degreesn"}
 _LON_UNITS = {"degrees_east", "degree_east", "degree_e", "degrees_e", "degreee", "degreese"}
 _LENGTH = {"m": 1.0, "meter": 1.0, "meters": 1.0, "metre": 1.0, "metres": 1.0,
-           "km": 1000.0, "kilometer": 1000.0, "kilometers": 1000.0}
+           "km": 1000.0, "kilometer": 1000.0, "kilometers": 1000.0, "kilometre": 1000.0,
+           "kilometres": 1000.0, "ft": 0.3048, "foot": 0.3048, "feet": 0.3048}
 _NAMES = {"time": ("time", "t", "time_counter", "ocean_time", "mt"),
           "latitude": ("latitude", "lat", "nav_lat", "y_lat"),
           "longitude": ("longitude", "lon", "nav_lon", "x_lon"),
@@ -411,8 +413,8 @@ def _depth(ds, dim, source: str) -> np.ndarray:
     units = c.attrs.get("units")
     key = str(units).strip().lower() if units is not None else None
     if key not in _LENGTH:
-        raise InputError(source, str(dim), f"vertical units {units!r} are not a length "
-                                           f"(expected m)")
+        raise InputError(source, str(dim), f"vertical units {units!r} are not one auvpf "
+                                           f"reads (m, km or ft)")
     values = values * _LENGTH[key]
     positive = str(c.attrs.get("positive", "")).strip().lower()
     sn = str(c.attrs.get("standard_name", "")).strip().lower()
