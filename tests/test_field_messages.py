@@ -105,3 +105,19 @@ def test_a_grid_without_an_origin_says_how_to_give_one(grid, tmp_path, capsys):
     for way in ("--origin LAT,LON", "origin: [lat, lon]", "origin_deg"):
         assert way in lines[0]
     assert not out.exists()
+
+
+def test_a_polar_origin_is_blamed_on_where_it_was_given(grid, tmp_path, capsys):
+    mission = tmp_path / "polar.yaml"
+    mission.write_text("name: polar\norigin: [-89.95, 0]\nwaypoints:\n  - [0, 0, 0]\n"
+                       "  - [4, 0, 1]\n")
+    out = tmp_path / "out"
+    for argv, start in ((["--mission", "lawnmower", "--origin", "-89.95,0"],
+                         "error: --origin: latitude: "),
+                        (["--mission", str(mission)], f"error: {mission}: origin.latitude: ")):
+        assert cli.main(["run", *argv, "--method", "los", "--current-field", str(grid),
+                         "--out", str(out)]) == 2
+        lines = capsys.readouterr().err.splitlines()
+        assert len(lines) == 1 and lines[0].startswith(start), lines
+        assert "89.9" in lines[0] and str(grid) not in lines[0]
+        assert not out.exists()

@@ -451,7 +451,13 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
 def _current_argument(args: argparse.Namespace, mission, vehicle, max_time: float | None):
     """The run's current: ``--current`` (constant) or ``--current-field`` (checked to cover
     the mission's box and time limit), not both."""
-    from .currents import ConstantCurrent, check_covers, load_current_field, parse_current
+    from .currents import (
+        ConstantCurrent,
+        check_covers,
+        check_origin,
+        load_current_field,
+        parse_current,
+    )
     from .missions import parse_origin
     from .simulation import default_max_time
 
@@ -469,6 +475,9 @@ def _current_argument(args: argparse.Namespace, mission, vehicle, max_time: floa
     path = check_path_text(args.current_field, "--current-field")
     origin = mission.origin if args.origin is None else \
         parse_origin(args.origin, "--origin", "LAT,LON")
+    if origin is not None:  # blamed on where it was given, not on the field file
+        check_origin(origin, *(("--origin",) if args.origin is not None
+                               else (args.mission, "origin")))
     duration = default_max_time(mission) if max_time is None else max_time
     wps = mission.waypoints
     bbox = np.array([wps.min(axis=0), wps.max(axis=0)])

@@ -17,8 +17,9 @@ some of these assumptions (each docstring says which):
 * :mod:`.netcdf` -- CF-convention NetCDF reader and a sample writer (need xarray, netCDF4);
 * :mod:`.files` -- YAML specs by ``kind`` and :func:`load_current_field`.
 
-Checks against a mission and a vehicle: :func:`check_covers` (a grid covers the mission's box
-and time limit) and :func:`check_speed` (no current the vehicle cannot stem).
+Checks against a mission and a vehicle: :func:`check_origin` (the mission frame can sit
+there), :func:`check_covers` (a grid covers the mission's box and time limit) and
+:func:`check_speed` (no current the vehicle cannot stem).
 """
 
 import math
@@ -26,6 +27,7 @@ import math
 import numpy as np
 
 from ..inputs import InputError
+from ._common import errors_from
 from .analytic import (
     ConstantCurrent,
     CurrentField,
@@ -102,6 +104,14 @@ def check_speed(field, top_speed_mps: float, limit: str, source: str | None = No
             refuse(field.source, fastest[1], fastest[0], f" (at {fastest[2]})")
 
 
+def check_origin(origin, source: str, field: str = "") -> None:
+    """Refuse an origin ``(lat, lon)`` (deg) that the mission frame's tangent plane cannot
+    use (:class:`TangentPlane`: ``|latitude| < 89.9``), naming where it was given (``source``
+    and ``field``), not the file it is used with."""
+    with errors_from(source, f"{field}." if field else ""):
+        TangentPlane(*origin)
+
+
 def open_netcdf_current(*args, **kwargs):
     """:func:`auvpf.currents.netcdf.open_netcdf_current` (imports xarray on first use)."""
     from .netcdf import open_netcdf_current as _open
@@ -119,7 +129,7 @@ def write_sample_netcdf(*args, **kwargs):
 __all__ = [
     "ConstantCurrent", "CurrentField", "CylinderFlow", "GaussMarkovCurrent", "GridArrays",
     "GriddedCurrent", "ShearCurrent", "SumCurrent", "TangentPlane", "TidalConstituent",
-    "TidalCurrent", "bbox_of", "check_covers", "check_speed", "field_from_spec", "grid_current",
-    "grid_current_into", "load_current_field", "make_grid_arrays", "open_netcdf_current",
-    "parse_current", "write_sample_netcdf",
+    "TidalCurrent", "bbox_of", "check_covers", "check_origin", "check_speed",
+    "field_from_spec", "grid_current", "grid_current_into", "load_current_field",
+    "make_grid_arrays", "open_netcdf_current", "parse_current", "write_sample_netcdf",
 ]
