@@ -390,7 +390,7 @@ def _sorted_axis(values: np.ndarray):
 
 def _check_repeats(ds, found, squeeze, pick, roles, dim, role, positions, indices, keep,
                    source) -> None:
-    """A coordinate value given twice (a global file's 0 and 360 deg, a time written twice)
+    """A coordinate value given twice (a global file's seam written twice, a repeated time)
     is one point only if its data are the same (NaN equal to NaN) in every velocity of the
     mission's box; otherwise the file is ambiguous and refused."""
     window, order = keep
