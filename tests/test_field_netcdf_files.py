@@ -180,3 +180,17 @@ def test_depth_units(units, scale, ok, tmp_path):
     field = open_netcdf_current(tmp_path / f"{units}.nc", ORIGIN)
     assert np.allclose(field.arrays.z_m, metres)
     assert field.velocity(np.array([0.0, 0.0, 7.5]), 0.0)[1] == pytest.approx(0.015)
+
+
+@pytest.mark.parametrize("header, needle", [
+    (b"CDF\x01" + bytes(4) + b"\x00\x00\x00\x0a" + (2**24).to_bytes(4, "big"), "elements"),
+    (b"CDF\x01" + bytes(4) + b"\x00\x00\x00\x0a" + (1).to_bytes(4, "big") + bytes(4),
+     "empty name"),
+    (b"CDF\x02" + bytes(4) + b"\x00\x00\x00\x0b" + (1).to_bytes(4, "big"), "list tag"),
+])
+def test_a_damaged_header_is_not_a_valid_netcdf_file(header, needle, tmp_path):
+    path = tmp_path / "damaged.nc"
+    path.write_bytes(header + bytes(10_000))
+    with pytest.raises(InputError) as info:
+        open_netcdf_current(path, ORIGIN)
+    assert "not a valid NetCDF file" in info.value.message and needle in info.value.message

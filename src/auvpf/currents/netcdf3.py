@@ -22,6 +22,9 @@ from ..inputs import InputError
 _DIMENSION, _VARIABLE, _ATTRIBUTE = 10, 11, 12
 #: Bytes of one value of each nc_type (NC_BYTE .. NC_UINT64).
 _TYPE_SIZES = {1: 1, 2: 1, 3: 2, 4: 4, 5: 4, 6: 8, 7: 1, 8: 2, 9: 4, 10: 8, 11: 8}
+#: Most dimensions, attributes or variables in one list of a header (the netCDF library's
+#: own limits are far lower): a guard against a damaged header that would be read for long.
+MAX_LIST = 2**20
 #: numrecs of a file still being written by a streaming writer (record count unknown).
 _STREAMING = (2**32 - 1, 2**64 - 1)
 
@@ -67,7 +70,10 @@ class _Header:
         return data
 
     def name(self) -> str:
-        return self.padded(self.count()).decode("utf-8", errors="replace")
+        n = self.count()
+        if n == 0:
+            raise _Invalid(f"an empty name at byte {self.pos}")
+        return self.padded(n).decode("utf-8", errors="replace")
 
     def list_header(self, tag: int) -> int:
         """Elements of the list with this tag (0 for ABSENT)."""
@@ -76,6 +82,8 @@ class _Header:
             return 0
         if found != tag:
             raise _Invalid(f"expected list tag {tag} at byte {self.pos - 8}, got {found}")
+        if n > MAX_LIST:
+            raise _Invalid(f"a list of {n} elements (more than {MAX_LIST})")
         return n
 
     def attributes(self) -> None:
