@@ -330,15 +330,14 @@ def check_current_speed(current, vehicle, source: str = "--current",
     """Reject a current at least as fast as the vehicle's top steady relative speed.
 
     The top speed is ``2 T_max / X_u`` (m/s, both horizontal thrusters at ``T_max``); the
-    vehicle cannot make headway against a current at least that fast.
+    vehicle cannot make headway against a current at least that fast. A field file is
+    checked by :func:`auvpf.currents.check_speed` (every loaded node of a grid).
     """
-    top_speed = vehicle.max_surge_speed
-    if current.speed >= top_speed:
-        of = f" of {vehicle_source}" if vehicle_source else ""
-        raise InputError(source, "speed",
-                         f"current speed {current.speed:.4g} m/s is not below the vehicle's "
-                         f"maximum steady relative speed 2 T_max / X_u = {top_speed:.4g} m/s"
-                         f"{of}")
+    from .currents import check_speed
+
+    of = f" of {vehicle_source}" if vehicle_source else ""
+    check_speed(current, vehicle.max_surge_speed,
+                f"2 T_max / X_u = {vehicle.max_surge_speed:.4g} m/s{of}", source)
 
 
 def _load_mission(text: str):
@@ -432,7 +431,7 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     """``auvpf run``: one mission, one method; summary.json, trajectory.csv and the figures."""
     from .controllers import ControllerSettings, make_controller
     from .io import OutputSet
-    from .metrics import summarize
+    from .metrics import current_field_record, summarize
     from .simulation import SimulationSettings, simulate
     from .vehicle import default_vehicle, load_vehicle
 
@@ -462,7 +461,8 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
                       settings=SimulationSettings(max_time_s=max_time,
                                                   current_knowledge=args.current_knowledge))
     summary = summarize(result)
-    if args.current_field is not None:
+    if args.current_field is not None:  # a constant field from a file has no record yet
+        summary.setdefault("current_field", current_field_record(result.current))
         summary["current_field"]["file"] = args.current_field
     summary["trajectory_rows"] = len(result.trajectory)  # the control steps and the final state
 
@@ -515,6 +515,7 @@ def _current_argument(args: argparse.Namespace, mission, vehicle, max_time: floa
         raise InputError(exc.source, f"origin ({named} {origin[0]:g},{origin[1]:g})",
                          exc.message) from None
     check_covers(field, bbox, duration, margin)
+    check_current_speed(field, vehicle, source=path, vehicle_source=args.vehicle)
     return field
 
 
@@ -555,6 +556,12 @@ def incomplete_reason(result) -> str:
     if result.termination == "missed_waypoints":
         return (f"the run did not complete: {result.missed_waypoints} of {total} waypoints "
                 f"were passed without coming within {result.mission.acceptance_radius_m:g} m")
+    if result.termination == "surfaced":
+        from .simulation import SURFACE_MARGIN_M
+
+        return (f"the run did not complete: the vehicle surfaced (rose more than "
+                f"{SURFACE_MARGIN_M:g} m above the sea) at t = {t_end:.1f} s with "
+                f"{result.waypoints_reached} of {total} waypoints reached")
     if result.termination == "timeout":
         return (f"the run did not complete: the time limit of {result.max_time_s:g} s ran out "
                 f"with {result.waypoints_reached} of {total} waypoints reached")
