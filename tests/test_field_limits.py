@@ -13,9 +13,9 @@ from hypothesis import strategies as st
 
 from auvpf import cli
 from auvpf.currents import (
+    MAX_PLAUSIBLE_CURRENT_MPS,
     ConstantCurrent,
     GriddedCurrent,
-    MAX_PLAUSIBLE_CURRENT_MPS,
     SumCurrent,
     TangentPlane,
     check_speed,
