@@ -143,7 +143,8 @@ def write_sample_netcdf(*args, **kwargs):
 __all__ = [
     "ConstantCurrent", "CurrentField", "CylinderFlow", "GaussMarkovCurrent", "GridArrays",
     "GriddedCurrent", "ShearCurrent", "SumCurrent", "TangentPlane", "TidalConstituent",
-    "MAX_PLAUSIBLE_CURRENT_MPS", "TidalCurrent", "bbox_of", "check_covers", "check_origin", "check_speed",
+    "MAX_PLAUSIBLE_CURRENT_MPS", "TidalCurrent", "bbox_of", "check_covers", "check_origin",
+    "check_speed",
     "field_from_spec", "grid_current", "grid_current_into", "load_current_field",
     "make_grid_arrays", "open_netcdf_current", "parse_current", "write_sample_netcdf",
 ]
