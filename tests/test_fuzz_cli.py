@@ -40,7 +40,13 @@ from hypothesis import strategies as st
 from auvpf import cli, controllers, simulation
 from auvpf import experiments as ex
 from auvpf.controllers import METHODS
-from auvpf.inputs import DECIMAL_NUMBER, InputError, load_yaml_text, parse_finite_float
+from auvpf.inputs import (
+    DECIMAL_NUMBER,
+    MAX_JOBS,
+    InputError,
+    load_yaml_text,
+    parse_finite_float,
+)
 from auvpf.missions import MISSION_KEYS
 from auvpf.vehicle import (
     ADDED_MASS_PARAMETERS,
@@ -481,10 +487,10 @@ def test_fuzz_method(text, capsys, no_runs):
 
 
 def _oracle_jobs(text: str) -> bool:
-    # ASCII digits only, optionally signed +, surrounded by blanks or tabs, up to 6 digits
-    if not re.fullmatch(r"[ \t]*\+?[0-9]{1,6}[ \t]*", text):
+    # ASCII digits only (no sign, no blanks), a whole number from 1 to MAX_JOBS
+    if not text or any(c not in "0123456789" for c in text):
         return False
-    return int(text.strip()) >= 1
+    return 1 <= int(text) <= MAX_JOBS
 
 
 @fuzz(150)

@@ -56,7 +56,7 @@ from typing import TextIO
 import numpy as np
 
 from . import __version__
-from .inputs import DECIMAL_NUMBER, InputError, check_path_text, printable
+from .inputs import DECIMAL_NUMBER, MAX_JOBS, InputError, check_path_text, parse_jobs, printable
 
 #: Longest simulated time (s) of one run, given by ``--max-time`` or derived from the path
 #: length; the simulation log is allocated for it (about 170 bytes per 0.1 s step).
@@ -110,7 +110,8 @@ def build_parser() -> argparse.ArgumentParser:
     t1.add_argument("--out", default="results", metavar="DIR",
                     help="output folder (default: results/)")
     t1.add_argument("--jobs", default=None, metavar="N",
-                    help="worker processes (default: min(2, CPU count))")
+                    help=f"worker processes, 1 to {MAX_JOBS} (default: min(2, CPUs); never "
+                         f"more than the cases)")
 
     run = sub.add_parser(
         "run", help="run one mission with one method",
@@ -168,21 +169,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # ---------------------------------------------------------------------- validation
-def parse_jobs(text: str | None, source: str = "--jobs") -> int:
-    """``--jobs``: a whole number >= 1; None gives :func:`auvpf.experiments.default_jobs`."""
-    from .experiments import default_jobs
-
-    if text is None:
-        return default_jobs()
-    if not re.fullmatch(r"[ \t]*\+?[0-9]{1,6}[ \t]*", str(text)):
-        raise InputError(source, "", f"expected a whole number >= 1 (plain ASCII digits), got "
-                                     f"{printable(repr(text))}")
-    jobs = int(str(text).strip())
-    if jobs < 1:
-        raise InputError(source, "", f"expected a whole number >= 1, got {text!r}")
-    return jobs
-
-
 def parse_max_time(text: str | None, source: str = "--max-time") -> float | None:
     """``--max-time``: seconds of simulated time, 0 < S <= :data:`MAX_SIMULATED_TIME_S`; or None."""
     if text is None:

@@ -14,7 +14,8 @@ This module also holds the checks shared by the loaders:
 * :func:`load_yaml_text` -- YAML with duplicate keys rejected, where only plain decimal
   numbers (also YAML 1.2 exponents such as ``1e3``) are numbers;
 * :func:`describe` -- a short, bounded ``repr`` of a value for the messages;
-* :func:`printable` -- text with control characters escaped, safe to print on a terminal.
+* :func:`printable` -- text with control characters escaped, safe to print on a terminal;
+* :func:`parse_jobs` and :func:`default_jobs` -- ``--jobs`` of ``table1`` and ``sweep``.
 
 Numbers are plain ASCII decimals everywhere (files and command line): an optional sign,
 digits, an optional fraction and an optional exponent (``7``, ``-0.25``, ``.5``, ``1e3``,
@@ -45,6 +46,10 @@ MAX_MISSION_FILE_BYTES = 16 * 2**20
 MAX_VEHICLE_FILE_BYTES = 2**20
 #: Longest mission or vehicle name (characters).
 MAX_NAME_LENGTH = 255
+#: Most worker processes ``--jobs`` may ask for (``table1`` and ``sweep``).
+MAX_JOBS = 256
+#: Most worker processes used when ``--jobs`` is not given.
+DEFAULT_MAX_JOBS = 2
 
 #: The only number grammar accepted (ASCII digits only): sign, digits, fraction, exponent.
 DECIMAL_NUMBER = re.compile(
@@ -216,6 +221,55 @@ def check_path_text(text, source: str) -> str:
     if "\x00" in text:
         raise InputError(source, "", f"file name contains a NUL byte: {_REPR.repr(text)}")
     return text
+
+
+# ---------------------------------------------------------------------- --jobs
+def default_jobs() -> int:
+    """Worker processes when ``--jobs`` is not given: ``min(2, the CPUs this process may use)``.
+
+    The one default of ``table1`` and ``sweep``. Two, not every core: the results do not depend
+    on the number of workers, and a command started on a shared machine (a login node, a
+    workstation others use) should not take all of it unasked; ``--jobs N`` takes more. The
+    CPUs are those of :func:`os.sched_getaffinity` where it exists (a ``taskset`` or a
+    container's CPU set), else :func:`os.cpu_count`.
+    """
+    try:
+        usable = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        usable = os.cpu_count() or 1
+    return max(1, min(DEFAULT_MAX_JOBS, usable))
+
+
+def parse_jobs(text: str | None, source: str = "--jobs") -> int:
+    """``--jobs``: ASCII digits only (``[0-9]+``), a whole number from 1 to :data:`MAX_JOBS`.
+
+    ``None`` (not given) is :func:`default_jobs`. Refused: a sign, blanks, digit separators
+    (``1_0``), other scripts' digits (``\u0662``, full-width ``\uff12``), which ``int()``
+    would take, and anything above :data:`MAX_JOBS` (however many digits). The commands also
+    start no more workers than they have runs to do.
+
+    Raises
+    ------
+    InputError
+        Anything else.
+    """
+    if text is None:
+        return default_jobs()
+    if not isinstance(text, str) or _JOBS.fullmatch(text) is None:
+        raise InputError(source, "", f"expected a whole number of worker processes from 1 to "
+                                     f"{MAX_JOBS} (ASCII digits 0-9 only), got "
+                                     f"{printable(_REPR.repr(text))}")
+    digits = text.lstrip("0")
+    if len(digits) > len(str(MAX_JOBS)) or int(digits or "0") > MAX_JOBS:
+        shown = text if len(text) <= 30 else f"{text[:27]}... ({len(text)} digits)"
+        raise InputError(source, "", f"at most {MAX_JOBS} worker processes, got {shown}")
+    if int(digits or "0") < 1:
+        raise InputError(source, "", f"expected a whole number >= 1, got {text!r}")
+    return int(digits)
+
+
+#: ``--jobs``: ASCII digits only.
+_JOBS = re.compile(r"[0-9]+", re.ASCII)
 
 
 # ---------------------------------------------------------------------- reading files

@@ -29,6 +29,7 @@ from numba.core import event
 
 from ..controllers import METHODS, ControllerSettings, make_controller
 from ..currents import ConstantCurrent
+from ..inputs import default_jobs
 from ..metrics import summarize
 from ..missions import Mission
 from ..simulation import SimulationResult, SimulationSettings, simulate
@@ -172,11 +173,6 @@ def _pool_context() -> multiprocessing.context.BaseContext:
     if "fork" in multiprocessing.get_all_start_methods():
         return multiprocessing.get_context("fork")
     return multiprocessing.get_context()
-
-
-def default_jobs() -> int:
-    """Default number of worker processes: ``min(2, CPU count)``."""
-    return max(1, min(2, os.cpu_count() or 1))
 
 
 # ---------------------------------------------------------------------- many cases

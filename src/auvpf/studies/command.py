@@ -16,7 +16,7 @@ import argparse
 import os
 from typing import TextIO
 
-from ..inputs import InputError, check_path_text
+from ..inputs import MAX_JOBS, check_path_text, parse_jobs
 
 #: Exit codes of a sweep ended by SIGINT and by SIGTERM (as ``auvpf run``).
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
@@ -33,26 +33,12 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("spec", metavar="SPEC.yaml", help="sweep spec (YAML)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument("--jobs", default=None, metavar="N",
-                   help="worker processes (default: the number of cores)")
+                   help=f"worker processes, 1 to {MAX_JOBS} (default: min(2, CPUs); never "
+                        f"more than the runs to do)")
     p.add_argument("--dask", default=None, metavar="ADDRESS|local",
                    help="run on Dask: 'local' starts a local cluster of --jobs workers, "
                         "tcp://HOST:8786 uses a running scheduler (needs auvpf[cluster])")
     return p
-
-
-def parse_jobs(text: str | None) -> int:
-    """``--jobs``: a whole number >= 1; None: the number of cores."""
-    from .engine import default_jobs
-
-    if text is None:
-        return default_jobs()
-    try:
-        jobs = int(str(text).strip())
-    except ValueError:
-        raise InputError("--jobs", "", f"expected a whole number >= 1, got {text!r}") from None
-    if jobs < 1:
-        raise InputError("--jobs", "", f"expected a whole number >= 1, got {text!r}")
-    return jobs
 
 
 def cmd_sweep(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
@@ -74,9 +60,10 @@ def cmd_sweep(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
                      f"{store.results_path}\n")
         return 0
     check_model_draws(spec)
-    engine = make_engine(spec, jobs, args.dask) if pending else None
+    engine = make_engine(spec, jobs, args.dask, len(pending)) if pending else None
+    workers = engine.workers if engine is not None else 1
     where = f"Dask ({args.dask})" if args.dask else (
-        f"{jobs} worker processes" if jobs > 1 else "this process")
+        f"{workers} worker processes" if workers > 1 else "this process")
     stdout.write(f"sweep {spec.name}: {len(runs)} runs, {len(runs) - len(pending)} already "
                  f"done, {len(pending)} to run on {where}\n")
     stdout.flush()

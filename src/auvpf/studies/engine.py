@@ -35,14 +35,6 @@ PR_SET_PDEATHSIG = 1
 DASK_CONNECT_TIMEOUT_S = 5
 
 
-def default_jobs() -> int:
-    """Workers of the pool by default: the cores this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):
-        return max(1, os.cpu_count() or 1)
-
-
 def die_with_parent() -> None:
     """Ask Linux to SIGKILL this process when its parent dies (no-op elsewhere).
 
@@ -210,8 +202,20 @@ class DaskEngine:
         self.cluster = None
 
 
-def make_engine(spec: SweepSpec, jobs: int, dask: str | None = None):
-    """The engine for ``--jobs`` and ``--dask`` (``None``: the pool, or serial for 1 job)."""
+def worker_count(jobs: int, runs: int) -> int:
+    """Workers to start for ``runs`` runs with ``--jobs jobs``: never more than the runs."""
+    return max(1, min(int(jobs), int(runs)))
+
+
+def make_engine(spec: SweepSpec, jobs: int, dask: str | None = None,
+                runs: int | None = None):
+    """The engine for ``--jobs`` and ``--dask`` (``None``: the pool, or serial for 1 job).
+
+    ``runs``: the number of runs to do; the pool and a local Dask cluster start at most that
+    many workers (:func:`worker_count`).
+    """
+    if runs is not None:
+        jobs = worker_count(jobs, runs)
     if dask is not None:
         return DaskEngine(spec, dask, jobs)
     if jobs <= 1:

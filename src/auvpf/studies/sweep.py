@@ -127,7 +127,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, jobs: int = 1, dask: str | N
             engine.close()
         return SweepOutcome(len(runs), 0, len(runs), time.perf_counter() - start, True)
     if pending and engine is None:
-        engine = make_engine(spec, jobs, dask)  # before anything is written
+        engine = make_engine(spec, jobs, dask, len(pending))  # before anything is written
     try:
         with store:
             if pending:
