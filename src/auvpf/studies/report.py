@@ -1,10 +1,13 @@
 """The report of a sweep: ``summary.md`` and figures, from ``results.parquet``.
 
 Per case (mission x current x method): the number of runs, the completion rate, and the median
-and 5-95 % band of energy (J), travel time (s) and 3D cross-track error (m) over the completed
-runs. Per method other than LOS: the paired saving against LOS, per sample
-``100 (E_los - E_method) / E_los`` (%), over the samples in which both runs completed -- the
-methods saw the same disturbance realisation in a sample, so this is a paired comparison.
+and 5-95 % band of propulsion energy (J, ``energy_J``), travel time (s) and 3D cross-track
+error (m) over the completed runs; with a vehicle that has a hotel load (``hotel_load_W``),
+also of the total energy (J, ``total_energy_J`` = propulsion + hotel). Per method other than
+LOS: the paired saving against LOS, per sample ``100 (E_los - E_method) / E_los`` (%), over
+the samples in which both runs completed -- the methods saw the same disturbance realisation
+in a sample, so this is a paired comparison --, of the propulsion energy, and with a hotel
+load of the total energy too.
 
 Figures (:class:`matplotlib.figure.Figure`, no pyplot), one pair per mission:
 ``cases_<mission>.png`` (median and 5-95 % band of the three metrics per current and method)
@@ -25,8 +28,13 @@ from ..io import write_text_atomic
 from .spec import SweepSpec
 
 #: Metrics of the case table: column, label, unit, decimals.
-METRICS = (("energy_J", "energy", "J", 1), ("travel_time_s", "travel time", "s", 1),
+METRICS = (("energy_J", "propulsion energy", "J", 1), ("travel_time_s", "travel time", "s", 1),
            ("cross_track_m", "cross-track", "m", 3))
+#: The metric added when the vehicle has a hotel load.
+TOTAL_ENERGY = ("total_energy_J", "total energy", "J", 1)
+#: The energies a saving can be of: column, what the tables call it.
+ENERGIES = {"energy_J": "propulsion energy", "total_energy_J": "total energy (propulsion + "
+                                                               "hotel)"}
 #: The benchmark the savings are measured against.
 BASELINE = "los"
 
@@ -41,47 +49,60 @@ def _band(values) -> tuple[float, float, float]:
     return float(p50), float(p5), float(p95)
 
 
+def has_hotel_load(df) -> bool:
+    """Whether any run of ``df`` has a hotel energy (the vehicle has a ``hotel_load_W``)."""
+    return "hotel_energy_J" in df and bool((df["hotel_energy_J"] != 0.0).any())
+
+
+def metrics_of(df) -> tuple:
+    """The metrics reported for ``df``: :data:`METRICS`, and :data:`TOTAL_ENERGY` with a hotel
+    load."""
+    return (*METRICS, TOTAL_ENERGY) if has_hotel_load(df) else METRICS
+
+
 def case_table(df):
     """One row per case (mission, current, method) in the results' order: n, completion
-    rate, and median / p5 / p95 of each metric over the completed runs."""
+    rate, and median / p5 / p95 of each metric (:func:`metrics_of`) over the completed runs."""
     import pandas as pd
 
+    metrics = metrics_of(df)
     rows = []
     for (mission, current, method), g in df.groupby(["mission", "current", "method"],
                                                     sort=False):
         done = g[g["completed"]]
         row = {"mission": mission, "current": current, "method": method, "runs": len(g),
                "completed": len(done), "completion_rate": len(done) / len(g)}
-        for col, *_ in METRICS:
+        for col, *_ in metrics:
             row[f"{col}_median"], row[f"{col}_p5"], row[f"{col}_p95"] = _band(done[col])
         rows.append(row)
     return pd.DataFrame(rows)
 
 
-def paired_savings(df, baseline: str = BASELINE):
+def paired_savings(df, baseline: str = BASELINE, energy: str = "energy_J"):
     """Per sample and method: ``100 (E_baseline - E_method) / E_baseline`` (%).
 
-    Only the samples in which both runs completed. Columns: mission, current, sample,
-    method, saving_pct.
+    ``energy``: the column ``E`` is (:data:`ENERGIES`: propulsion ``energy_J``, the default,
+    or ``total_energy_J``). Only the samples in which both runs completed. Columns: mission,
+    current, sample, method, saving_pct.
     """
     import pandas as pd
 
     done = df[df["completed"]]
-    base = done[done["method"] == baseline][["mission", "current", "sample", "energy_J"]]
-    base = base.rename(columns={"energy_J": "baseline_J"})
+    base = done[done["method"] == baseline][["mission", "current", "sample", energy]]
+    base = base.rename(columns={energy: "baseline_J"})
     other = done[done["method"] != baseline]
     paired = other.merge(base, on=["mission", "current", "sample"], how="inner", sort=False)
-    paired["saving_pct"] = 100.0 * (paired["baseline_J"] - paired["energy_J"]) \
+    paired["saving_pct"] = 100.0 * (paired["baseline_J"] - paired[energy]) \
         / paired["baseline_J"]
     return pd.DataFrame(paired[["mission", "current", "sample", "method", "saving_pct"]])
 
 
-def saving_table(df, baseline: str = BASELINE):
-    """Per mission, current and method: pairs, median and 5-95 % of the saving, the share of
-    samples with a positive saving, and the completion rates of both methods."""
+def saving_table(df, baseline: str = BASELINE, energy: str = "energy_J"):
+    """Per mission, current and method: pairs, median and 5-95 % of the saving (of
+    ``energy``, see :func:`paired_savings`), the share of samples with a positive saving."""
     import pandas as pd
 
-    savings = paired_savings(df, baseline)
+    savings = paired_savings(df, baseline, energy)
     rows = []
     for (mission, current, method), g in savings.groupby(["mission", "current", "method"],
                                                          sort=False):
@@ -109,46 +130,58 @@ def _uncertainty_lines(spec: SweepSpec) -> list[str]:
 def summary_markdown(df, spec: SweepSpec) -> str:
     """The text of ``summary.md``."""
     cases = case_table(df)
+    metrics = metrics_of(df)
+    hotel = has_hotel_load(df)
+    hotel_line = [f"- hotel load: {spec.vehicle.hotel_load_W:g} W (hotel energy = the load "
+                  f"times the run's time; total energy = propulsion + hotel)"] if hotel else []
     lines = [f"# Sweep: {spec.name}", "",
              f"- runs: {len(df)} ({len(spec.missions)} mission(s) x {len(spec.methods)} method(s) "
              f"x {len(spec.currents)} current(s) x {spec.samples} sample(s)), seed {spec.seed}",
              f"- completed: {int(df['completed'].sum())} of {len(df)}",
-             f"- vehicle: {spec.vehicle.name}", *_uncertainty_lines(spec),
+             f"- vehicle: {spec.vehicle.name}", *hotel_line, *_uncertainty_lines(spec),
              f"- spec hash: `{spec.spec_hash}`", "",
              "## Cases", "",
              "Median [5 %, 95 %] over the completed runs of each case.", "",
-             "| mission | current (m/s) | method | completed | energy (J) | travel time (s) "
-             "| cross-track (m) |",
-             "|---|---|---|---:|---:|---:|---:|"]
+             "| mission | current (m/s) | method | completed | "
+             + " | ".join(f"{label} ({unit})" for _, label, unit, _ in metrics) + " |",
+             "|---|---|---|---:|" + "---:|" * len(metrics)]
     for _, r in cases.iterrows():
         cells = [f"{_fmt(r[f'{c}_median'], d)} [{_fmt(r[f'{c}_p5'], d)}, "
-                 f"{_fmt(r[f'{c}_p95'], d)}]" for c, _, _, d in METRICS]
+                 f"{_fmt(r[f'{c}_p95'], d)}]" for c, _, _, d in metrics]
         lines.append(f"| {r['mission']} | {r['current']} | {method_label(r['method'])} | "
                      f"{r['completed']}/{r['runs']} ({100 * r['completion_rate']:.0f} %) | "
                      + " | ".join(cells) + " |")
     if BASELINE in spec.methods and len(spec.methods) > 1:
-        savings = saving_table(df)
-        lines += ["", f"## Energy saving against {method_label(BASELINE)} (paired per sample)",
-                  "", f"Per sample `100 (E_{BASELINE} - E_method) / E_{BASELINE}` (%), over the "
-                  "samples in which both runs completed; the methods of a sample saw the same "
-                  "disturbances.", "",
-                  "| mission | current (m/s) | method | pairs | median (%) | 5 % | 95 % "
-                  "| mean (%) | saving > 0 |",
-                  "|---|---|---|---:|---:|---:|---:|---:|---:|"]
-        for _, r in savings.iterrows():
-            lines.append(f"| {r['mission']} | {r['current']} | {method_label(r['method'])} | "
-                         f"{r['pairs']} | {_fmt(r['saving_median_pct'], 2)} | "
-                         f"{_fmt(r['saving_p5_pct'], 2)} | {_fmt(r['saving_p95_pct'], 2)} | "
-                         f"{_fmt(r['saving_mean_pct'], 2)} | "
-                         f"{100 * r['positive_share']:.0f} % |")
-        if len(savings):
-            overall = paired_savings(df)
-            for method, g in overall.groupby("method", sort=False):
-                median, p5, p95 = _band(g["saving_pct"])
-                lines.append(f"\nAll cases, {method_label(method)}: median saving "
-                             f"{_fmt(median, 2)} % [{_fmt(p5, 2)}, {_fmt(p95, 2)}] over "
-                             f"{len(g)} pairs.")
+        for energy in ("energy_J", "total_energy_J") if hotel else ("energy_J",):
+            lines += _saving_lines(df, energy)
     return "\n".join(lines) + "\n"
+
+
+def _saving_lines(df, energy: str) -> list[str]:
+    """The section of ``summary.md`` on the paired saving of ``energy`` (a column)."""
+    what = ENERGIES[energy]
+    savings = saving_table(df, energy=energy)
+    lines = ["", f"## Saving of {what} against {method_label(BASELINE)} (paired per sample)",
+             "", f"Per sample `100 (E_{BASELINE} - E_method) / E_{BASELINE}` (%) with E the "
+             f"{what} (`{energy}`), over the samples in which both runs completed; the "
+             "methods of a sample saw the same disturbances.", "",
+             "| mission | current (m/s) | method | pairs | median (%) | 5 % | 95 % "
+             "| mean (%) | saving > 0 |",
+             "|---|---|---|---:|---:|---:|---:|---:|---:|"]
+    for _, r in savings.iterrows():
+        lines.append(f"| {r['mission']} | {r['current']} | {method_label(r['method'])} | "
+                     f"{r['pairs']} | {_fmt(r['saving_median_pct'], 2)} | "
+                     f"{_fmt(r['saving_p5_pct'], 2)} | {_fmt(r['saving_p95_pct'], 2)} | "
+                     f"{_fmt(r['saving_mean_pct'], 2)} | "
+                     f"{100 * r['positive_share']:.0f} % |")
+    if len(savings):
+        overall = paired_savings(df, energy=energy)
+        for method, g in overall.groupby("method", sort=False):
+            median, p5, p95 = _band(g["saving_pct"])
+            lines.append(f"\nAll cases, {method_label(method)}: median saving of {what} "
+                         f"{_fmt(median, 2)} % [{_fmt(p5, 2)}, {_fmt(p95, 2)}] over "
+                         f"{len(g)} pairs.")
+    return lines
 
 
 # ---------------------------------------------------------------------- figures
@@ -163,10 +196,11 @@ def cases_figure(cases, mission: str):
     sub = cases[cases["mission"] == mission]
     currents = list(dict.fromkeys(sub["current"]))
     methods = list(dict.fromkeys(sub["method"]))
-    fig = _new_figure(3.2 * len(METRICS), 3.2)
-    axes = fig.subplots(1, len(METRICS))
+    metrics = [m for m in (*METRICS, TOTAL_ENERGY) if f"{m[0]}_median" in sub]
+    fig = _new_figure(3.2 * len(metrics), 3.2)
+    axes = fig.subplots(1, len(metrics))
     width = 0.7 / max(len(methods), 1)
-    for ax, (col, label, unit, _) in zip(axes, METRICS, strict=True):
+    for ax, (col, label, unit, _) in zip(axes, metrics, strict=True):
         for k, method in enumerate(methods):
             m = sub[sub["method"] == method].set_index("current").reindex(currents)
             x = np.arange(len(currents)) + (k - (len(methods) - 1) / 2) * width
@@ -205,7 +239,7 @@ def savings_figure(savings, mission: str):
     ax.set_xticks(np.arange(1, len(labels) + 1), labels, rotation=30, ha="right", fontsize=8)
     ax.axhline(0.0, color="0.5", lw=0.8)
     ax.set_ylabel(f"saving against {method_label(BASELINE)} (%)")
-    ax.set_title(f"{mission}: paired energy saving per sample", fontsize=10)
+    ax.set_title(f"{mission}: paired propulsion-energy saving per sample", fontsize=10)
     ax.grid(alpha=0.3, axis="y")
     return fig
 

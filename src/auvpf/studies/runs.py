@@ -30,8 +30,10 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("current_y_mps", "float64"),
     ("sample", "int64"),
     ("seed", "int64"),
-    ("energy_J", "float64"),
+    ("energy_J", "float64"),  # propulsion (the paper's energy)
     *((f"energy_{d}_J", "float64") for d in DOFS),
+    ("hotel_energy_J", "float64"),  # the vehicle's hotel_load_W over the run; 0 without one
+    ("total_energy_J", "float64"),  # propulsion + hotel
     ("travel_time_s", "float64"),  # null if the path was not finished
     ("cross_track_m", "float64"),  # null if no sample qualified
     ("completed", "bool"),
@@ -95,6 +97,7 @@ def run_row(spec: SweepSpec, run: Run) -> dict:
         "current": case.label, "current_x_mps": case.vx, "current_y_mps": case.vy,
         "sample": run.sample, "seed": spec.seed, "energy_J": summary["energy_J"],
         **{f"energy_{d}_J": summary["energy_by_dof_J"][d] for d in DOFS},
+        "hotel_energy_J": summary["hotel_energy_J"], "total_energy_J": summary["total_energy_J"],
         "travel_time_s": _finite_or_none(summary["travel_time_s"]),
         "cross_track_m": _finite_or_none(summary["cross_track_m"]),
     }

@@ -123,12 +123,20 @@ class ResultStore:
         """Keys of the runs already in the parts."""
         import pyarrow.parquet as pq
 
+        from .runs import COLUMN_NAMES
+
         keys: set[str] = set()
         for path in self.part_paths():
             try:
+                names = pq.read_schema(path).names
                 keys.update(pq.read_table(path, columns=["key"]).column("key").to_pylist())
             except Exception as exc:  # a part is written atomically: this is not ours
                 raise OutputError(f"{path}: cannot read a result part: {exc}") from None
+            missing = [c for c in COLUMN_NAMES if c not in names]
+            if missing:
+                raise InputError(self.source, "", f"{path} was written by an earlier auvpf "
+                                                  f"(no column {missing[0]}); use a new --out "
+                                                  f"folder")
         return keys
 
     def pending(self, runs: Sequence[Run]) -> list[Run]:
