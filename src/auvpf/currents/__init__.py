@@ -29,7 +29,7 @@ from .analytic import (
     TidalCurrent,
     parse_current,
 )
-from .files import field_from_spec, load_current_field
+from .files import field_files, field_from_spec, load_current_field
 from .grid import (
     GridArrays,
     GriddedCurrent,
@@ -68,7 +68,7 @@ def write_sample_netcdf(*args, **kwargs):
 __all__ = [
     "ConstantCurrent", "CurrentField", "CylinderFlow", "GaussMarkovCurrent", "GridArrays",
     "GriddedCurrent", "ShearCurrent", "SumCurrent", "TangentPlane", "TidalConstituent",
-    "TidalCurrent", "bbox_of", "check_covers", "field_from_spec", "grid_current",
+    "TidalCurrent", "bbox_of", "check_covers", "field_files", "field_from_spec", "grid_current",
     "grid_current_into", "load_current_field", "make_grid_arrays", "open_netcdf_current",
     "parse_current", "write_sample_netcdf",
 ]

@@ -130,6 +130,51 @@ def _load_file(name: str, source: str, grid: dict, stack: tuple):
                       (*stack, key))
 
 
+def field_files(path) -> list[str]:
+    """Every file that loading ``path`` reads, all the way down, each once, in the order met.
+
+    ``path`` itself, the files named by its ``sum`` parts and the grid of each ``netcdf`` spec
+    (also inside nested specs and files), resolved as :func:`load_current_field` resolves them
+    (relative to the file that names them). A file that cannot be read or parsed is listed
+    and not looked into: loading it reports the problem. For a cache or a resume check (a
+    sweep hashes these files); validate with :func:`load_current_field`.
+    """
+    out: list[str] = []
+    seen: set[str] = set()
+
+    def visit_file(name: str) -> None:
+        real = os.path.realpath(name)
+        if real in seen:
+            return
+        seen.add(real)
+        out.append(name)
+        if os.path.splitext(name)[1].lower() not in _YAML_EXTENSIONS:
+            return
+        try:
+            spec = load_yaml_text(read_input_text(name, MAX_CURRENT_FILE_BYTES, name), name)
+        except InputError:
+            return
+        visit_spec(spec, os.path.dirname(os.path.abspath(name)), 0)
+
+    def visit_spec(spec, base_dir: str, depth: int) -> None:
+        if not isinstance(spec, Mapping) or depth > MAX_NESTING:
+            return
+        named = []
+        if spec.get("kind") == SumCurrent.kind and isinstance(spec.get("fields"), list):
+            for part in spec["fields"]:
+                if isinstance(part, str):
+                    named.append(part)
+                else:
+                    visit_spec(part, base_dir, depth + 1)
+        elif spec.get("kind") == "netcdf" and isinstance(spec.get("path"), str):
+            named.append(spec["path"])
+        for name in named:
+            visit_file(name if os.path.isabs(name) else os.path.join(base_dir, name))
+
+    visit_file(os.fspath(path))
+    return out
+
+
 def _grid_arguments(grid: dict, source: str) -> dict:
     if grid["origin"] is None:
         raise InputError(source, "origin", "a gridded current needs the latitude and "

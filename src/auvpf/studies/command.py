@@ -1,4 +1,4 @@
-"""``auvpf sweep SPEC --out DIR [--jobs N] [--dask ADDRESS|local]``.
+"""``auvpf sweep SPEC --out DIR [--jobs N] [--fresh] [--dask ADDRESS|local]``.
 
 Everything is validated before anything is written: the spec (every key, file and number),
 the output folder (it must be new, empty, or hold this spec's sweep), every run's drawn
@@ -7,7 +7,9 @@ controller model, and the Dask scheduler (connected with a short timeout). A bad
 
 Results are kept as they arrive (:mod:`auvpf.studies.store`): a sweep that is interrupted
 (SIGINT, SIGTERM, even SIGKILL) resumes where it stopped when run again; a finished sweep run
-again does nothing and says so.
+again does nothing and says so. A rerun whose input files changed since (a mission, the
+vehicle, a current field or any file it refers to) is refused with a line naming the file;
+``--fresh`` discards what the earlier sweep wrote and runs everything.
 """
 
 from __future__ import annotations
@@ -35,6 +37,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--jobs", default=None, metavar="N",
                    help=f"worker processes, 1 to {MAX_JOBS} (default: min(2, CPUs); never "
                         f"more than the runs to do)")
+    p.add_argument("--fresh", action="store_true",
+                   help="discard what an earlier sweep wrote in DIR (another spec's results, "
+                        "or runs of input files that changed since) and run everything")
     p.add_argument("--dask", default=None, metavar="ADDRESS|local",
                    help="run on Dask: 'local' starts a local cluster of --jobs workers, "
                         "tcp://HOST:8786 uses a running scheduler (needs auvpf[cluster])")
@@ -54,7 +59,7 @@ def cmd_sweep(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
         check_path_text(args.dask, "--dask")
     spec = load_spec(check_path_text(args.spec, "SPEC"))
     out_dir = check_output_dir(args.out)
-    store, runs, pending = prepare(spec, out_dir)
+    store, runs, pending = prepare(spec, out_dir, fresh=args.fresh)
     if not pending and store.results_complete(runs) and (out_dir / "summary.md").is_file():
         stdout.write(f"nothing to do: all {len(runs)} runs of this spec are in "
                      f"{store.results_path}\n")
@@ -70,7 +75,7 @@ def cmd_sweep(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
     progress = SweepProgress(stderr, len(runs), len(runs) - len(pending))
     try:
         outcome = run_sweep(spec, out_dir, jobs=jobs, dask=args.dask, progress=progress,
-                            engine=engine)
+                            engine=engine, fresh=args.fresh)
     except (KeyboardInterrupt, Terminated) as exc:
         sigint = isinstance(exc, KeyboardInterrupt)
         kept = len(runs) - len(store.pending(runs))

@@ -30,6 +30,13 @@ Spec keys (:data:`SPEC_KEYS`)::
       model: {X_u: 0.1, Z_w: 0.2, M_q: 0.2}
 
 File names in a spec (missions, vehicle, current fields) are relative to the spec's folder.
+
+Every file a run reads is hashed (SHA-256 of its bytes, :func:`file_sha256`) and listed in
+:attr:`SweepSpec.input_files`: the mission and vehicle files, and each current-field file
+with everything it refers to, all the way down (the parts of a ``sum``, the grid of a
+``netcdf`` spec; :func:`auvpf.currents.field_files`). A field's part of the run key is the
+hash of all of its files, so a resume never mixes rows of two different fields
+(:mod:`auvpf.studies.store` names the file that changed).
 """
 
 from __future__ import annotations
@@ -69,6 +76,8 @@ MAX_RUNS = 10_000_000
 MAX_TIME_S = 1e5
 #: Format version of the spec and key layout (part of every key).
 KEY_VERSION = 1
+#: Bytes read at a time when hashing an input file.
+HASH_CHUNK_BYTES = 2**20
 
 
 # ---------------------------------------------------------------------- canonical JSON
@@ -102,6 +111,118 @@ def digest(obj) -> str:
     return hashlib.sha256(canonical_json(obj).encode("utf-8")).hexdigest()
 
 
+# ---------------------------------------------------------------------- input files
+def file_sha256(path: str | os.PathLike) -> str:
+    """SHA-256 (hex) of a file's bytes, read in chunks of :data:`HASH_CHUNK_BYTES`.
+
+    A sparse file (a grid declared far larger than what is stored) is hashed without reading
+    its holes: the digest is then of its size and of each stored extent with its offset (so
+    it differs from the plain SHA-256, and changes with any stored byte, the size or the
+    layout).
+
+    Raises
+    ------
+    OSError
+        The file cannot be read.
+    """
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        fd = fh.fileno()
+        size = os.fstat(fd).st_size
+        extents = _data_extents(fd, size)
+        if extents == [(0, size)]:
+            extents = None  # no hole: the plain SHA-256 of the bytes
+        else:
+            h.update(f"sparse file of {size} bytes\n".encode())
+        for start, end in extents or [(0, size)]:
+            if extents is not None:
+                h.update(f"extent {start} {end}\n".encode())
+            fh.seek(start)
+            left = end - start
+            while left > 0:
+                chunk = fh.read(min(HASH_CHUNK_BYTES, left))
+                if not chunk:
+                    break
+                h.update(chunk)
+                left -= len(chunk)
+    return h.hexdigest()
+
+
+def _data_extents(fd: int, size: int) -> list[tuple[int, int]]:
+    """``[(start, end), ...]`` of the stored data of a file (``SEEK_DATA``/``SEEK_HOLE``);
+    the whole file where the system cannot tell."""
+    if not hasattr(os, "SEEK_DATA") or size == 0:
+        return [(0, size)]
+    out, offset = [], 0
+    try:
+        while offset < size:
+            try:
+                start = os.lseek(fd, offset, os.SEEK_DATA)
+            except OSError:  # ENXIO: only a hole is left
+                break
+            end = os.lseek(fd, start, os.SEEK_HOLE)
+            out.append((start, min(end, size)))
+            offset = end
+    except OSError:
+        return [(0, size)]
+    return out
+
+
+@dataclass(frozen=True)
+class InputFile:
+    """A file the runs of a sweep read.
+
+    Attributes
+    ----------
+    label : str
+        Its path relative to the spec's folder (as the report and messages show it).
+    path : str
+        Its resolved path.
+    sha256 : str
+        :func:`file_sha256` of its bytes.
+    size : int
+        Bytes.
+    """
+
+    label: str
+    path: str
+    sha256: str
+    size: int
+
+    def record(self) -> dict:
+        """What ``spec.json`` keeps of it."""
+        return {"file": self.label, "sha256": self.sha256, "size": self.size}
+
+
+def input_file(path: str, base: Path, source: str, key: str) -> InputFile:
+    """Hash ``path`` (label relative to ``base``).
+
+    Raises
+    ------
+    InputError
+        It cannot be read.
+    """
+    label = os.path.relpath(os.path.abspath(path), os.path.abspath(base))
+    try:
+        return InputFile(label, path, file_sha256(path), os.stat(path).st_size)
+    except OSError as exc:
+        raise InputError(source, key, f"cannot read {label}: "
+                                      f"{exc.strerror or exc}") from None
+
+
+def tree_digest(files) -> str:
+    """The hash of a current field's files (:class:`InputFile`, the top-level one first).
+
+    A field file that refers to no other is its own SHA-256; otherwise the digest of each
+    file's path relative to the first one's folder with its SHA-256.
+    """
+    files = list(files)
+    if len(files) == 1:
+        return files[0].sha256
+    top = os.path.dirname(os.path.abspath(files[0].path))
+    return digest([[os.path.relpath(os.path.abspath(f.path), top), f.sha256] for f in files])
+
+
 # ---------------------------------------------------------------------- currents
 @dataclass(frozen=True)
 class CurrentCase:
@@ -116,13 +237,17 @@ class CurrentCase:
         ``auvpf.currents.load_current_field`` (the extension point for non-constant
         currents); ``None`` for a constant current.
     content_sha256 : str
-        SHA-256 of the field file's bytes (part of the run key); empty for a constant current.
+        :func:`tree_digest` of the field file and of every file it refers to (part of the run
+        key); empty for a constant current.
+    files : tuple of InputFile
+        The field's files (the top-level one first); empty for a constant current.
     """
 
     vx: float = 0.0
     vy: float = 0.0
     path: str | None = None
     content_sha256: str = ""
+    files: tuple = field(default=(), compare=False)
 
     @property
     def is_constant(self) -> bool:
@@ -204,6 +329,9 @@ class SweepSpec:
     name : str
     source : str
         The spec file (or ``""``).
+    input_files : tuple of InputFile
+        Every file the runs read (mission, vehicle and current-field files, all the way
+        down), each once; ``spec.json`` keeps their hashes.
     """
 
     missions: tuple[MissionEntry, ...]
@@ -216,6 +344,7 @@ class SweepSpec:
     uncertainty: UncertaintySpec = field(default_factory=UncertaintySpec)
     name: str = "sweep"
     source: str = ""
+    input_files: tuple = field(default=(), compare=False)
 
     @property
     def n_runs(self) -> int:
@@ -376,9 +505,10 @@ def _load_currents(data, source: str, base: Path, vehicle: Vehicle) -> tuple[Cur
             if not os.path.isfile(path):
                 raise InputError(source, key, f"{name!r}: file not found")
             load_current_field_file(path)  # validated here, loaded again in the workers
-            with open(path, "rb") as fh:
-                sha = hashlib.sha256(fh.read()).hexdigest()
-            cases.append(CurrentCase(math.nan, math.nan, path, sha))
+            from ..currents import field_files
+
+            files = tuple(input_file(p, base, source, key) for p in field_files(path))
+            cases.append(CurrentCase(math.nan, math.nan, path, tree_digest(files), files))
     if not cases:
         cases.append(CurrentCase(0.0, 0.0))
     idents = [canonical_json(c.identity()) for c in cases]
@@ -413,8 +543,11 @@ def spec_from_mapping(data, source: str = "spec", base_dir: str | os.PathLike | 
     if not isinstance(name, str) or not name.strip() or len(name) > 255:
         raise InputError(source, "name", f"expected 1 to 255 characters, got {describe(name)}")
     vehicle = default_vehicle()
+    files: list[InputFile] = []
     if "vehicle" in data:
-        vehicle = load_vehicle(_resolve(data["vehicle"], base, source, "vehicle"))
+        vehicle_path = _resolve(data["vehicle"], base, source, "vehicle")
+        vehicle = load_vehicle(vehicle_path)
+        files.append(input_file(vehicle_path, base, source, "vehicle"))
     methods = tuple(_list_of(data, "methods", source)) if "methods" in data else METHODS
     for i, method in enumerate(methods):
         if not isinstance(method, str) or method not in METHODS:
@@ -433,6 +566,10 @@ def spec_from_mapping(data, source: str = "spec", base_dir: str | os.PathLike | 
             raise InputError(source, "max_time_s", f"expected a time > 0 and <= "
                                                    f"{MAX_TIME_S:g} s, got {max_time!r}")
     missions = _load_missions(data, source, base)
+    for i, entry in enumerate(missions):
+        if entry.entry not in BUILTIN_MISSIONS:
+            files.append(input_file(_resolve(entry.entry, base, source, f"missions[{i}]"), base,
+                                    source, f"missions[{i}]"))
     if max_time is None:
         for i, m in enumerate(missions):
             if not default_max_time(m.mission) <= MAX_TIME_S:
@@ -440,10 +577,14 @@ def spec_from_mapping(data, source: str = "spec", base_dir: str | os.PathLike | 
                                  f"the path is {m.mission.path_length:.6g} m long; its default "
                                  f"time limit exceeds {MAX_TIME_S:g} s; set max_time_s")
     currents = _load_currents(data, source, base, vehicle)
+    for case in currents:
+        files.extend(case.files)
+    unique = {os.path.realpath(f.path): f for f in reversed(files)}  # the first of each
+    files = [f for f in files if unique[os.path.realpath(f.path)] is f]
     uncertainty = uncertainty_from_mapping(data.get("uncertainty"), source)
     spec = SweepSpec(missions=missions, methods=methods, currents=currents, vehicle=vehicle,
                      samples=samples, seed=seed, max_time_s=max_time, uncertainty=uncertainty,
-                     name=name, source=source)
+                     name=name, source=source, input_files=tuple(files))
     if spec.n_runs > MAX_RUNS:
         raise InputError(source, "samples", f"the sweep has {spec.n_runs} runs; the most is "
                                             f"{MAX_RUNS}")

@@ -12,7 +12,10 @@ Layout of ``DIR``::
 
 A sweep killed at any moment (even ``kill -9``) leaves only whole parts (and at most hidden
 ``.part-*.tmp`` files, removed by the next sweep); rerunning the spec skips the runs whose keys
-are in the parts. A folder whose ``spec.json`` holds another spec's hash is refused.
+are in the parts. A folder whose ``spec.json`` holds another spec's hash is refused; when an
+input file changed since (a mission, the vehicle, a current field or any file it refers to:
+``spec.json`` keeps their SHA-256), the message names it. ``fresh=True`` (``auvpf sweep
+--fresh``) discards what the sweep in the folder wrote and starts again.
 """
 
 from __future__ import annotations
@@ -62,10 +65,13 @@ class ResultStore:
         How the folder was given (``--out``), for error messages.
     """
 
-    def __init__(self, directory: str | os.PathLike, spec: SweepSpec, source: str = "--out"):
+    def __init__(self, directory: str | os.PathLike, spec: SweepSpec, source: str = "--out",
+                 fresh: bool = False):
         self.directory = Path(directory)
         self.spec = spec
         self.source = source
+        self.fresh = fresh
+        self._discard = False  # the folder holds a sweep that fresh discards
         self._lock_fd: int | None = None
 
     # ------------------------------------------------------------------ paths
@@ -89,13 +95,15 @@ class ResultStore:
     def check(self) -> None:
         """Refuse a folder that holds another spec's results, or anything but a sweep.
 
-        Reads only; creates nothing.
+        Reads only; creates nothing. With ``fresh``, a folder holding any sweep is accepted
+        (its files are discarded by :meth:`open`).
 
         Raises
         ------
         InputError
-            ``DIR/spec.json`` holds another spec's hash or is unreadable, or ``DIR`` is not
-            empty and holds no ``spec.json``.
+            ``DIR/spec.json`` holds another spec's hash (the message names the input file
+            that changed, if one did) or is unreadable, or ``DIR`` is not empty and holds no
+            ``spec.json``.
         """
         d = self.directory
         if not d.exists():
@@ -113,16 +121,38 @@ class ResultStore:
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise InputError(self.source, "", f"{spec_file} is not a sweep's spec file: "
                                               f"{exc}") from None
+        if self.fresh:
+            self._discard = True
+            return
         if stored_hash != self.spec.spec_hash:
+            self._check_inputs(stored)
             raise InputError(self.source, "", f"{d} holds the results of another spec "
                                               f"({SPEC_FILE} hash {str(stored_hash)[:12]}, this "
                                               f"spec {self.spec.spec_hash[:12]}); use another "
                                               f"--out folder")
 
+    def _check_inputs(self, stored: dict) -> None:
+        """Name an input file whose content differs from the one the folder's runs read."""
+        now = {f.label: f for f in self.spec.input_files}
+        for record in stored.get("inputs") or ():
+            if not isinstance(record, dict):
+                continue
+            current = now.get(record.get("file"))
+            if current is not None and current.sha256 != record.get("sha256"):
+                raise InputError(self.source, "", f"{current.label} changed since the sweep in "
+                                                  f"{self.directory} started (SHA-256 "
+                                                  f"{str(record.get('sha256'))[:12]} then, "
+                                                  f"{current.sha256[:12]} now), so its kept "
+                                                  f"runs are of the old file; pass --fresh to "
+                                                  f"discard them and start again, or use "
+                                                  f"another --out folder")
+
     def done_keys(self) -> set[str]:
-        """Keys of the runs already in the parts."""
+        """Keys of the runs already in the parts (none when they are to be discarded)."""
         import pyarrow.parquet as pq
 
+        if self._discard:
+            return set()
         from .runs import COLUMN_NAMES
 
         keys: set[str] = set()
@@ -180,14 +210,31 @@ class ResultStore:
                              ) from None
         self._lock_fd = fd
         spec_file = self.directory / SPEC_FILE
+        if self._discard:
+            self._discard_previous()
         if not spec_file.is_file():
             write_text_atomic(spec_file, json_text({
                 "spec_hash": self.spec.spec_hash, "name": self.spec.name,
                 "source": self.spec.source, "n_runs": self.spec.n_runs,
-                "auvpf_version": __version__, "spec": self.spec.identity()}))
+                "auvpf_version": __version__,
+                "inputs": [f.record() for f in self.spec.input_files],
+                "spec": self.spec.identity()}))
         for tmp in self.parts_dir.glob(".*.tmp"):
             with contextlib.suppress(OSError):
                 tmp.unlink()
+
+    def _discard_previous(self) -> None:
+        """Delete what an earlier sweep wrote here (``fresh``): its parts, results, report and
+        ``spec.json`` (last: until it is gone, the folder is still that sweep's)."""
+        d = self.directory
+        doomed = [*self.part_paths(), d / RESULTS_FILE, d / "summary.md",
+                  *d.glob("cases_*.png"), *d.glob("savings_*.png"), d / SPEC_FILE]
+        for path in doomed:
+            try:
+                path.unlink(missing_ok=True)
+            except OSError as exc:
+                raise OutputError(f"{path}: cannot delete it: {exc.strerror or exc}") from None
+        self._discard = False
 
     def close(self) -> None:
         """Release the lock."""

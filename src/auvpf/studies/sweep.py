@@ -77,16 +77,18 @@ class SweepOutcome:
     nothing_to_do: bool = False
 
 
-def prepare(spec: SweepSpec, out_dir: str | Path, source: str = "--out"
+def prepare(spec: SweepSpec, out_dir: str | Path, source: str = "--out", fresh: bool = False
             ) -> tuple[ResultStore, list, list]:
     """Check the folder (read only) and find the runs still to do: ``(store, runs, pending)``.
+
+    ``fresh``: what a sweep in the folder wrote is to be discarded (every run is pending).
 
     Raises
     ------
     InputError
         The folder holds another spec's results, or something that is not a sweep.
     """
-    store = ResultStore(out_dir, spec, source)
+    store = ResultStore(out_dir, spec, source, fresh=fresh)
     store.check()
     runs = spec.runs()
     return store, runs, store.pending(runs)
@@ -94,7 +96,8 @@ def prepare(spec: SweepSpec, out_dir: str | Path, source: str = "--out"
 
 def run_sweep(spec: SweepSpec, out_dir: str | Path, jobs: int = 1, dask: str | None = None,
               progress: Callable[[int], None] | None = None, batch_size: int | None = None,
-              report: bool = True, engine=None, close_engine: bool = True) -> SweepOutcome:
+              report: bool = True, engine=None, close_engine: bool = True,
+              fresh: bool = False) -> SweepOutcome:
     """Run (or resume) a sweep into ``out_dir``.
 
     Parameters
@@ -114,13 +117,16 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, jobs: int = 1, dask: str | N
     engine : object or None
         An engine already made (:func:`auvpf.studies.engine.make_engine`); closed here unless
         ``close_engine`` is false (the caller closes it).
+    fresh : bool
+        Discard what a sweep in ``out_dir`` wrote (another spec's, or of input files that
+        changed since) and run everything.
 
     Returns
     -------
     SweepOutcome
     """
     start = time.perf_counter()
-    store, runs, pending = prepare(spec, out_dir)
+    store, runs, pending = prepare(spec, out_dir, fresh=fresh)
     if not pending and store.results_complete(runs) and (
             not report or (Path(out_dir) / "summary.md").is_file()):
         if engine is not None and close_engine:
