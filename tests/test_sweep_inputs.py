@@ -117,3 +117,18 @@ def test_file_sha256_plain_and_sparse(tmp_path):
     with open(sparse, "r+b") as fh:
         fh.truncate(2**34 + 1)
     assert file_sha256(sparse) not in (one, two)
+
+
+def test_same_file_name_in_two_folders_is_two_cases(tmp_path):
+    for folder, north in (("north", 0.04), ("south", -0.04)):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "tide.yaml").write_text(tidal(north))
+    spec = write_sweep(tmp_path, ["north/tide.yaml", "./south/tide.yaml"])
+    out = tmp_path / "out"
+    assert sweep(spec, out) == 0
+    df = pd.read_parquet(out / "results.parquet")
+    labels = [os.path.join("north", "tide.yaml"), os.path.join("south", "tide.yaml")]
+    assert list(df["current"]) == labels and df["energy_J"].nunique() == 2
+    summary = (out / "summary.md").read_text()
+    for label in labels:
+        assert f"| short | {label} | LOS |" in summary

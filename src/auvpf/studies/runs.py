@@ -25,7 +25,7 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("run", "int64"),  # position in the product order
     ("mission", "string"),
     ("method", "string"),
-    ("current", "string"),  # "[0.0417, 0.0963]" or a current-field file name
+    ("current", "string"),  # "[0.0417, 0.0963]" or the field file as the spec names it
     ("current_x_mps", "float64"),  # NaN for a current field
     ("current_y_mps", "float64"),
     ("sample", "int64"),

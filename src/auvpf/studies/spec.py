@@ -241,6 +241,10 @@ class CurrentCase:
         key); empty for a constant current.
     files : tuple of InputFile
         The field's files (the top-level one first); empty for a constant current.
+    entry : str
+        The field file as the spec names it (normalised: ``./a/tide.yaml`` is
+        ``a/tide.yaml``), relative to the spec's folder unless absolute: the case's label, so
+        two files of one name in two folders are two cases.
     """
 
     vx: float = 0.0
@@ -248,6 +252,7 @@ class CurrentCase:
     path: str | None = None
     content_sha256: str = ""
     files: tuple = field(default=(), compare=False)
+    entry: str = ""
 
     @property
     def is_constant(self) -> bool:
@@ -256,17 +261,16 @@ class CurrentCase:
 
     @property
     def label(self) -> str:
-        """``[0.0417, 0.0963]`` or the field file's name."""
+        """``[0.0417, 0.0963]``, or the field file as the spec names it (:attr:`entry`)."""
         if self.is_constant:
             return f"[{self.vx:g}, {self.vy:g}]"
-        return os.path.basename(self.path)
+        return self.entry or os.path.basename(self.path)
 
     def identity(self) -> dict:
         """What the run key holds of the current."""
         if self.is_constant:
             return {"kind": "constant", "velocity_mps": [self.vx, self.vy]}
-        return {"kind": "field", "file": os.path.basename(self.path),
-                "sha256": self.content_sha256}
+        return {"kind": "field", "file": self.label, "sha256": self.content_sha256}
 
     def build(self):
         """The current field object (in the worker)."""
@@ -508,7 +512,8 @@ def _load_currents(data, source: str, base: Path, vehicle: Vehicle) -> tuple[Cur
             from ..currents import field_files
 
             files = tuple(input_file(p, base, source, key) for p in field_files(path))
-            cases.append(CurrentCase(math.nan, math.nan, path, tree_digest(files), files))
+            cases.append(CurrentCase(math.nan, math.nan, path, tree_digest(files), files,
+                                     os.path.normpath(name)))
     if not cases:
         cases.append(CurrentCase(0.0, 0.0))
     idents = [canonical_json(c.identity()) for c in cases]
