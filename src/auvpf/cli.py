@@ -53,17 +53,12 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TextIO
 
-import numpy as np
-
 from . import __version__
 from .inputs import DECIMAL_NUMBER, MAX_JOBS, InputError, check_path_text, parse_jobs, printable
 
 #: Longest simulated time (s) of one run, given by ``--max-time`` or derived from the path
 #: length; the simulation log is allocated for it (about 170 bytes per 0.1 s step).
 MAX_SIMULATED_TIME_S = 1e5
-#: Margin (m) beyond the mission's waypoints (plus the acceptance radius) that a current field
-#: must cover: room for the vehicle's overshoot at the turns.
-FIELD_MARGIN_M = 10.0
 #: Exit code of a run that ended without completing its mission (outputs written).
 EXIT_INCOMPLETE = 3
 #: Exit codes of a run ended by SIGINT and by SIGTERM.
@@ -437,7 +432,7 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
 def _current_argument(args: argparse.Namespace, mission, vehicle, max_time: float | None):
     """The run's current: ``--current`` (constant) or ``--current-field`` (checked to cover
     the mission's box and time limit), not both."""
-    from .currents import ConstantCurrent, check_covers, load_current_field, parse_current
+    from .currents import ConstantCurrent, load_current_for_mission, parse_current
     from .missions import parse_origin
     from .simulation import default_max_time
 
@@ -456,13 +451,8 @@ def _current_argument(args: argparse.Namespace, mission, vehicle, max_time: floa
     origin = mission.origin if args.origin is None else \
         parse_origin(args.origin, "--origin", "LAT,LON")
     duration = default_max_time(mission) if max_time is None else max_time
-    wps = mission.waypoints
-    bbox = np.array([wps.min(axis=0), wps.max(axis=0)])
-    margin = FIELD_MARGIN_M + mission.acceptance_radius_m
-    field = load_current_field(path, origin=origin, start_time=args.start_time,
-                               bbox_ned_m=bbox, duration_s=duration, margin_m=margin)
-    check_covers(field, bbox, duration, margin)
-    return field
+    return load_current_for_mission(path, mission.waypoints, mission.acceptance_radius_m,
+                                    duration, origin=origin, start_time=args.start_time)
 
 
 def incomplete_reason(result) -> str:

@@ -40,6 +40,49 @@ from .grid import (
     make_grid_arrays,
 )
 
+#: Margin (m) beyond a mission's waypoints (plus its acceptance radius) that a current field
+#: must cover: room for the vehicle's overshoot at the turns.
+FIELD_MARGIN_M = 10.0
+
+
+def load_current_for_mission(path, waypoints, acceptance_radius_m: float, duration_s: float,
+                             *, origin=None, start_time=None):
+    """Load a current-field file for one mission, as ``auvpf run`` and ``auvpf sweep`` do.
+
+    A gridded file is read only in the mission's box (the waypoints' bounding box widened by
+    :data:`FIELD_MARGIN_M` plus ``acceptance_radius_m``) over ``duration_s``, and is checked
+    to cover it (:func:`check_covers`).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A YAML spec or a NetCDF grid (:func:`load_current_field`).
+    waypoints : array_like (n, 3)
+        The mission's waypoints (m, NED).
+    acceptance_radius_m : float
+        The mission's acceptance radius (m).
+    duration_s : float
+        The run's time limit (s).
+    origin : (float, float) or None
+        Latitude and longitude (deg) of the mission frame's origin.
+    start_time : str, datetime or None
+        The mission's start in the field's time.
+
+    Raises
+    ------
+    InputError
+        The file is not valid, needs an origin, or does not cover the mission.
+    """
+    import numpy as np
+
+    wps = np.asarray(waypoints, dtype=float)
+    bbox = np.array([wps.min(axis=0), wps.max(axis=0)])
+    margin = FIELD_MARGIN_M + float(acceptance_radius_m)
+    field = load_current_field(path, origin=origin, start_time=start_time, bbox_ned_m=bbox,
+                               duration_s=duration_s, margin_m=margin)
+    check_covers(field, bbox, duration_s, margin)
+    return field
+
 
 def check_covers(field, bbox_ned_m, duration_s, margin_m: float = 0.0, source=None) -> None:
     """Check that every gridded part of ``field`` covers the mission (see
@@ -66,6 +109,7 @@ def write_sample_netcdf(*args, **kwargs):
 
 
 __all__ = [
+    "FIELD_MARGIN_M", "load_current_for_mission",
     "ConstantCurrent", "CurrentField", "CylinderFlow", "GaussMarkovCurrent", "GridArrays",
     "GriddedCurrent", "ShearCurrent", "SumCurrent", "TangentPlane", "TidalConstituent",
     "TidalCurrent", "bbox_of", "check_covers", "field_files", "field_from_spec", "grid_current",

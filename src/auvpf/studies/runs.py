@@ -14,7 +14,8 @@ from functools import lru_cache
 
 from ..controllers import make_controller
 from ..metrics import summarize
-from ..simulation import simulate
+from ..missions import Mission
+from ..simulation import default_max_time, simulate
 from .spec import CurrentCase, Run, SweepSpec
 from .uncertainty import current_estimate_for_run, navigation_for_run, perturbed_vehicle
 
@@ -57,10 +58,26 @@ def arrow_schema():
     return pa.schema([(name, pa.type_for_alias(kind)) for name, kind in COLUMNS])
 
 
+def _current_field(case: CurrentCase, mission, max_time_s: float | None):
+    """The current field of a case for a mission (a field file is loaded in the mission's box
+    over its time limit, as ``auvpf run`` loads it), built once per process."""
+    if case.is_constant:
+        return _field_for(case, (), 0.0, None, None)
+    duration = default_max_time(mission) if max_time_s is None else max_time_s
+    return _field_for(case, tuple(map(tuple, mission.waypoints.tolist())),
+                      mission.acceptance_radius_m, mission.origin, duration)
+
+
 @lru_cache(maxsize=8)
-def _current_field(case: CurrentCase):
-    """The current field of a case, built once per process (a gridded file is loaded once)."""
-    return case.build()
+def _field_for(case: CurrentCase, waypoints: tuple, acceptance_radius_m: float, origin,
+               duration_s: float | None):
+    if case.is_constant:
+        return case.build()
+    import numpy as np
+
+    mission = Mission(np.array(waypoints), acceptance_radius_m=acceptance_radius_m,
+                      origin=origin)
+    return case.build(mission, duration_s)
 
 
 def _finite_or_none(value):
@@ -74,7 +91,7 @@ def simulate_run(spec: SweepSpec, run: Run):
     """Simulate one run; returns the :class:`~auvpf.simulation.SimulationResult`."""
     entry = spec.missions[run.mission_index]
     mission = entry.mission
-    truth = _current_field(spec.currents[run.current_index])
+    truth = _current_field(spec.currents[run.current_index], mission, spec.max_time_s)
     settings = spec.controller_settings(mission)
     dt = settings.mpc.dt  # the control period: the grid of the Gauss-Markov processes
     u = spec.uncertainty

@@ -272,29 +272,35 @@ class CurrentCase:
             return {"kind": "constant", "velocity_mps": [self.vx, self.vy]}
         return {"kind": "field", "file": self.label, "sha256": self.content_sha256}
 
-    def build(self):
-        """The current field object (in the worker)."""
+    def build(self, mission: Mission | None = None, duration_s: float | None = None):
+        """The current field object (in the worker), for ``mission`` over ``duration_s`` (s)
+        (:func:`load_current_field_file`)."""
         from ..currents import ConstantCurrent
 
         if self.is_constant:
             return ConstantCurrent(self.vx, self.vy)
-        return load_current_field_file(self.path)
+        return load_current_field_file(self.path, mission, duration_s)
 
 
-def load_current_field_file(path: str):
-    """Load a current-field file through ``auvpf.currents.load_current_field``.
+#: Extensions of NetCDF grids (a sweep needs them behind a ``kind: netcdf`` spec).
+NETCDF_EXTENSIONS = (".nc", ".nc4", ".netcdf")
 
-    The extension point for the current-field package: until it is installed, a spec with
-    ``current_fields`` is refused with one clear error.
+
+def load_current_field_file(path: str, mission: Mission | None = None,
+                            duration_s: float | None = None):
+    """Load a current-field file, for ``mission`` over ``duration_s`` (s) if given.
+
+    With a mission, exactly as ``auvpf run`` loads it
+    (:func:`auvpf.currents.load_current_for_mission`): a gridded file is read only in the
+    mission's box, and refused if it does not cover it; the origin is the mission's (a
+    ``netcdf`` spec may give its own).
     """
-    from .. import currents
+    from ..currents import load_current_field, load_current_for_mission
 
-    loader = getattr(currents, "load_current_field", None)
-    if loader is None:
-        raise InputError(path, "", "current fields need auvpf.currents.load_current_field, "
-                                   "which this version of auvpf does not have; use "
-                                   "constant currents")
-    return loader(path)
+    if mission is None:
+        return load_current_field(path)
+    return load_current_for_mission(path, mission.waypoints, mission.acceptance_radius_m,
+                                    duration_s, origin=mission.origin)
 
 
 # ---------------------------------------------------------------------- spec
@@ -486,7 +492,9 @@ def _load_missions(data, source: str, base: Path) -> tuple[MissionEntry, ...]:
     return tuple(entries)
 
 
-def _load_currents(data, source: str, base: Path, vehicle: Vehicle) -> tuple[CurrentCase, ...]:
+def _load_currents(data, source: str, base: Path, vehicle: Vehicle,
+                   missions: tuple[MissionEntry, ...] = (), max_time: float | None = None
+                   ) -> tuple[CurrentCase, ...]:
     cases: list[CurrentCase] = []
     if "currents" in data:
         for i, pair in enumerate(_list_of(data, "currents", source)):
@@ -508,7 +516,24 @@ def _load_currents(data, source: str, base: Path, vehicle: Vehicle) -> tuple[Cur
             path = _resolve(name, base, source, key)
             if not os.path.isfile(path):
                 raise InputError(source, key, f"{name!r}: file not found")
-            load_current_field_file(path)  # validated here, loaded again in the workers
+            if os.path.splitext(path)[1].lower() in NETCDF_EXTENSIONS:
+                raise InputError(source, key, f"{name!r} is a NetCDF grid, which needs the "
+                                              f"latitude and longitude of the mission frame's "
+                                              f"origin; list a YAML field spec instead: kind: "
+                                              f"netcdf, path: {os.path.basename(path)}, "
+                                              f"origin_deg: [LAT, LON]")
+            # validated here for every mission (sub-box, coverage), loaded again in the workers
+            for entry in missions or (None,):
+                mission = entry.mission if entry is not None else None
+                duration = None if mission is None else (
+                    default_max_time(mission) if max_time is None else max_time)
+                try:
+                    load_current_field_file(path, mission, duration)
+                except InputError as exc:
+                    if len(missions) < 2:
+                        raise
+                    raise InputError(exc.source, exc.field, f"{exc.message} (mission "
+                                                            f"{mission.name!r})") from None
             from ..currents import field_files
 
             files = tuple(input_file(p, base, source, key) for p in field_files(path))
@@ -581,7 +606,7 @@ def spec_from_mapping(data, source: str = "spec", base_dir: str | os.PathLike | 
                 raise InputError(source, f"missions[{i}]",
                                  f"the path is {m.mission.path_length:.6g} m long; its default "
                                  f"time limit exceeds {MAX_TIME_S:g} s; set max_time_s")
-    currents = _load_currents(data, source, base, vehicle)
+    currents = _load_currents(data, source, base, vehicle, missions, max_time)
     for case in currents:
         files.extend(case.files)
     unique = {os.path.realpath(f.path): f for f in reversed(files)}  # the first of each
