@@ -81,7 +81,7 @@ def test_replaced_netcdf_grid_is_refused(tmp_path, capsys):
 
     def grid(vx: float) -> None:
         write_sample_netcdf(tmp_path / "daily.nc", ConstantCurrent(vx, 0.02), origin, x, x,
-                            depth_m=(0.0, 10.0))
+                            depth_m=(0.0, 30.0))
 
     grid(0.03)
     (tmp_path / "forecast.yaml").write_text(yaml.safe_dump(
