@@ -421,6 +421,11 @@ GAUSS_MARKOV_BLOCK = 4096
 #: Most blocks generated (about 100 MB; 48 days at ``dt_s = 1``): a guard against a query at
 #: an absurd time filling the memory.
 GAUSS_MARKOV_MAX_BLOCKS = 1024
+#: Smallest grid step (s): the plant's integration step (0.1 s control period / 4 RK4
+#: substeps), below which the simulation does not resolve the series; the longest series,
+#: ``GAUSS_MARKOV_BLOCK * GAUSS_MARKOV_MAX_BLOCKS`` steps, then still covers the longest run
+#: a command allows (1e5 s).
+GAUSS_MARKOV_MIN_DT_S = 0.025
 
 
 @dataclass(frozen=True)
@@ -453,7 +458,7 @@ class GaussMarkovCurrent:
     seed : int
         Seed (>= 0) of the series.
     dt_s : float
-        Grid step (s, > 0), 1 s by default.
+        Grid step (s, >= :data:`GAUSS_MARKOV_MIN_DT_S`), 1 s by default.
     """
 
     mean_mps: tuple[float, float, float]
@@ -475,6 +480,13 @@ class GaussMarkovCurrent:
         object.__setattr__(self, "time_constant_s",
                            as_positive(self.time_constant_s, src, "time_constant_s"))
         object.__setattr__(self, "dt_s", as_positive(self.dt_s, src, "dt_s"))
+        if self.dt_s < GAUSS_MARKOV_MIN_DT_S:
+            span = GAUSS_MARKOV_BLOCK * GAUSS_MARKOV_MAX_BLOCKS
+            raise InputError(src, "dt_s", f"expected a grid step >= {GAUSS_MARKOV_MIN_DT_S:g} s "
+                                          f"(the plant's integration step), got "
+                                          f"{self.dt_s:g} s: a finer grid is not resolved, and "
+                                          f"the series of at most {span} steps would end "
+                                          f"after {span * self.dt_s:.6g} s, before a long run")
         seed = self.seed
         if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
             raise InputError(src, "seed", f"expected an integer >= 0, got {describe(seed)}")
