@@ -3,7 +3,10 @@
 Everything is validated before anything is written: the spec (every key, file and number),
 the output folder (it must be new, empty, or hold this spec's sweep), every run's drawn
 controller model, and the Dask scheduler (connected with a short timeout). A bad input is one
-``error:`` line and exit code 2, with nothing written.
+``error:`` line and exit code 2, with nothing written. The output folder is locked before
+anything is printed (:class:`auvpf.io.OutputLock`, a hidden ``.<DIR>.auvpf.lock`` beside it):
+a second sweep on the same folder prints only its ``error:`` line, exit code 1 (the folder is
+in use: try again later).
 
 Results are kept as they arrive (:mod:`auvpf.studies.store`): a sweep that is interrupted
 (SIGINT, SIGTERM, even SIGKILL) resumes where it stopped when run again; a finished sweep run
@@ -48,7 +51,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 def cmd_sweep(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
     """Run ``auvpf sweep``; returns the exit code (InputError propagates: exit 2)."""
-    from ..cli import Terminated, check_output_dir
+    from ..cli import Terminated, prepare_output
     from .engine import make_engine
     from .runs import check_model_draws
     from .spec import load_spec
@@ -58,8 +61,10 @@ def cmd_sweep(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
     if args.dask is not None:
         check_path_text(args.dask, "--dask")
     spec = load_spec(check_path_text(args.spec, "SPEC"))
-    out_dir = check_output_dir(args.out)
-    store, runs, pending = prepare(spec, out_dir, fresh=args.fresh)
+    # checked and locked (beside the folder) before anything is printed or written; a folder
+    # in use is OutputBusyError, exit code 1
+    out_dir = prepare_output(args.out)
+    store, runs, pending = prepare(spec, out_dir, fresh=args.fresh, locked=True)
     if not pending and store.results_complete(runs) and (out_dir / "summary.md").is_file():
         stdout.write(f"nothing to do: all {len(runs)} runs of this spec are in "
                      f"{store.results_path}\n")
@@ -75,7 +80,7 @@ def cmd_sweep(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
     progress = SweepProgress(stderr, len(runs), len(runs) - len(pending))
     try:
         outcome = run_sweep(spec, out_dir, jobs=jobs, dask=args.dask, progress=progress,
-                            engine=engine, fresh=args.fresh)
+                            engine=engine, fresh=args.fresh, locked=True)
     except (KeyboardInterrupt, Terminated) as exc:
         sigint = isinstance(exc, KeyboardInterrupt)
         kept = len(runs) - len(store.pending(runs))

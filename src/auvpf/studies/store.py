@@ -8,7 +8,11 @@ Layout of ``DIR``::
     results.parquet    every run, in product order, assembled from the parts at the end
                        (atomically)
     summary.md, *.png  the report (:mod:`auvpf.studies.report`), each file atomically
-    .lock              held (flock) by the sweep writing to DIR
+
+The sweep writing to ``DIR`` holds its lock (:class:`auvpf.io.OutputLock`, the lock of every
+``auvpf`` command): a hidden ``.<DIR>.auvpf.lock`` beside the folder, in its parent. A second
+sweep (or run) on ``DIR`` stops at once with :class:`auvpf.io.OutputBusyError` (exit code 1:
+the input is fine, try again later).
 
 A sweep killed at any moment (even ``kill -9``) leaves only whole parts (and at most hidden
 ``.part-*.tmp`` files, removed by the next sweep); rerunning the spec skips the runs whose keys
@@ -21,7 +25,6 @@ input file changed since (a mission, the vehicle, a current field or any file it
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import json
 import os
 from collections.abc import Sequence
@@ -29,14 +32,13 @@ from pathlib import Path
 
 from .. import __version__
 from ..inputs import InputError
-from ..io import OutputError, json_text, write_bytes_atomic, write_text_atomic
+from ..io import OutputError, OutputLock, json_text, write_bytes_atomic, write_text_atomic
 from .runs import arrow_schema
 from .spec import Run, SweepSpec, digest
 
 SPEC_FILE = "spec.json"
 RESULTS_FILE = "results.parquet"
 PARTS_DIR = "parts"
-LOCK_FILE = ".lock"
 
 
 def _parquet_bytes(table) -> bytes:
@@ -63,16 +65,22 @@ class ResultStore:
     spec : SweepSpec
     source : str
         How the folder was given (``--out``), for error messages.
+    fresh : bool
+        Discard what a sweep in the folder wrote (:meth:`check`, :meth:`open`).
+    locked : bool
+        The caller already holds the folder's :class:`auvpf.io.OutputLock` (``auvpf sweep``
+        takes it before it prints anything); otherwise :meth:`open` takes it.
     """
 
     def __init__(self, directory: str | os.PathLike, spec: SweepSpec, source: str = "--out",
-                 fresh: bool = False):
+                 fresh: bool = False, locked: bool = False):
         self.directory = Path(directory)
         self.spec = spec
         self.source = source
         self.fresh = fresh
         self._discard = False  # the folder holds a sweep that fresh discards
-        self._lock_fd: int | None = None
+        self.locked = locked
+        self._lock = None
 
     # ------------------------------------------------------------------ paths
     @property
@@ -188,27 +196,22 @@ class ResultStore:
 
     # ------------------------------------------------------------------ writing
     def open(self) -> None:
-        """Create ``DIR`` and ``DIR/parts``, write ``spec.json`` (first time), take the lock,
-        and remove temporary files left by a killed sweep.
+        """Take the lock (unless the caller holds it), create ``DIR`` and ``DIR/parts``, write
+        ``spec.json`` (first time), and remove temporary files left by a killed sweep.
 
         Raises
         ------
-        InputError
-            Another sweep holds the lock of ``DIR``.
+        auvpf.io.OutputBusyError
+            Another process holds the lock of ``DIR``.
         """
+        if not self.locked and self._lock is None:
+            self._lock = OutputLock(self.directory).acquire()
         try:
             self.parts_dir.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
+            self.close()
             raise OutputError(f"cannot create {self.parts_dir}: {exc.strerror or exc}") \
                 from None
-        fd = os.open(self.directory / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
-            raise InputError(self.source, "", f"another sweep is writing to {self.directory}"
-                             ) from None
-        self._lock_fd = fd
         spec_file = self.directory / SPEC_FILE
         if self._discard:
             self._discard_previous()
@@ -237,10 +240,10 @@ class ResultStore:
         self._discard = False
 
     def close(self) -> None:
-        """Release the lock."""
-        if self._lock_fd is not None:
-            os.close(self._lock_fd)
-            self._lock_fd = None
+        """Release the lock (if :meth:`open` took it)."""
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
 
     def write_part(self, rows: Sequence[dict]) -> Path:
         """Write one batch's rows as a part, atomically; returns its path."""

@@ -77,18 +77,19 @@ class SweepOutcome:
     nothing_to_do: bool = False
 
 
-def prepare(spec: SweepSpec, out_dir: str | Path, source: str = "--out", fresh: bool = False
-            ) -> tuple[ResultStore, list, list]:
+def prepare(spec: SweepSpec, out_dir: str | Path, source: str = "--out", fresh: bool = False,
+            locked: bool = False) -> tuple[ResultStore, list, list]:
     """Check the folder (read only) and find the runs still to do: ``(store, runs, pending)``.
 
     ``fresh``: what a sweep in the folder wrote is to be discarded (every run is pending).
+    ``locked``: the caller holds the folder's :class:`auvpf.io.OutputLock`.
 
     Raises
     ------
     InputError
         The folder holds another spec's results, or something that is not a sweep.
     """
-    store = ResultStore(out_dir, spec, source, fresh=fresh)
+    store = ResultStore(out_dir, spec, source, fresh=fresh, locked=locked)
     store.check()
     runs = spec.runs()
     return store, runs, store.pending(runs)
@@ -97,7 +98,7 @@ def prepare(spec: SweepSpec, out_dir: str | Path, source: str = "--out", fresh: 
 def run_sweep(spec: SweepSpec, out_dir: str | Path, jobs: int = 1, dask: str | None = None,
               progress: Callable[[int], None] | None = None, batch_size: int | None = None,
               report: bool = True, engine=None, close_engine: bool = True,
-              fresh: bool = False) -> SweepOutcome:
+              fresh: bool = False, locked: bool = False) -> SweepOutcome:
     """Run (or resume) a sweep into ``out_dir``.
 
     Parameters
@@ -120,13 +121,16 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, jobs: int = 1, dask: str | N
     fresh : bool
         Discard what a sweep in ``out_dir`` wrote (another spec's, or of input files that
         changed since) and run everything.
+    locked : bool
+        The caller holds the folder's :class:`auvpf.io.OutputLock` (else it is taken here,
+        for as long as the sweep writes).
 
     Returns
     -------
     SweepOutcome
     """
     start = time.perf_counter()
-    store, runs, pending = prepare(spec, out_dir, fresh=fresh)
+    store, runs, pending = prepare(spec, out_dir, fresh=fresh, locked=locked)
     if not pending and store.results_complete(runs) and (
             not report or (Path(out_dir) / "summary.md").is_file()):
         if engine is not None and close_engine:
