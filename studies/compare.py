@@ -6,6 +6,8 @@ navigation error, model error, all three) and the nominal Table I (``results/tab
 per-sample savings under each error, plus the completion rate. Run (after both):
 
     python studies/compare.py results
+
+A missing or unreadable input ends with one ``error:`` line naming it (exit code 2).
 """
 
 import sys
@@ -13,10 +15,24 @@ from pathlib import Path
 
 import pandas as pd
 
+
+def read(path: Path, reader, hint: str):
+    """``reader(path)``, or one ``error:`` line naming ``path`` and exit code 2."""
+    if not path.is_file():
+        sys.stderr.write(f"error: {path}: not found; {hint}\n")
+        raise SystemExit(2)
+    try:
+        return reader(path)
+    except Exception as exc:  # a truncated or foreign file: say so, no traceback
+        reason = " ".join(str(exc).split())[:200] or type(exc).__name__
+        sys.stderr.write(f"error: {path}: cannot read it: {reason}\n")
+        raise SystemExit(2) from None
+
+
 root = Path(sys.argv[1] if len(sys.argv) > 1 else "results")
 studies = {"current": "current estimate", "navigation": "navigation", "model": "Z_w, M_q",
            "combined": "all three"}
-nominal = pd.read_csv(root / "table1.csv")
+nominal = read(root / "table1.csv", pd.read_csv, "run `make reproduce` first")
 nominal = nominal[nominal["method"].isin(["proposed", "los"])]
 key = ["mission", "current_x_mps", "current_y_mps"]
 wide = nominal.pivot_table(index=key, columns="method", values="energy_J").reset_index()
@@ -24,7 +40,8 @@ wide["nominal"] = 100 * (wide["los"] - wide["proposed"]) / wide["los"]
 table = wide[key + ["nominal"]].copy()
 completion = {}
 for name in studies:
-    runs = pd.read_parquet(root / f"study_{name}" / "results.parquet")
+    runs = read(root / f"study_{name}" / "results.parquet", pd.read_parquet,
+                "run `make study` first (or the missing study's auvpf sweep)")
     completion[name] = runs["completed"].mean()
     ok = runs[runs["completed"]]
     pairs = ok.pivot_table(index=key + ["sample"], columns="method", values="energy_J").dropna()

@@ -89,6 +89,13 @@ def cmd_sweep(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
                      f"same command again to resume\n")
         return EXIT_SIGINT if sigint else EXIT_SIGTERM
     done = os.path.join(str(out_dir), "")
+    names = ", ".join(sorted({p.name for p in outcome.written}, key=_report_order))
     stdout.write(f"ran {outcome.ran} runs in {outcome.wall_time_s:.1f} s; written to {done}: "
-                 f"results.parquet, summary.md, cases_*.png, savings_*.png\n")
+                 f"{names}\n")
     return 0
+
+
+def _report_order(name: str) -> tuple:
+    """results.parquet, summary.md, then the figures by name."""
+    first = ("results.parquet", "summary.md")
+    return (first.index(name), "") if name in first else (len(first), name)

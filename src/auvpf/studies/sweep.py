@@ -13,7 +13,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
@@ -75,6 +75,8 @@ class SweepOutcome:
     skipped: int
     wall_time_s: float
     nothing_to_do: bool = False
+    #: The files written into the folder: results.parquet and the report's files.
+    written: list = field(default_factory=list)
 
 
 def prepare(spec: SweepSpec, out_dir: str | Path, source: str = "--out", fresh: bool = False,
@@ -148,15 +150,16 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, jobs: int = 1, dask: str | N
                     if progress is not None:
                         progress(done)
             table = store.assemble(runs)
+            written = [store.results_path]
             if report:
                 from .report import write_report
 
-                write_report(table.to_pandas(), spec, store.directory)
+                written += write_report(table.to_pandas(), spec, store.directory)
     finally:
         if engine is not None and close_engine:
             engine.close()
     return SweepOutcome(len(runs), len(pending), len(runs) - len(pending),
-                        time.perf_counter() - start)
+                        time.perf_counter() - start, written=written)
 
 
 def throughput(spec: SweepSpec, jobs: tuple[int, ...] = (1, 2), dask: bool = True,
