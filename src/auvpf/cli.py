@@ -42,12 +42,9 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
-import multiprocessing
 import os
 import re
-import signal
 import sys
-import threading
 import traceback
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -55,6 +52,7 @@ from typing import TextIO
 
 from . import __version__
 from .inputs import DECIMAL_NUMBER, MAX_JOBS, InputError, check_path_text, parse_jobs, printable
+from .workers import Terminated, signal_handlers
 
 #: Longest simulated time (s) of one run, given by ``--max-time`` or derived from the path
 #: length; the simulation log is allocated for it (about 170 bytes per 0.1 s step).
@@ -573,51 +571,8 @@ def _join_negative_values(argv: list[str], options: Sequence[str] = ("--current"
     return out
 
 
-class Terminated(BaseException):
-    """Raised in the main thread on SIGTERM (like :class:`KeyboardInterrupt` on SIGINT)."""
-
-
-def _on_signal(signum: int, frame) -> None:
-    """SIGINT / SIGTERM: raise in the main process, so that staged outputs are discarded.
-
-    In a worker process of ``table1`` (a fork, which inherits this handler) the signal takes
-    its default action instead: the worker ends at once, without a traceback. The main
-    process forwards the signal to its workers, so none keeps running on its own.
-    """
-    if os.getpid() != _on_signal.owner_pid:
-        signal.signal(signum, signal.SIG_DFL)
-        os.kill(os.getpid(), signum)
-        return
-    for child in multiprocessing.active_children():
-        with contextlib.suppress(OSError):
-            os.kill(child.pid, signum)
-    if signum == signal.SIGTERM:
-        raise Terminated(signum)
-    raise KeyboardInterrupt
-
-
-_on_signal.owner_pid = os.getpid()
-
-
-@contextlib.contextmanager
-def _signal_handlers() -> Iterator[None]:
-    """Install :func:`_on_signal` for SIGINT and SIGTERM; restore the previous handlers after.
-
-    Installed explicitly (not inherited): a process started with SIGINT ignored (a
-    background job of a script) still ends cleanly on it. Only in the main thread.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = {}
-    _on_signal.owner_pid = os.getpid()
-    try:
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            previous[signum] = signal.signal(signum, _on_signal)
-        yield
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
+# SIGINT / SIGTERM: one mechanism for the command and its worker processes (auvpf.workers)
+_signal_handlers = signal_handlers
 
 
 class _Command:

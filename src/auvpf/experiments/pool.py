@@ -4,7 +4,8 @@
 kernels once (or loads them from numba's on-disk cache), and only then starts the workers:
 forked workers inherit the compiled code instead of compiling the same kernels at the same
 time, and no case is slowed by compilation. Each worker ends when its parent process ends,
-whatever ends it (SIGKILL included): :func:`_die_with_parent`.
+whatever ends it (SIGKILL included), and SIGINT and SIGTERM end the whole pool cleanly:
+:mod:`auvpf.workers`, shared with the sweeps' pool.
 
 The rows come back in the order of the cases, whatever the number of processes and the order
 in which the cases finish; the numbers do not depend on which process ran a case.
@@ -12,16 +13,12 @@ in which the cases finish; the numbers do not depend on which process ran a case
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
 import multiprocessing
 import os
-import signal
-import sys
-import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,10 +27,20 @@ from numba.core import event
 from ..controllers import METHODS, ControllerSettings, make_controller
 from ..currents import ConstantCurrent
 from ..inputs import default_jobs
+from ..io import OutputError
 from ..metrics import summarize
 from ..missions import Mission
 from ..simulation import SimulationResult, SimulationSettings, simulate
 from ..vehicle import Vehicle, default_vehicle
+from ..workers import (
+    broken_pool_signal,
+    init_worker,
+    raise_if_signalled,
+    signals_blocked,
+    stop_pool,
+    watch_parent,
+    worker_failure,
+)
 from .cases import FIGURE_CURRENT, Case, distinct_missions, table1_cases
 
 #: ``progress(done, total, case, row)``, called in the parent after each finished case with
@@ -43,10 +50,8 @@ ProgressCallback = Callable[[int, int, Case, dict], None]
 WARM_UP_WAYPOINTS = ((0.0, 0.0, 0.0), (3.0, 0.0, 0.5), (3.0, 3.0, 1.0))
 #: Control steps of each method in :func:`warm_up`.
 WARM_UP_STEPS = 3
-#: Linux ``prctl`` option: the signal a process gets when its parent thread ends.
-PR_SET_PDEATHSIG = 1
-#: How often (s) a worker without ``prctl`` checks that its parent is alive.
-PARENT_POLL_S = 0.5
+#: How often (s) the parent looks for a stop signal while it waits for the workers.
+POLL_S = 0.2
 
 
 # ---------------------------------------------------------------------- one case
@@ -141,31 +146,8 @@ def warm_up(vehicle: Vehicle | None = None,
 
 
 # ---------------------------------------------------------------------- worker processes
-def _die_with_parent(parent_pid: int) -> None:
-    """Worker initializer: end this worker when its parent process ends, however it ends.
-
-    On Linux ``prctl(PR_SET_PDEATHSIG, SIGKILL)``: the kernel kills the worker when the
-    parent's thread that forked it ends (:func:`run_table1`'s caller, which outlives the
-    pool), SIGKILL of the parent included. Elsewhere (or if ``prctl`` fails) a daemon thread
-    ends the worker within :data:`PARENT_POLL_S` once ``os.getppid()`` is no longer
-    ``parent_pid``. A parent that died before this ran is caught too.
-    """
-    if sys.platform.startswith("linux"):
-        with contextlib.suppress(OSError, AttributeError):
-            libc = ctypes.CDLL(None, use_errno=True)
-            if libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0:
-                if os.getppid() != parent_pid:
-                    os._exit(1)
-                return
-    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True,
-                     name="auvpf-parent-watch").start()
-
-
-def _watch_parent(parent_pid: int, interval_s: float = PARENT_POLL_S) -> None:
-    """End this process (exit code 1) once its parent is no longer ``parent_pid``."""
-    while os.getppid() == parent_pid:
-        time.sleep(interval_s)
-    os._exit(1)
+#: The parent watcher of a worker without ``prctl`` (:func:`auvpf.workers.watch_parent`).
+_watch_parent = watch_parent
 
 
 def _pool_context() -> multiprocessing.context.BaseContext:
@@ -265,6 +247,8 @@ def run_table1(jobs: int | None = None, progress: ProgressCallback | None = None
     ------
     ValueError
         ``jobs < 1``.
+    auvpf.io.OutputError
+        A worker process ended unexpectedly (killed from outside).
     Exception
         The first exception raised by a case; cases not started yet are cancelled.
     """
@@ -293,19 +277,28 @@ def run_table1(jobs: int | None = None, progress: ProgressCallback | None = None
             collect(*_run_case_worker(i, case, vehicle, settings), done=i + 1)
     else:
         pool = ProcessPoolExecutor(max_workers=min(jobs, total), mp_context=_pool_context(),
-                                   initializer=_die_with_parent, initargs=(os.getpid(),))
+                                   initializer=init_worker, initargs=(os.getpid(),))
+        failed = True
         try:
-            pending: set[Future] = {pool.submit(_run_case_worker, i, case, vehicle, settings)
-                                    for i, case in enumerate(cases)}
+            with signals_blocked():  # the first submit forks the workers
+                pending: set[Future] = {pool.submit(_run_case_worker, i, case, vehicle,
+                                                    settings) for i, case in enumerate(cases)}
             done = 0
             while pending:
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                # several may finish together: report them in case order
-                for fut in sorted(finished, key=lambda f: f.result()[0]):
-                    done += 1
-                    collect(*fut.result(), done=done)
+                finished, pending = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
+                raise_if_signalled()
+                try:
+                    # several may finish together: report them in case order
+                    for fut in sorted(finished, key=lambda f: f.result()[0]):
+                        done += 1
+                        collect(*fut.result(), done=done)
+                except BrokenProcessPool:
+                    raise_if_signalled(broken_pool_signal(pool))
+                    raise OutputError(f"a worker process ended unexpectedly "
+                                      f"({worker_failure(pool)}); nothing written") from None
+            failed = False
         finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+            stop_pool(pool, kill=failed)
     ordered_results = {c: results[c] for c in cases if c in results}
     return Table1Run(cases=cases, rows=[r for r in rows if r is not None],
                      results=ordered_results, wall_time_s=walls)

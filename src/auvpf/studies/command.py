@@ -52,7 +52,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
 def cmd_sweep(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
     """Run ``auvpf sweep``; returns the exit code (InputError propagates: exit 2)."""
     from ..cli import Terminated, prepare_output
-    from .engine import make_engine
+    from ..workers import raise_if_signalled
+    from .engine import WorkerLost, make_engine
     from .runs import check_model_draws
     from .spec import load_spec
     from .sweep import SweepProgress, prepare, run_sweep
@@ -70,23 +71,37 @@ def cmd_sweep(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
                      f"{store.results_path}\n")
         return 0
     check_model_draws(spec)
-    engine = make_engine(spec, jobs, args.dask, len(pending)) if pending else None
-    workers = engine.workers if engine is not None else 1
-    where = f"Dask ({args.dask})" if args.dask else (
-        f"{workers} worker processes" if workers > 1 else "this process")
-    stdout.write(f"sweep {spec.name}: {len(runs)} runs, {len(runs) - len(pending)} already "
-                 f"done, {len(pending)} to run on {where}\n")
-    stdout.flush()
-    progress = SweepProgress(stderr, len(runs), len(runs) - len(pending))
+    newline = "\n" if stderr.isatty() else ""  # end the progress bar's line
+    engine = None
     try:
+        engine = make_engine(spec, jobs, args.dask, len(pending)) if pending else None
+        workers = engine.workers if engine is not None else 1
+        where = f"Dask ({args.dask})" if args.dask else (
+            f"{workers} worker processes" if workers > 1 else "this process")
+        stdout.write(f"sweep {spec.name}: {len(runs)} runs, {len(runs) - len(pending)} "
+                     f"already done, {len(pending)} to run on {where}\n")
+        stdout.flush()
+        progress = SweepProgress(stderr, len(runs), len(runs) - len(pending))
+        engine, handed = None, engine  # run_sweep closes it, whatever happens
         outcome = run_sweep(spec, out_dir, jobs=jobs, dask=args.dask, progress=progress,
-                            engine=engine, fresh=args.fresh, locked=True)
-    except (KeyboardInterrupt, Terminated) as exc:
-        sigint = isinstance(exc, KeyboardInterrupt)
+                            engine=handed, fresh=args.fresh, locked=True)
+        raise_if_signalled()  # a stop signal that a finalizer swallowed still stops
+    except (KeyboardInterrupt, Terminated, SystemError, WorkerLost) as exc:
+        if engine is not None:
+            engine.close(kill=True)
+        if isinstance(exc, SystemError):  # a signal inside a compiled (numba) call
+            exc = exc.__cause__ or exc.__context__
+            if not isinstance(exc, KeyboardInterrupt | Terminated):
+                raise
         kept = len(runs) - len(store.pending(runs))
-        stderr.write(f"\nerror: {'interrupted (SIGINT)' if sigint else 'terminated (SIGTERM)'}"
-                     f"; {kept} of {len(runs)} runs are kept in {store.parts_dir}; run the "
-                     f"same command again to resume\n")
+        resume = (f"{kept} of {len(runs)} runs are kept in {store.parts_dir}; run the same "
+                  f"command again to resume")
+        if isinstance(exc, WorkerLost):
+            stderr.write(f"{newline}error: {exc}; {resume}\n")
+            return 1
+        sigint = isinstance(exc, KeyboardInterrupt)
+        stderr.write(f"{newline}error: {'interrupted (SIGINT)' if sigint else 'terminated '}"
+                     f"{'' if sigint else '(SIGTERM)'}; {resume}\n")
         return EXIT_SIGINT if sigint else EXIT_SIGTERM
     done = os.path.join(str(out_dir), "")
     names = ", ".join(sorted({p.name for p in outcome.written}, key=_report_order))

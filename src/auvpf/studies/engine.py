@@ -7,8 +7,9 @@ rows, bit for bit; the rows are put in product order by :mod:`auvpf.studies.stor
 
 * :class:`SerialEngine` -- in this process (``--jobs 1``).
 * :class:`PoolEngine` -- a process pool on this machine (fork). The workers inherit the
-  compiled kernels from the parent (warmed up before the fork) and die with it: each worker
-  asks the kernel for ``SIGKILL`` when its parent dies (``prctl(PR_SET_PDEATHSIG)``, Linux).
+  compiled kernels from the parent (warmed up before the fork), die with it, ignore SIGINT
+  and are killed when the sweep is interrupted: :mod:`auvpf.workers`, the mechanism of
+  ``table1``'s pool too. A worker killed from outside is :class:`WorkerLost` (exit code 1).
 * :class:`DaskEngine` -- Dask distributed (the optional extra ``cluster``): ``local`` starts
   a :class:`distributed.LocalCluster` (``n_workers = jobs``, one thread each, processes),
   ``tcp://HOST:PORT`` uses a running scheduler. The spec is scattered to the workers once;
@@ -18,36 +19,34 @@ rows, bit for bit; the rows are put in product order by :mod:`auvpf.studies.stor
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import logging
 import os
-import signal
 from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 
 from ..inputs import InputError
+from ..io import OutputError
+from ..workers import (
+    broken_pool_signal,
+    die_with_parent,
+    init_worker,
+    raise_if_signalled,
+    signals_blocked,
+    stop_pool,
+    worker_failure,
+)
 from .runs import run_batch, warm_up
 from .spec import Run, SweepSpec
 
-#: ``prctl`` option: the signal sent to this process when its parent dies (linux/prctl.h).
-PR_SET_PDEATHSIG = 1
 #: Seconds to wait for a Dask scheduler to answer.
 DASK_CONNECT_TIMEOUT_S = 5
+#: How often (s) the parent looks for a stop signal while it waits for the workers.
+POLL_S = 0.2
 
 
-def die_with_parent() -> None:
-    """Ask Linux to SIGKILL this process when its parent dies (no-op elsewhere).
-
-    If the parent died before the request took effect, end now.
-    """
-    parent = os.getppid()
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-    except (OSError, AttributeError):
-        return
-    if os.getppid() != parent:
-        os._exit(1)
+class WorkerLost(OutputError):
+    """A worker process (or the only Dask worker) ended before its batch was done."""
 
 
 def batches_of(runs: Sequence[Run], workers: int, batch_size: int | None = None
@@ -74,9 +73,11 @@ class SerialEngine:
     def map(self, batches: Sequence[Sequence[Run]]) -> Iterator[list[dict]]:
         """Each batch's rows, in order."""
         for batch in batches:
-            yield run_batch(self.spec, batch)
+            rows = run_batch(self.spec, batch)
+            raise_if_signalled()
+            yield rows
 
-    def close(self) -> None:
+    def close(self, kill: bool = False) -> None:
         """Nothing to release."""
 
 
@@ -84,9 +85,9 @@ class SerialEngine:
 _WORKER_SPEC: SweepSpec | None = None
 
 
-def _pool_init(spec: SweepSpec) -> None:
+def _pool_init(parent_pid: int, spec: SweepSpec) -> None:
     global _WORKER_SPEC
-    die_with_parent()
+    init_worker(parent_pid)
     _WORKER_SPEC = spec
 
 
@@ -107,30 +108,45 @@ class PoolEngine:
         warm_up()  # compiled once here; the forks inherit it
         self._pool = ProcessPoolExecutor(
             max_workers=self.workers, mp_context=multiprocessing.get_context("fork"),
-            initializer=_pool_init, initargs=(spec,))
+            initializer=_pool_init, initargs=(os.getpid(), spec))
 
     def map(self, batches: Sequence[Sequence[Run]]) -> Iterator[list[dict]]:
-        """Each batch's rows as it finishes."""
-        pending = {self._pool.submit(_pool_batch, list(b)) for b in batches}
+        """Each batch's rows as it finishes.
+
+        Raises
+        ------
+        WorkerLost
+            A worker was killed from outside (not by a stop signal of the sweep).
+        """
+        with signals_blocked():  # the first submit forks the workers
+            pending = {self._pool.submit(_pool_batch, list(b)) for b in batches}
         try:
             while pending:
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                finished, pending = wait(pending, timeout=POLL_S,
+                                         return_when=FIRST_COMPLETED)
+                raise_if_signalled()
                 for future in finished:
-                    yield future.result()
+                    try:
+                        rows = future.result()
+                    except BrokenProcessPool:
+                        raise_if_signalled(broken_pool_signal(self._pool))
+                        raise WorkerLost(f"a worker process ended unexpectedly "
+                                         f"({worker_failure(self._pool)})") from None
+                    yield rows
         finally:
             for future in pending:
                 future.cancel()
 
-    def close(self) -> None:
-        """Stop the workers (pending batches are cancelled)."""
-        self._pool.shutdown(wait=True, cancel_futures=True)
+    def close(self, kill: bool = False) -> None:
+        """Stop the workers (pending batches are cancelled); ``kill``: at once (SIGKILL)."""
+        stop_pool(self._pool, kill)
 
 
 # ---------------------------------------------------------------------- Dask
 def _dask_worker_setup(local: bool) -> int:
     """On each Dask worker: die with the parent (local cluster only), load the kernels."""
     if local:
-        die_with_parent()
+        die_with_parent(os.getppid())
     warm_up()
     return os.getpid()
 
@@ -193,7 +209,7 @@ class DaskEngine:
             for future in futures:
                 future.cancel()
 
-    def close(self) -> None:
+    def close(self, kill: bool = False) -> None:
         """Disconnect; stop the local cluster."""
         for thing in (getattr(self, "client", None), self.cluster):
             if thing is not None:

@@ -140,6 +140,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, jobs: int = 1, dask: str | N
         return SweepOutcome(len(runs), 0, len(runs), time.perf_counter() - start, True)
     if pending and engine is None:
         engine = make_engine(spec, jobs, dask, len(pending))  # before anything is written
+    failed = True  # an interruption or a failure: the engine's workers are killed
     try:
         with store:
             if pending:
@@ -155,9 +156,10 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, jobs: int = 1, dask: str | N
                 from .report import write_report
 
                 written += write_report(table.to_pandas(), spec, store.directory)
+        failed = False
     finally:
         if engine is not None and close_engine:
-            engine.close()
+            engine.close(kill=failed)
     return SweepOutcome(len(runs), len(pending), len(runs) - len(pending),
                         time.perf_counter() - start, written=written)
 
