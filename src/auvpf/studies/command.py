@@ -53,14 +53,14 @@ def cmd_sweep(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
     """Run ``auvpf sweep``; returns the exit code (InputError propagates: exit 2)."""
     from ..cli import Terminated, prepare_output
     from ..workers import raise_if_signalled
-    from .engine import WorkerLost, make_engine
+    from .engine import WorkerLost, check_dask_address, make_engine
     from .runs import check_model_draws
     from .spec import load_spec
     from .sweep import SweepProgress, prepare, run_sweep
 
     jobs = parse_jobs(args.jobs)
     if args.dask is not None:
-        check_path_text(args.dask, "--dask")
+        args.dask = check_dask_address(args.dask)
     spec = load_spec(check_path_text(args.spec, "SPEC"))
     # checked and locked (beside the folder) before anything is printed or written; a folder
     # in use is OutputBusyError, exit code 1

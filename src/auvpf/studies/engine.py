@@ -179,18 +179,22 @@ class DaskEngine:
         self.local = address == "local"
         try:
             if self.local:
+                # the worker processes ignore SIGINT: a Ctrl-C (sent to the whole process
+                # group) is this process's to handle, and it stops them
                 self.cluster = distributed.LocalCluster(
                     n_workers=int(jobs), threads_per_worker=1, processes=True,
-                    dashboard_address=None, silence_logs=logging.ERROR)
+                    dashboard_address=None, silence_logs=logging.ERROR,
+                    preload=[IGNORE_SIGINT_PRELOAD])
                 self.client = distributed.Client(self.cluster,
                                                  timeout=DASK_CONNECT_TIMEOUT_S)
             else:
                 self.client = distributed.Client(address, timeout=DASK_CONNECT_TIMEOUT_S)
         except Exception as exc:  # OSError, TimeoutError, ValueError (a malformed address)
-            self.close()
-            reason = " ".join(str(exc).split())[:200] or type(exc).__name__
-            raise InputError("--dask", "", f"cannot connect to the Dask scheduler at "
-                                           f"{address!r}: {reason}") from None
+            self.close(kill=True)
+            raise InputError("--dask", "", _connect_failure(address, exc)) from None
+        except MemoryError:  # a service that is not Dask sent a huge "frame length"
+            self.close(kill=True)
+            raise InputError("--dask", "", _connect_failure(address, MemoryError())) from None
         self.client.run(_dask_worker_setup, self.local)
         self.workers = max(1, sum(w.get("nthreads", 1) for w in
                                   self.client.scheduler_info()["workers"].values()))
@@ -204,18 +208,68 @@ class DaskEngine:
                    for b in batches]
         try:
             for future in as_completed(futures):
-                yield future.result()
+                raise_if_signalled()
+                try:
+                    rows = future.result()
+                except Exception as exc:
+                    if type(exc).__name__ in LOST_WORKER_ERRORS:
+                        raise WorkerLost(f"the Dask worker running a batch was lost "
+                                         f"({type(exc).__name__}: "
+                                         f"{' '.join(str(exc).split())[:120]}); are the "
+                                         f"workers of {self.address} still running?") from None
+                    raise
+                yield rows
         finally:
             for future in futures:
                 future.cancel()
 
     def close(self, kill: bool = False) -> None:
-        """Disconnect; stop the local cluster."""
+        """Disconnect; stop the local cluster. ``kill`` (an interruption, a failure): the
+        Dask loggers are silenced first, so that the shutdown adds no lines of its own."""
+        if kill:
+            for name in ("distributed", "tornado", "asyncio"):
+                logging.getLogger(name).setLevel(logging.CRITICAL + 1)
         for thing in (getattr(self, "client", None), self.cluster):
             if thing is not None:
                 with contextlib.suppress(Exception):
                     thing.close()
         self.cluster = None
+
+
+#: A Dask preload (the text of a script, run in each local worker process as it starts):
+#: ignore SIGINT.
+IGNORE_SIGINT_PRELOAD = "import signal\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+#: Exceptions (by name) of a Dask future whose worker went away, not of the run itself.
+LOST_WORKER_ERRORS = frozenset({"KilledWorker", "FutureCancelledError", "CancelledError",
+                                "CommClosedError", "FutureLostError"})
+
+
+def _connect_failure(address: str, exc: BaseException) -> str:
+    """Why connecting to ``address`` failed, in words."""
+    if isinstance(exc, MemoryError) or type(exc).__name__ in (
+            "ValueError", "TypeError", "UnpicklingError", "ExtraData", "UnpackValueError",
+            "FormatError", "OverflowError"):
+        return (f"the service at {address!r} does not speak the Dask protocol (is it a Dask "
+                f"scheduler? start one with: dask scheduler)")
+    reason = " ".join(str(exc).split())[:200] or type(exc).__name__
+    return f"cannot connect to the Dask scheduler at {address!r}: {reason}"
+
+
+def check_dask_address(text) -> str:
+    """``--dask``: ``local`` or a scheduler address (``tcp://HOST:PORT``, ``HOST:PORT``).
+
+    Raises
+    ------
+    InputError
+        Not a string, empty or blank, or with a NUL byte or a blank inside.
+    """
+    if not isinstance(text, str) or not text.strip():
+        raise InputError("--dask", "", f"expected 'local' or a scheduler address such as "
+                                       f"tcp://HOST:8786, got {text!r}")
+    if any(c.isspace() or c == "\x00" for c in text.strip()):
+        raise InputError("--dask", "", f"expected 'local' or a scheduler address such as "
+                                       f"tcp://HOST:8786 (no blanks), got {text!r}")
+    return text.strip()
 
 
 def worker_count(jobs: int, runs: int) -> int:
