@@ -52,8 +52,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
 def cmd_sweep(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
     """Run ``auvpf sweep``; returns the exit code (InputError propagates: exit 2)."""
     from ..cli import Terminated, prepare_output
+    from ..io import OutputError
     from ..workers import raise_if_signalled
-    from .engine import WorkerLost, check_dask_address, make_engine
+    from .engine import check_dask_address, make_engine
     from .runs import check_model_draws
     from .spec import load_spec
     from .sweep import SweepProgress, prepare, run_sweep
@@ -86,7 +87,7 @@ def cmd_sweep(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
         outcome = run_sweep(spec, out_dir, jobs=jobs, dask=args.dask, progress=progress,
                             engine=handed, fresh=args.fresh, locked=True)
         raise_if_signalled()  # a stop signal that a finalizer swallowed still stops
-    except (KeyboardInterrupt, Terminated, SystemError, WorkerLost) as exc:
+    except (KeyboardInterrupt, Terminated, SystemError, OutputError) as exc:
         if engine is not None:
             engine.close(kill=True)
         if isinstance(exc, SystemError):  # a signal inside a compiled (numba) call
@@ -96,8 +97,8 @@ def cmd_sweep(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
         kept = len(runs) - len(store.pending(runs))
         resume = (f"{kept} of {len(runs)} runs are kept in {store.parts_dir}; run the same "
                   f"command again to resume")
-        if isinstance(exc, WorkerLost):
-            stderr.write(f"{newline}error: {exc}; {resume}\n")
+        if isinstance(exc, OutputError):  # a lost worker, a full disk ... (WorkerLost too)
+            stderr.write(f"{newline}error: {' '.join(str(exc).split())}; {resume}\n")
             return 1
         sigint = isinstance(exc, KeyboardInterrupt)
         stderr.write(f"{newline}error: {'interrupted (SIGINT)' if sigint else 'terminated '}"

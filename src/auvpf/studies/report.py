@@ -26,6 +26,7 @@ import numpy as np
 from ..controllers import method_label
 from ..io import write_text_atomic
 from .spec import SweepSpec
+from .store import writing
 
 #: Metrics of the case table: column, label, unit, decimals.
 METRICS = (("energy_J", "propulsion energy", "J", 1), ("travel_time_s", "travel time", "s", 1),
@@ -254,10 +255,13 @@ def write_report(df, spec: SweepSpec, directory: str | Path) -> list[Path]:
     savings = paired_savings(df) if BASELINE in spec.methods else None
     for mission in dict.fromkeys(df["mission"]):
         path = directory / f"cases_{_stem(mission)}.png"
-        written.append(save_figure(cases_figure(cases, mission), path, dpi=120))
+        with writing(path):
+            written.append(save_figure(cases_figure(cases, mission), path, dpi=120))
         if savings is not None and (savings["mission"] == mission).any():
             path = directory / f"savings_{_stem(mission)}.png"
-            written.append(save_figure(savings_figure(savings, mission), path, dpi=120))
+            with writing(path):
+                written.append(save_figure(savings_figure(savings, mission), path, dpi=120))
     # summary.md last: its presence says the report is complete
-    written.append(write_text_atomic(directory / "summary.md", summary_markdown(df, spec)))
+    with writing(directory / "summary.md"):
+        written.append(write_text_atomic(directory / "summary.md", summary_markdown(df, spec)))
     return written

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from functools import lru_cache
 
 from ..controllers import make_controller
+from ..inputs import InputError
 from ..metrics import summarize
 from ..missions import Mission
 from ..simulation import default_max_time, simulate
@@ -137,7 +138,11 @@ def check_model_draws(spec: SweepSpec) -> None:
     if spec.uncertainty.model is None or not spec.uncertainty.model.active:
         return
     for key in dict.fromkeys(run.disturbance_key for run in spec.runs()):
-        perturbed_vehicle(spec.vehicle, spec.uncertainty.model, spec.seed, key)
+        try:
+            perturbed_vehicle(spec.vehicle, spec.uncertainty.model, spec.seed, key)
+        except InputError as exc:  # named by the spec file that asked for the model error
+            field = "uncertainty.model" + (f" ({exc.field})" if exc.field else "")
+            raise InputError(spec.source or "spec", field, exc.message) from None
 
 
 def warm_up() -> None:

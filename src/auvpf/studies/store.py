@@ -32,13 +32,32 @@ from pathlib import Path
 
 from .. import __version__
 from ..inputs import InputError
-from ..io import OutputError, OutputLock, json_text, write_bytes_atomic, write_text_atomic
+from ..io import (
+    OutputError,
+    OutputLock,
+    json_text,
+    os_error_text,
+    write_bytes_atomic,
+    write_text_atomic,
+)
 from .runs import arrow_schema
 from .spec import Run, SweepSpec, digest
 
 SPEC_FILE = "spec.json"
 RESULTS_FILE = "results.parquet"
 PARTS_DIR = "parts"
+
+
+@contextlib.contextmanager
+def writing(path: str | os.PathLike):
+    """Turn an :class:`OSError` while writing ``path`` (a full disk: ``ENOSPC`` names no file)
+    into an :class:`~auvpf.io.OutputError` that names it."""
+    try:
+        yield
+    except OutputError:
+        raise
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write it: {os_error_text(exc)}") from None
 
 
 def _parquet_bytes(table) -> bytes:
@@ -216,12 +235,13 @@ class ResultStore:
         if self._discard:
             self._discard_previous()
         if not spec_file.is_file():
-            write_text_atomic(spec_file, json_text({
-                "spec_hash": self.spec.spec_hash, "name": self.spec.name,
-                "source": self.spec.source, "n_runs": self.spec.n_runs,
-                "auvpf_version": __version__,
-                "inputs": [f.record() for f in self.spec.input_files],
-                "spec": self.spec.identity()}))
+            with writing(spec_file):
+                write_text_atomic(spec_file, json_text({
+                    "spec_hash": self.spec.spec_hash, "name": self.spec.name,
+                    "source": self.spec.source, "n_runs": self.spec.n_runs,
+                    "auvpf_version": __version__,
+                    "inputs": [f.record() for f in self.spec.input_files],
+                    "spec": self.spec.identity()}))
         for tmp in self.parts_dir.glob(".*.tmp"):
             with contextlib.suppress(OSError):
                 tmp.unlink()
@@ -252,7 +272,8 @@ class ResultStore:
         rows = sorted(rows, key=lambda r: r["run"])
         table = pa.Table.from_pylist(list(rows), schema=arrow_schema())
         name = f"part-{rows[0]['run']:09d}-{digest([r['key'] for r in rows])[:16]}.parquet"
-        return write_bytes_atomic(self.parts_dir / name, _parquet_bytes(table))
+        with writing(self.parts_dir / name):
+            return write_bytes_atomic(self.parts_dir / name, _parquet_bytes(table))
 
     def read_parts(self, runs: Sequence[Run]):
         """Every run's row from the parts, in product order (a :class:`pyarrow.Table`).
@@ -287,7 +308,8 @@ class ResultStore:
     def assemble(self, runs: Sequence[Run]):
         """(Re)write ``results.parquet`` from the parts, atomically; returns the table."""
         table = self.read_parts(runs)
-        write_bytes_atomic(self.results_path, _parquet_bytes(table))
+        with writing(self.results_path):
+            write_bytes_atomic(self.results_path, _parquet_bytes(table))
         return table
 
     def __enter__(self) -> ResultStore:
