@@ -155,3 +155,11 @@ def test_ctrl_c_on_dask_local_is_one_line(spec, tmp_path):
     assert proc.returncode == 130, stderr
     lines = [x for x in stderr.splitlines() if not x.startswith("sweep: ")]
     assert len(lines) == 1 and lines[0].startswith("error: interrupted (SIGINT)"), stderr
+
+
+def test_without_dask_the_line_says_how_to_install_it(spec, tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed fails
+    assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--dask", "local"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --dask: needs Dask distributed") and err.count("\n") == 1
+    assert "pip install '.[cluster]' in a clone" in err and "'auvpf[cluster]'" not in err

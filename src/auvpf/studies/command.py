@@ -45,7 +45,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
                         "or runs of input files that changed since) and run everything")
     p.add_argument("--dask", default=None, metavar="ADDRESS|local",
                    help="run on Dask: 'local' starts a local cluster of --jobs workers, "
-                        "tcp://HOST:8786 uses a running scheduler (needs auvpf[cluster])")
+                        "tcp://HOST:8786 uses a running scheduler (needs Dask: pip install "
+                        "'.[cluster]' in a clone)")
     return p
 
 

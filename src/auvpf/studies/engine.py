@@ -171,8 +171,9 @@ class DaskEngine:
         try:
             import distributed
         except ImportError:
-            raise InputError("--dask", "", "needs Dask distributed: pip install "
-                                           "'auvpf[cluster]'") from None
+            raise InputError("--dask", "", "needs Dask distributed (the extra 'cluster'): "
+                                           "pip install '.[cluster]' in a clone of auvpf, "
+                                           "or pip install 'dask[distributed]'") from None
         self.spec = spec
         self.address = address
         self.cluster = None
