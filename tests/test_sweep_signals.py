@@ -5,14 +5,16 @@ hangs, and no worker outlives it. One mechanism (:mod:`auvpf.workers`) for the s
 and ``table1``'s.
 
 Each try starts ``auvpf sweep --jobs 2`` (every run slowed down, so the sweep lasts), waits
-for the first worker process to appear (the fork), then sends the signal after a random
-delay of 0 to 30 ms; a bounded number of tries, each with a timeout.
+for the first worker process to appear (the fork) or for the plan line (printed just before
+the workers are forked), then sends the signal after a random delay of 0 to 30 ms or 0 to
+100 ms; a bounded number of tries, each with a timeout.
 """
 
 from __future__ import annotations
 
 import os
 import random
+import select
 import signal
 import subprocess
 import sys
@@ -46,7 +48,7 @@ WRAPPER = textwrap.dedent('''
     runs.run_row = slow_row
     sys.exit(main(sys.argv[1:]))
 ''')
-TRIES = 5
+TRIES = 6
 BAD = ("Traceback", "Exception ignored", "BrokenProcessPool", "internal error")
 
 
@@ -96,11 +98,17 @@ def test_signal_while_workers_fork(setup, sig, code, word):
         seen: list[int] = []
         try:
             deadline = time.monotonic() + 120
-            while not seen:
-                assert proc.poll() is None, proc.communicate()
-                assert time.monotonic() < deadline, "no worker was started"
-                seen = _children(proc.pid)
-            time.sleep(rng.uniform(0.0, 0.03))
+            if attempt % 2:  # at the plan line, just before the fork
+                ready, _, _ = select.select([proc.stdout], [], [], 120)
+                assert ready and proc.stdout.readline().startswith("sweep "), "no plan line"
+                time.sleep(rng.uniform(0.0, 0.1))
+            else:  # once the first worker exists
+                while not seen:
+                    assert proc.poll() is None, proc.communicate()
+                    assert time.monotonic() < deadline, "no worker was started"
+                    seen = _children(proc.pid)
+                time.sleep(rng.uniform(0.0, 0.03))
+            seen += [c for c in _children(proc.pid) if c not in seen]
             proc.send_signal(sig)
             try:
                 stdout, stderr = proc.communicate(timeout=60)
@@ -147,3 +155,36 @@ def test_signals_blocked_defers_the_handler():
                 time.sleep(0.05)
                 reached = True  # not interrupted inside the block
         assert reached
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig, code, word", [(signal.SIGTERM, 143, "SIGTERM"),
+                                             (signal.SIGINT, 130, "SIGINT")])
+def test_table1_pool_shares_the_mechanism(tmp_path, sig, code, word):
+    """``table1 --jobs 2``: the same signal at its first worker's fork ends it the same way."""
+    proc = subprocess.Popen([sys.executable, "-m", "auvpf", "table1", "--jobs", "2", "--out",
+                             str(tmp_path / "out")], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            env={**os.environ, "PYTHONPATH": SRC, "MPLBACKEND": "Agg"})
+    seen: list[int] = []
+    try:
+        deadline = time.monotonic() + 180
+        while not seen:
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "no worker was started"
+            seen = _children(proc.pid)
+        proc.send_signal(sig)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == code, stderr
+    errors = [x for x in stderr.splitlines() if x.startswith("error: ")]
+    assert len(errors) == 1 and word in errors[0], stderr
+    assert not any(bad in stderr for bad in BAD), stderr
+    assert not (tmp_path / "out").exists()
+    deadline = time.monotonic() + 10
+    while any(_alive(w) for w in seen) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(_alive(w) for w in seen), "a worker outlived table1"
