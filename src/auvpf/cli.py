@@ -46,28 +46,21 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
-import multiprocessing
 import os
 import re
-import signal
 import sys
-import threading
 import traceback
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TextIO
 
-import numpy as np
-
 from . import __version__
-from .inputs import DECIMAL_NUMBER, InputError, check_path_text, printable
+from .inputs import DECIMAL_NUMBER, MAX_JOBS, InputError, check_path_text, parse_jobs, printable
+from .workers import Terminated, signal_handlers
 
 #: Longest simulated time (s) of one run, given by ``--max-time`` or derived from the path
 #: length; the simulation log is allocated for it (about 170 bytes per 0.1 s step).
 MAX_SIMULATED_TIME_S = 1e5
-#: Margin (m) beyond the mission's waypoints (plus the acceptance radius) that a current field
-#: must cover: room for the vehicle's overshoot at the turns.
-FIELD_MARGIN_M = 10.0
 #: Exit code of a run that ended without completing its mission (outputs written).
 EXIT_INCOMPLETE = 3
 #: Exit codes of a run ended by SIGINT and by SIGTERM.
@@ -114,7 +107,8 @@ def build_parser() -> argparse.ArgumentParser:
     t1.add_argument("--out", default="results", metavar="DIR",
                     help="output folder (default: results/)")
     t1.add_argument("--jobs", default=None, metavar="N",
-                    help="worker processes (default: min(2, CPU count))")
+                    help=f"worker processes, 1 to {MAX_JOBS} (default: min(2, CPUs); never "
+                         f"more than the cases)")
 
     run = sub.add_parser(
         "run", help="run one mission with one method",
@@ -177,21 +171,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # ---------------------------------------------------------------------- validation
-def parse_jobs(text: str | None, source: str = "--jobs") -> int:
-    """``--jobs``: a whole number >= 1; None gives :func:`auvpf.experiments.default_jobs`."""
-    from .experiments import default_jobs
-
-    if text is None:
-        return default_jobs()
-    if not re.fullmatch(r"[ \t]*\+?[0-9]{1,6}[ \t]*", str(text)):
-        raise InputError(source, "", f"expected a whole number >= 1 (plain ASCII digits), got "
-                                     f"{printable(repr(text))}")
-    jobs = int(str(text).strip())
-    if jobs < 1:
-        raise InputError(source, "", f"expected a whole number >= 1, got {text!r}")
-    return jobs
-
-
 def parse_max_time(text: str | None, source: str = "--max-time") -> float | None:
     """``--max-time``: seconds of simulated time, 0 < S <= :data:`MAX_SIMULATED_TIME_S`; or None."""
     if text is None:
@@ -481,7 +460,7 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
 def _current_argument(args: argparse.Namespace, mission, vehicle, max_time: float | None):
     """The run's current: ``--current`` (constant) or ``--current-field`` (checked to cover
     the mission's box and time limit), not both."""
-    from .currents import ConstantCurrent, check_covers, load_current_field, parse_current
+    from .currents import ConstantCurrent, load_current_for_mission, parse_current
     from .simulation import default_max_time
 
     if args.current_field is None:
@@ -498,12 +477,9 @@ def _current_argument(args: argparse.Namespace, mission, vehicle, max_time: floa
     path = check_path_text(args.current_field, "--current-field")
     origin, named = _origin_argument(args, mission)
     duration = default_max_time(mission) if max_time is None else max_time
-    wps = mission.waypoints
-    bbox = np.array([wps.min(axis=0), wps.max(axis=0)])
-    margin = FIELD_MARGIN_M + mission.acceptance_radius_m
     try:
-        field = load_current_field(path, origin=origin, start_time=args.start_time,
-                                   bbox_ned_m=bbox, duration_s=duration, margin_m=margin)
+        field = load_current_for_mission(path, mission.waypoints, mission.acceptance_radius_m,
+                                         duration, origin=origin, start_time=args.start_time)
     except InputError as exc:
         if exc.field != "origin":
             raise
@@ -514,7 +490,6 @@ def _current_argument(args: argparse.Namespace, mission, vehicle, max_time: floa
         # the origin is fine in itself but not on this grid: say where it came from
         raise InputError(exc.source, f"origin ({named} {origin[0]:g},{origin[1]:g})",
                          exc.message) from None
-    check_covers(field, bbox, duration, margin)
     check_current_speed(field, vehicle, source=path, vehicle_source=args.vehicle)
     return field
 
@@ -677,51 +652,8 @@ def _join_negative_values(argv: list[str], options: Sequence[str] = ("--current"
     return out
 
 
-class Terminated(BaseException):
-    """Raised in the main thread on SIGTERM (like :class:`KeyboardInterrupt` on SIGINT)."""
-
-
-def _on_signal(signum: int, frame) -> None:
-    """SIGINT / SIGTERM: raise in the main process, so that staged outputs are discarded.
-
-    In a worker process of ``table1`` (a fork, which inherits this handler) the signal takes
-    its default action instead: the worker ends at once, without a traceback. The main
-    process forwards the signal to its workers, so none keeps running on its own.
-    """
-    if os.getpid() != _on_signal.owner_pid:
-        signal.signal(signum, signal.SIG_DFL)
-        os.kill(os.getpid(), signum)
-        return
-    for child in multiprocessing.active_children():
-        with contextlib.suppress(OSError):
-            os.kill(child.pid, signum)
-    if signum == signal.SIGTERM:
-        raise Terminated(signum)
-    raise KeyboardInterrupt
-
-
-_on_signal.owner_pid = os.getpid()
-
-
-@contextlib.contextmanager
-def _signal_handlers() -> Iterator[None]:
-    """Install :func:`_on_signal` for SIGINT and SIGTERM; restore the previous handlers after.
-
-    Installed explicitly (not inherited): a process started with SIGINT ignored (a
-    background job of a script) still ends cleanly on it. Only in the main thread.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = {}
-    _on_signal.owner_pid = os.getpid()
-    try:
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            previous[signum] = signal.signal(signum, _on_signal)
-        yield
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
+# SIGINT / SIGTERM: one mechanism for the command and its worker processes (auvpf.workers)
+_signal_handlers = signal_handlers
 
 
 class _Command:

@@ -39,7 +39,7 @@ from .analytic import (
     TidalCurrent,
     parse_current,
 )
-from .files import field_from_spec, load_current_field
+from .files import field_files, field_from_spec, load_current_field
 from .grid import (
     GridArrays,
     GriddedCurrent,
@@ -49,6 +49,51 @@ from .grid import (
     grid_current_into,
     make_grid_arrays,
 )
+
+#: Margin (m) beyond a mission's waypoints (plus its acceptance radius) that a current field
+#: must cover: room for the vehicle's overshoot at the turns.
+FIELD_MARGIN_M = 10.0
+
+
+def load_current_for_mission(path, waypoints, acceptance_radius_m: float, duration_s: float,
+                             *, origin=None, start_time=None):
+    """Load a current-field file for one mission, as ``auvpf run`` and ``auvpf sweep`` do.
+
+    A gridded file is read only in the mission's box (the waypoints' bounding box widened by
+    :data:`FIELD_MARGIN_M` plus ``acceptance_radius_m``) over ``duration_s``, and is checked
+    to cover it (:func:`check_covers`) and to hold no node faster than any ocean current
+    (:func:`check_plausible`).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A YAML spec or a NetCDF grid (:func:`load_current_field`).
+    waypoints : array_like (n, 3)
+        The mission's waypoints (m, NED).
+    acceptance_radius_m : float
+        The mission's acceptance radius (m).
+    duration_s : float
+        The run's time limit (s).
+    origin : (float, float) or None
+        Latitude and longitude (deg) of the mission frame's origin.
+    start_time : str, datetime or None
+        The mission's start in the field's time.
+
+    Raises
+    ------
+    InputError
+        The file is not valid, needs an origin, or does not cover the mission.
+    """
+    import numpy as np
+
+    wps = np.asarray(waypoints, dtype=float)
+    bbox = np.array([wps.min(axis=0), wps.max(axis=0)])
+    margin = FIELD_MARGIN_M + float(acceptance_radius_m)
+    field = load_current_field(path, origin=origin, start_time=start_time, bbox_ned_m=bbox,
+                               duration_s=duration_s, margin_m=margin)
+    check_covers(field, bbox, duration_s, margin)
+    check_plausible(field)
+    return field
 
 
 def check_covers(field, bbox_ned_m, duration_s, margin_m: float = 0.0, source=None) -> None:
@@ -110,6 +155,22 @@ def check_speed(field, top_speed_mps: float, limit: str, source: str | None = No
         for part in field.fields:
             check_speed(part, top_speed_mps, limit, source)
     elif isinstance(field, GriddedCurrent):
+        check_plausible(field)
+
+
+def check_plausible(field) -> None:
+    """Refuse a gridded field (or a sum holding one) with a loaded node faster than
+    :data:`MAX_PLAUSIBLE_CURRENT_MPS`, naming the file, the variable and the node.
+
+    Raises
+    ------
+    InputError
+        A node is faster than any ocean current (bad data: a wrong unit, a fill value).
+    """
+    if isinstance(field, SumCurrent):
+        for part in field.fields:
+            check_plausible(part)
+    elif isinstance(field, GriddedCurrent):
         fastest = field.fastest()
         if fastest is not None and not fastest[0] <= MAX_PLAUSIBLE_CURRENT_MPS:
             raise InputError(field.source, fastest[1],
@@ -141,10 +202,10 @@ def write_sample_netcdf(*args, **kwargs):
 
 
 __all__ = [
-    "ConstantCurrent", "CurrentField", "CylinderFlow", "GaussMarkovCurrent", "GridArrays",
-    "GriddedCurrent", "ShearCurrent", "SumCurrent", "TangentPlane", "TidalConstituent",
-    "MAX_PLAUSIBLE_CURRENT_MPS", "TidalCurrent", "bbox_of", "check_covers", "check_origin",
-    "check_speed",
-    "field_from_spec", "grid_current", "grid_current_into", "load_current_field",
-    "make_grid_arrays", "open_netcdf_current", "parse_current", "write_sample_netcdf",
+    "ConstantCurrent", "CurrentField", "CylinderFlow", "FIELD_MARGIN_M", "GaussMarkovCurrent",
+    "GridArrays", "GriddedCurrent", "MAX_PLAUSIBLE_CURRENT_MPS", "ShearCurrent", "SumCurrent",
+    "TangentPlane", "TidalConstituent", "TidalCurrent", "bbox_of", "check_covers", "check_origin",
+    "check_plausible", "check_speed", "field_files", "field_from_spec", "grid_current",
+    "grid_current_into", "load_current_field", "load_current_for_mission", "make_grid_arrays",
+    "open_netcdf_current", "parse_current", "write_sample_netcdf",
 ]

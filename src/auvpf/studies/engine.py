@@ -7,8 +7,9 @@ rows, bit for bit; the rows are put in product order by :mod:`auvpf.studies.stor
 
 * :class:`SerialEngine` -- in this process (``--jobs 1``).
 * :class:`PoolEngine` -- a process pool on this machine (fork). The workers inherit the
-  compiled kernels from the parent (warmed up before the fork) and die with it: each worker
-  asks the kernel for ``SIGKILL`` when its parent dies (``prctl(PR_SET_PDEATHSIG)``, Linux).
+  compiled kernels from the parent (warmed up before the fork), die with it, ignore SIGINT
+  and are killed when the sweep is interrupted: :mod:`auvpf.workers`, the mechanism of
+  ``table1``'s pool too. A worker killed from outside is :class:`WorkerLost` (exit code 1).
 * :class:`DaskEngine` -- Dask distributed (the optional extra ``cluster``): ``local`` starts
   a :class:`distributed.LocalCluster` (``n_workers = jobs``, one thread each, processes),
   ``tcp://HOST:PORT`` uses a running scheduler. The spec is scattered to the workers once;
@@ -18,44 +19,34 @@ rows, bit for bit; the rows are put in product order by :mod:`auvpf.studies.stor
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import logging
 import os
-import signal
 from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 
 from ..inputs import InputError
+from ..io import OutputError
+from ..workers import (
+    broken_pool_signal,
+    die_with_parent,
+    init_worker,
+    raise_if_signalled,
+    signals_blocked,
+    stop_pool,
+    worker_failure,
+)
 from .runs import run_batch, warm_up
 from .spec import Run, SweepSpec
 
-#: ``prctl`` option: the signal sent to this process when its parent dies (linux/prctl.h).
-PR_SET_PDEATHSIG = 1
 #: Seconds to wait for a Dask scheduler to answer.
 DASK_CONNECT_TIMEOUT_S = 5
+#: How often (s) the parent looks for a stop signal while it waits for the workers.
+POLL_S = 0.2
 
 
-def default_jobs() -> int:
-    """Workers of the pool by default: the cores this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):
-        return max(1, os.cpu_count() or 1)
-
-
-def die_with_parent() -> None:
-    """Ask Linux to SIGKILL this process when its parent dies (no-op elsewhere).
-
-    If the parent died before the request took effect, end now.
-    """
-    parent = os.getppid()
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-    except (OSError, AttributeError):
-        return
-    if os.getppid() != parent:
-        os._exit(1)
+class WorkerLost(OutputError):
+    """A worker process (or the only Dask worker) ended before its batch was done."""
 
 
 def batches_of(runs: Sequence[Run], workers: int, batch_size: int | None = None
@@ -82,9 +73,11 @@ class SerialEngine:
     def map(self, batches: Sequence[Sequence[Run]]) -> Iterator[list[dict]]:
         """Each batch's rows, in order."""
         for batch in batches:
-            yield run_batch(self.spec, batch)
+            rows = run_batch(self.spec, batch)
+            raise_if_signalled()
+            yield rows
 
-    def close(self) -> None:
+    def close(self, kill: bool = False) -> None:
         """Nothing to release."""
 
 
@@ -92,9 +85,9 @@ class SerialEngine:
 _WORKER_SPEC: SweepSpec | None = None
 
 
-def _pool_init(spec: SweepSpec) -> None:
+def _pool_init(parent_pid: int, spec: SweepSpec) -> None:
     global _WORKER_SPEC
-    die_with_parent()
+    init_worker(parent_pid)
     _WORKER_SPEC = spec
 
 
@@ -115,30 +108,45 @@ class PoolEngine:
         warm_up()  # compiled once here; the forks inherit it
         self._pool = ProcessPoolExecutor(
             max_workers=self.workers, mp_context=multiprocessing.get_context("fork"),
-            initializer=_pool_init, initargs=(spec,))
+            initializer=_pool_init, initargs=(os.getpid(), spec))
 
     def map(self, batches: Sequence[Sequence[Run]]) -> Iterator[list[dict]]:
-        """Each batch's rows as it finishes."""
-        pending = {self._pool.submit(_pool_batch, list(b)) for b in batches}
+        """Each batch's rows as it finishes.
+
+        Raises
+        ------
+        WorkerLost
+            A worker was killed from outside (not by a stop signal of the sweep).
+        """
+        with signals_blocked():  # the first submit forks the workers
+            pending = {self._pool.submit(_pool_batch, list(b)) for b in batches}
         try:
             while pending:
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                finished, pending = wait(pending, timeout=POLL_S,
+                                         return_when=FIRST_COMPLETED)
+                raise_if_signalled()
                 for future in finished:
-                    yield future.result()
+                    try:
+                        rows = future.result()
+                    except BrokenProcessPool:
+                        raise_if_signalled(broken_pool_signal(self._pool))
+                        raise WorkerLost(f"a worker process ended unexpectedly "
+                                         f"({worker_failure(self._pool)})") from None
+                    yield rows
         finally:
             for future in pending:
                 future.cancel()
 
-    def close(self) -> None:
-        """Stop the workers (pending batches are cancelled)."""
-        self._pool.shutdown(wait=True, cancel_futures=True)
+    def close(self, kill: bool = False) -> None:
+        """Stop the workers (pending batches are cancelled); ``kill``: at once (SIGKILL)."""
+        stop_pool(self._pool, kill)
 
 
 # ---------------------------------------------------------------------- Dask
 def _dask_worker_setup(local: bool) -> int:
     """On each Dask worker: die with the parent (local cluster only), load the kernels."""
     if local:
-        die_with_parent()
+        die_with_parent(os.getppid())
     warm_up()
     return os.getpid()
 
@@ -163,26 +171,31 @@ class DaskEngine:
         try:
             import distributed
         except ImportError:
-            raise InputError("--dask", "", "needs Dask distributed: pip install "
-                                           "'auvpf[cluster]'") from None
+            raise InputError("--dask", "", "needs Dask distributed (the extra 'cluster'): "
+                                           "pip install '.[cluster]' in a clone of auvpf, "
+                                           "or pip install 'dask[distributed]'") from None
         self.spec = spec
         self.address = address
         self.cluster = None
         self.local = address == "local"
         try:
             if self.local:
+                # the worker processes ignore SIGINT: a Ctrl-C (sent to the whole process
+                # group) is this process's to handle, and it stops them
                 self.cluster = distributed.LocalCluster(
                     n_workers=int(jobs), threads_per_worker=1, processes=True,
-                    dashboard_address=None, silence_logs=logging.ERROR)
+                    dashboard_address=None, silence_logs=logging.ERROR,
+                    preload=[IGNORE_SIGINT_PRELOAD])
                 self.client = distributed.Client(self.cluster,
                                                  timeout=DASK_CONNECT_TIMEOUT_S)
             else:
                 self.client = distributed.Client(address, timeout=DASK_CONNECT_TIMEOUT_S)
         except Exception as exc:  # OSError, TimeoutError, ValueError (a malformed address)
-            self.close()
-            reason = " ".join(str(exc).split())[:200] or type(exc).__name__
-            raise InputError("--dask", "", f"cannot connect to the Dask scheduler at "
-                                           f"{address!r}: {reason}") from None
+            self.close(kill=True)
+            raise InputError("--dask", "", _connect_failure(address, exc)) from None
+        except MemoryError:  # a service that is not Dask sent a huge "frame length"
+            self.close(kill=True)
+            raise InputError("--dask", "", _connect_failure(address, MemoryError())) from None
         self.client.run(_dask_worker_setup, self.local)
         self.workers = max(1, sum(w.get("nthreads", 1) for w in
                                   self.client.scheduler_info()["workers"].values()))
@@ -196,13 +209,27 @@ class DaskEngine:
                    for b in batches]
         try:
             for future in as_completed(futures):
-                yield future.result()
+                raise_if_signalled()
+                try:
+                    rows = future.result()
+                except Exception as exc:
+                    if type(exc).__name__ in LOST_WORKER_ERRORS:
+                        raise WorkerLost(f"the Dask worker running a batch was lost "
+                                         f"({type(exc).__name__}: "
+                                         f"{' '.join(str(exc).split())[:120]}); are the "
+                                         f"workers of {self.address} still running?") from None
+                    raise
+                yield rows
         finally:
             for future in futures:
                 future.cancel()
 
-    def close(self) -> None:
-        """Disconnect; stop the local cluster."""
+    def close(self, kill: bool = False) -> None:
+        """Disconnect; stop the local cluster. ``kill`` (an interruption, a failure): the
+        Dask loggers are silenced first, so that the shutdown adds no lines of its own."""
+        if kill:
+            for name in ("distributed", "tornado", "asyncio"):
+                logging.getLogger(name).setLevel(logging.CRITICAL + 1)
         for thing in (getattr(self, "client", None), self.cluster):
             if thing is not None:
                 with contextlib.suppress(Exception):
@@ -210,8 +237,56 @@ class DaskEngine:
         self.cluster = None
 
 
-def make_engine(spec: SweepSpec, jobs: int, dask: str | None = None):
-    """The engine for ``--jobs`` and ``--dask`` (``None``: the pool, or serial for 1 job)."""
+#: A Dask preload (the text of a script, run in each local worker process as it starts):
+#: ignore SIGINT.
+IGNORE_SIGINT_PRELOAD = "import signal\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+#: Exceptions (by name) of a Dask future whose worker went away, not of the run itself.
+LOST_WORKER_ERRORS = frozenset({"KilledWorker", "FutureCancelledError", "CancelledError",
+                                "CommClosedError", "FutureLostError"})
+
+
+def _connect_failure(address: str, exc: BaseException) -> str:
+    """Why connecting to ``address`` failed, in words."""
+    if isinstance(exc, MemoryError) or type(exc).__name__ in (
+            "ValueError", "TypeError", "UnpicklingError", "ExtraData", "UnpackValueError",
+            "FormatError", "OverflowError"):
+        return (f"the service at {address!r} does not speak the Dask protocol (is it a Dask "
+                f"scheduler? start one with: dask scheduler)")
+    reason = " ".join(str(exc).split())[:200] or type(exc).__name__
+    return f"cannot connect to the Dask scheduler at {address!r}: {reason}"
+
+
+def check_dask_address(text) -> str:
+    """``--dask``: ``local`` or a scheduler address (``tcp://HOST:PORT``, ``HOST:PORT``).
+
+    Raises
+    ------
+    InputError
+        Not a string, empty or blank, or with a NUL byte or a blank inside.
+    """
+    if not isinstance(text, str) or not text.strip():
+        raise InputError("--dask", "", f"expected 'local' or a scheduler address such as "
+                                       f"tcp://HOST:8786, got {text!r}")
+    if any(c.isspace() or c == "\x00" for c in text.strip()):
+        raise InputError("--dask", "", f"expected 'local' or a scheduler address such as "
+                                       f"tcp://HOST:8786 (no blanks), got {text!r}")
+    return text.strip()
+
+
+def worker_count(jobs: int, runs: int) -> int:
+    """Workers to start for ``runs`` runs with ``--jobs jobs``: never more than the runs."""
+    return max(1, min(int(jobs), int(runs)))
+
+
+def make_engine(spec: SweepSpec, jobs: int, dask: str | None = None,
+                runs: int | None = None):
+    """The engine for ``--jobs`` and ``--dask`` (``None``: the pool, or serial for 1 job).
+
+    ``runs``: the number of runs to do; the pool and a local Dask cluster start at most that
+    many workers (:func:`worker_count`).
+    """
+    if runs is not None:
+        jobs = worker_count(jobs, runs)
     if dask is not None:
         return DaskEngine(spec, dask, jobs)
     if jobs <= 1:

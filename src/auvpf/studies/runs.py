@@ -13,8 +13,10 @@ from collections.abc import Sequence
 from functools import lru_cache
 
 from ..controllers import make_controller
+from ..inputs import InputError
 from ..metrics import summarize
-from ..simulation import simulate
+from ..missions import Mission
+from ..simulation import default_max_time, simulate
 from .spec import CurrentCase, Run, SweepSpec
 from .uncertainty import current_estimate_for_run, navigation_for_run, perturbed_vehicle
 
@@ -25,13 +27,15 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("run", "int64"),  # position in the product order
     ("mission", "string"),
     ("method", "string"),
-    ("current", "string"),  # "[0.0417, 0.0963]" or a current-field file name
+    ("current", "string"),  # "[0.0417, 0.0963]" or the field file as the spec names it
     ("current_x_mps", "float64"),  # NaN for a current field
     ("current_y_mps", "float64"),
     ("sample", "int64"),
     ("seed", "int64"),
-    ("energy_J", "float64"),
+    ("energy_J", "float64"),  # propulsion (the paper's energy)
     *((f"energy_{d}_J", "float64") for d in DOFS),
+    ("hotel_energy_J", "float64"),  # the vehicle's hotel_load_W over the run; 0 without one
+    ("total_energy_J", "float64"),  # propulsion + hotel
     ("travel_time_s", "float64"),  # null if the path was not finished
     ("cross_track_m", "float64"),  # null if no sample qualified
     ("completed", "bool"),
@@ -55,10 +59,26 @@ def arrow_schema():
     return pa.schema([(name, pa.type_for_alias(kind)) for name, kind in COLUMNS])
 
 
+def _current_field(case: CurrentCase, mission, max_time_s: float | None):
+    """The current field of a case for a mission (a field file is loaded in the mission's box
+    over its time limit, as ``auvpf run`` loads it), built once per process."""
+    if case.is_constant:
+        return _field_for(case, (), 0.0, None, None)
+    duration = default_max_time(mission) if max_time_s is None else max_time_s
+    return _field_for(case, tuple(map(tuple, mission.waypoints.tolist())),
+                      mission.acceptance_radius_m, mission.origin, duration)
+
+
 @lru_cache(maxsize=8)
-def _current_field(case: CurrentCase):
-    """The current field of a case, built once per process (a gridded file is loaded once)."""
-    return case.build()
+def _field_for(case: CurrentCase, waypoints: tuple, acceptance_radius_m: float, origin,
+               duration_s: float | None):
+    if case.is_constant:
+        return case.build()
+    import numpy as np
+
+    mission = Mission(np.array(waypoints), acceptance_radius_m=acceptance_radius_m,
+                      origin=origin)
+    return case.build(mission, duration_s)
 
 
 def _finite_or_none(value):
@@ -72,7 +92,7 @@ def simulate_run(spec: SweepSpec, run: Run):
     """Simulate one run; returns the :class:`~auvpf.simulation.SimulationResult`."""
     entry = spec.missions[run.mission_index]
     mission = entry.mission
-    truth = _current_field(spec.currents[run.current_index])
+    truth = _current_field(spec.currents[run.current_index], mission, spec.max_time_s)
     settings = spec.controller_settings(mission)
     dt = settings.mpc.dt  # the control period: the grid of the Gauss-Markov processes
     u = spec.uncertainty
@@ -95,6 +115,7 @@ def run_row(spec: SweepSpec, run: Run) -> dict:
         "current": case.label, "current_x_mps": case.vx, "current_y_mps": case.vy,
         "sample": run.sample, "seed": spec.seed, "energy_J": summary["energy_J"],
         **{f"energy_{d}_J": summary["energy_by_dof_J"][d] for d in DOFS},
+        "hotel_energy_J": summary["hotel_energy_J"], "total_energy_J": summary["total_energy_J"],
         "travel_time_s": _finite_or_none(summary["travel_time_s"]),
         "cross_track_m": _finite_or_none(summary["cross_track_m"]),
     }
@@ -117,7 +138,11 @@ def check_model_draws(spec: SweepSpec) -> None:
     if spec.uncertainty.model is None or not spec.uncertainty.model.active:
         return
     for key in dict.fromkeys(run.disturbance_key for run in spec.runs()):
-        perturbed_vehicle(spec.vehicle, spec.uncertainty.model, spec.seed, key)
+        try:
+            perturbed_vehicle(spec.vehicle, spec.uncertainty.model, spec.seed, key)
+        except InputError as exc:  # named by the spec file that asked for the model error
+            field = "uncertainty.model" + (f" ({exc.field})" if exc.field else "")
+            raise InputError(spec.source or "spec", field, exc.message) from None
 
 
 def warm_up() -> None:

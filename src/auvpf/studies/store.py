@@ -8,17 +8,23 @@ Layout of ``DIR``::
     results.parquet    every run, in product order, assembled from the parts at the end
                        (atomically)
     summary.md, *.png  the report (:mod:`auvpf.studies.report`), each file atomically
-    .lock              held (flock) by the sweep writing to DIR
+
+The sweep writing to ``DIR`` holds its lock (:class:`auvpf.io.OutputLock`, the lock of every
+``auvpf`` command): a hidden ``.<DIR>.auvpf.lock`` beside the folder, in its parent. A second
+sweep (or run) on ``DIR`` stops at once with :class:`auvpf.io.OutputBusyError` (exit code 1:
+the input is fine, try again later).
 
 A sweep killed at any moment (even ``kill -9``) leaves only whole parts (and at most hidden
 ``.part-*.tmp`` files, removed by the next sweep); rerunning the spec skips the runs whose keys
-are in the parts. A folder whose ``spec.json`` holds another spec's hash is refused.
+are in the parts. A folder whose ``spec.json`` holds another spec's hash is refused; when an
+input file changed since (a mission, the vehicle, a current field or any file it refers to:
+``spec.json`` keeps their SHA-256), the message names it. ``fresh=True`` (``auvpf sweep
+--fresh``) discards what the sweep in the folder wrote and starts again.
 """
 
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import json
 import os
 from collections.abc import Sequence
@@ -26,14 +32,32 @@ from pathlib import Path
 
 from .. import __version__
 from ..inputs import InputError
-from ..io import OutputError, json_text, write_bytes_atomic, write_text_atomic
+from ..io import (
+    OutputError,
+    OutputLock,
+    json_text,
+    os_error_text,
+    write_bytes_atomic,
+    write_text_atomic,
+)
 from .runs import arrow_schema
 from .spec import Run, SweepSpec, digest
 
 SPEC_FILE = "spec.json"
 RESULTS_FILE = "results.parquet"
 PARTS_DIR = "parts"
-LOCK_FILE = ".lock"
+
+
+@contextlib.contextmanager
+def writing(path: str | os.PathLike):
+    """Turn an :class:`OSError` while writing ``path`` (a full disk: ``ENOSPC`` names no file)
+    into an :class:`~auvpf.io.OutputError` that names it."""
+    try:
+        yield
+    except OutputError:
+        raise
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write it: {os_error_text(exc)}") from None
 
 
 def _parquet_bytes(table) -> bytes:
@@ -60,13 +84,22 @@ class ResultStore:
     spec : SweepSpec
     source : str
         How the folder was given (``--out``), for error messages.
+    fresh : bool
+        Discard what a sweep in the folder wrote (:meth:`check`, :meth:`open`).
+    locked : bool
+        The caller already holds the folder's :class:`auvpf.io.OutputLock` (``auvpf sweep``
+        takes it before it prints anything); otherwise :meth:`open` takes it.
     """
 
-    def __init__(self, directory: str | os.PathLike, spec: SweepSpec, source: str = "--out"):
+    def __init__(self, directory: str | os.PathLike, spec: SweepSpec, source: str = "--out",
+                 fresh: bool = False, locked: bool = False):
         self.directory = Path(directory)
         self.spec = spec
         self.source = source
-        self._lock_fd: int | None = None
+        self.fresh = fresh
+        self._discard = False  # the folder holds a sweep that fresh discards
+        self.locked = locked
+        self._lock = None
 
     # ------------------------------------------------------------------ paths
     @property
@@ -89,13 +122,15 @@ class ResultStore:
     def check(self) -> None:
         """Refuse a folder that holds another spec's results, or anything but a sweep.
 
-        Reads only; creates nothing.
+        Reads only; creates nothing. With ``fresh``, a folder holding any sweep is accepted
+        (its files are discarded by :meth:`open`).
 
         Raises
         ------
         InputError
-            ``DIR/spec.json`` holds another spec's hash or is unreadable, or ``DIR`` is not
-            empty and holds no ``spec.json``.
+            ``DIR/spec.json`` holds another spec's hash (the message names the input file
+            that changed, if one did) or is unreadable, or ``DIR`` is not empty and holds no
+            ``spec.json``.
         """
         d = self.directory
         if not d.exists():
@@ -113,22 +148,52 @@ class ResultStore:
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise InputError(self.source, "", f"{spec_file} is not a sweep's spec file: "
                                               f"{exc}") from None
+        if self.fresh:
+            self._discard = True
+            return
         if stored_hash != self.spec.spec_hash:
+            self._check_inputs(stored)
             raise InputError(self.source, "", f"{d} holds the results of another spec "
                                               f"({SPEC_FILE} hash {str(stored_hash)[:12]}, this "
                                               f"spec {self.spec.spec_hash[:12]}); use another "
                                               f"--out folder")
 
+    def _check_inputs(self, stored: dict) -> None:
+        """Name an input file whose content differs from the one the folder's runs read."""
+        now = {f.label: f for f in self.spec.input_files}
+        for record in stored.get("inputs") or ():
+            if not isinstance(record, dict):
+                continue
+            current = now.get(record.get("file"))
+            if current is not None and current.sha256 != record.get("sha256"):
+                raise InputError(self.source, "", f"{current.label} changed since the sweep in "
+                                                  f"{self.directory} started (SHA-256 "
+                                                  f"{str(record.get('sha256'))[:12]} then, "
+                                                  f"{current.sha256[:12]} now), so its kept "
+                                                  f"runs are of the old file; pass --fresh to "
+                                                  f"discard them and start again, or use "
+                                                  f"another --out folder")
+
     def done_keys(self) -> set[str]:
-        """Keys of the runs already in the parts."""
+        """Keys of the runs already in the parts (none when they are to be discarded)."""
         import pyarrow.parquet as pq
+
+        if self._discard:
+            return set()
+        from .runs import COLUMN_NAMES
 
         keys: set[str] = set()
         for path in self.part_paths():
             try:
+                names = pq.read_schema(path).names
                 keys.update(pq.read_table(path, columns=["key"]).column("key").to_pylist())
             except Exception as exc:  # a part is written atomically: this is not ours
                 raise OutputError(f"{path}: cannot read a result part: {exc}") from None
+            missing = [c for c in COLUMN_NAMES if c not in names]
+            if missing:
+                raise InputError(self.source, "", f"{path} was written by an earlier auvpf "
+                                                  f"(no column {missing[0]}); use a new --out "
+                                                  f"folder")
         return keys
 
     def pending(self, runs: Sequence[Run]) -> list[Run]:
@@ -150,42 +215,55 @@ class ResultStore:
 
     # ------------------------------------------------------------------ writing
     def open(self) -> None:
-        """Create ``DIR`` and ``DIR/parts``, write ``spec.json`` (first time), take the lock,
-        and remove temporary files left by a killed sweep.
+        """Take the lock (unless the caller holds it), create ``DIR`` and ``DIR/parts``, write
+        ``spec.json`` (first time), and remove temporary files left by a killed sweep.
 
         Raises
         ------
-        InputError
-            Another sweep holds the lock of ``DIR``.
+        auvpf.io.OutputBusyError
+            Another process holds the lock of ``DIR``.
         """
+        if not self.locked and self._lock is None:
+            self._lock = OutputLock(self.directory).acquire()
         try:
             self.parts_dir.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
+            self.close()
             raise OutputError(f"cannot create {self.parts_dir}: {exc.strerror or exc}") \
                 from None
-        fd = os.open(self.directory / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
-            raise InputError(self.source, "", f"another sweep is writing to {self.directory}"
-                             ) from None
-        self._lock_fd = fd
         spec_file = self.directory / SPEC_FILE
+        if self._discard:
+            self._discard_previous()
         if not spec_file.is_file():
-            write_text_atomic(spec_file, json_text({
-                "spec_hash": self.spec.spec_hash, "name": self.spec.name,
-                "source": self.spec.source, "n_runs": self.spec.n_runs,
-                "auvpf_version": __version__, "spec": self.spec.identity()}))
+            with writing(spec_file):
+                write_text_atomic(spec_file, json_text({
+                    "spec_hash": self.spec.spec_hash, "name": self.spec.name,
+                    "source": self.spec.source, "n_runs": self.spec.n_runs,
+                    "auvpf_version": __version__,
+                    "inputs": [f.record() for f in self.spec.input_files],
+                    "spec": self.spec.identity()}))
         for tmp in self.parts_dir.glob(".*.tmp"):
             with contextlib.suppress(OSError):
                 tmp.unlink()
 
+    def _discard_previous(self) -> None:
+        """Delete what an earlier sweep wrote here (``fresh``): its parts, results, report and
+        ``spec.json`` (last: until it is gone, the folder is still that sweep's)."""
+        d = self.directory
+        doomed = [*self.part_paths(), d / RESULTS_FILE, d / "summary.md",
+                  *d.glob("cases_*.png"), *d.glob("savings_*.png"), d / SPEC_FILE]
+        for path in doomed:
+            try:
+                path.unlink(missing_ok=True)
+            except OSError as exc:
+                raise OutputError(f"{path}: cannot delete it: {exc.strerror or exc}") from None
+        self._discard = False
+
     def close(self) -> None:
-        """Release the lock."""
-        if self._lock_fd is not None:
-            os.close(self._lock_fd)
-            self._lock_fd = None
+        """Release the lock (if :meth:`open` took it)."""
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
 
     def write_part(self, rows: Sequence[dict]) -> Path:
         """Write one batch's rows as a part, atomically; returns its path."""
@@ -194,7 +272,8 @@ class ResultStore:
         rows = sorted(rows, key=lambda r: r["run"])
         table = pa.Table.from_pylist(list(rows), schema=arrow_schema())
         name = f"part-{rows[0]['run']:09d}-{digest([r['key'] for r in rows])[:16]}.parquet"
-        return write_bytes_atomic(self.parts_dir / name, _parquet_bytes(table))
+        with writing(self.parts_dir / name):
+            return write_bytes_atomic(self.parts_dir / name, _parquet_bytes(table))
 
     def read_parts(self, runs: Sequence[Run]):
         """Every run's row from the parts, in product order (a :class:`pyarrow.Table`).
@@ -229,7 +308,8 @@ class ResultStore:
     def assemble(self, runs: Sequence[Run]):
         """(Re)write ``results.parquet`` from the parts, atomically; returns the table."""
         table = self.read_parts(runs)
-        write_bytes_atomic(self.results_path, _parquet_bytes(table))
+        with writing(self.results_path):
+            write_bytes_atomic(self.results_path, _parquet_bytes(table))
         return table
 
     def __enter__(self) -> ResultStore:

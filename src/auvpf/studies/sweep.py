@@ -13,7 +13,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
@@ -75,18 +75,23 @@ class SweepOutcome:
     skipped: int
     wall_time_s: float
     nothing_to_do: bool = False
+    #: The files written into the folder: results.parquet and the report's files.
+    written: list = field(default_factory=list)
 
 
-def prepare(spec: SweepSpec, out_dir: str | Path, source: str = "--out"
-            ) -> tuple[ResultStore, list, list]:
+def prepare(spec: SweepSpec, out_dir: str | Path, source: str = "--out", fresh: bool = False,
+            locked: bool = False) -> tuple[ResultStore, list, list]:
     """Check the folder (read only) and find the runs still to do: ``(store, runs, pending)``.
+
+    ``fresh``: what a sweep in the folder wrote is to be discarded (every run is pending).
+    ``locked``: the caller holds the folder's :class:`auvpf.io.OutputLock`.
 
     Raises
     ------
     InputError
         The folder holds another spec's results, or something that is not a sweep.
     """
-    store = ResultStore(out_dir, spec, source)
+    store = ResultStore(out_dir, spec, source, fresh=fresh, locked=locked)
     store.check()
     runs = spec.runs()
     return store, runs, store.pending(runs)
@@ -94,7 +99,8 @@ def prepare(spec: SweepSpec, out_dir: str | Path, source: str = "--out"
 
 def run_sweep(spec: SweepSpec, out_dir: str | Path, jobs: int = 1, dask: str | None = None,
               progress: Callable[[int], None] | None = None, batch_size: int | None = None,
-              report: bool = True, engine=None, close_engine: bool = True) -> SweepOutcome:
+              report: bool = True, engine=None, close_engine: bool = True,
+              fresh: bool = False, locked: bool = False) -> SweepOutcome:
     """Run (or resume) a sweep into ``out_dir``.
 
     Parameters
@@ -114,20 +120,27 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, jobs: int = 1, dask: str | N
     engine : object or None
         An engine already made (:func:`auvpf.studies.engine.make_engine`); closed here unless
         ``close_engine`` is false (the caller closes it).
+    fresh : bool
+        Discard what a sweep in ``out_dir`` wrote (another spec's, or of input files that
+        changed since) and run everything.
+    locked : bool
+        The caller holds the folder's :class:`auvpf.io.OutputLock` (else it is taken here,
+        for as long as the sweep writes).
 
     Returns
     -------
     SweepOutcome
     """
     start = time.perf_counter()
-    store, runs, pending = prepare(spec, out_dir)
+    store, runs, pending = prepare(spec, out_dir, fresh=fresh, locked=locked)
     if not pending and store.results_complete(runs) and (
             not report or (Path(out_dir) / "summary.md").is_file()):
         if engine is not None and close_engine:
             engine.close()
         return SweepOutcome(len(runs), 0, len(runs), time.perf_counter() - start, True)
     if pending and engine is None:
-        engine = make_engine(spec, jobs, dask)  # before anything is written
+        engine = make_engine(spec, jobs, dask, len(pending))  # before anything is written
+    failed = True  # an interruption or a failure: the engine's workers are killed
     try:
         with store:
             if pending:
@@ -138,15 +151,17 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, jobs: int = 1, dask: str | N
                     if progress is not None:
                         progress(done)
             table = store.assemble(runs)
+            written = [store.results_path]
             if report:
                 from .report import write_report
 
-                write_report(table.to_pandas(), spec, store.directory)
+                written += write_report(table.to_pandas(), spec, store.directory)
+        failed = False
     finally:
         if engine is not None and close_engine:
-            engine.close()
+            engine.close(kill=failed)
     return SweepOutcome(len(runs), len(pending), len(runs) - len(pending),
-                        time.perf_counter() - start)
+                        time.perf_counter() - start, written=written)
 
 
 def throughput(spec: SweepSpec, jobs: tuple[int, ...] = (1, 2), dask: bool = True,
