@@ -412,3 +412,21 @@ def test_shipped_study_specs_are_valid(path):
     if path.name.startswith("paper_"):
         assert spec.n_runs == 1000 and spec.samples == 50 and spec.uncertainty.active
         assert {m.entry for m in spec.missions} == {"lawnmower", "inspection"}
+
+
+def test_sweep_figures_label_their_axes_and_name_the_uncertainty(reference):
+    """The cases and savings figures have an x-axis label and say what was varied."""
+    from auvpf.studies.report import case_table, cases_figure, paired_savings, savings_figure
+
+    spec_path, df = reference
+    spec = load_spec(spec_path)
+    figures = [cases_figure(case_table(df), "short", spec),
+               savings_figure(paired_savings(df), "short", spec)]
+    for fig in figures:
+        for ax in fig.axes:
+            assert ax.get_xlabel().startswith("current")
+        titles = [ax.get_title() for ax in fig.axes]
+        titles.append(fig._suptitle.get_text() if fig._suptitle is not None else "")
+        text = "\n".join(titles)
+        for name in ("current estimate", "position", "model"):
+            assert name in text, text

@@ -128,6 +128,16 @@ def _uncertainty_lines(spec: SweepSpec) -> list[str]:
             for name, d in ident.items()]
 
 
+def uncertainty_text(spec: SweepSpec) -> str:
+    """What the sweep varied, in one line for the figures' titles."""
+    ident = spec.uncertainty.identity()
+    if not ident:
+        return "no uncertainty (the paper's perfect knowledge)"
+    return "; ".join(f"{name.replace('_', ' ')}: " + ", ".join(
+        f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in d.items())
+        for name, d in ident.items())
+
+
 def summary_markdown(df, spec: SweepSpec) -> str:
     """The text of ``summary.md``."""
     cases = case_table(df)
@@ -190,8 +200,9 @@ def _stem(name: str) -> str:
     return re.sub(r"[^\w.-]", "_", str(name))
 
 
-def cases_figure(cases, mission: str):
-    """Median and 5-95 % band of energy, travel time and cross-track per current and method."""
+def cases_figure(cases, mission: str, spec: SweepSpec | None = None):
+    """Median and 5-95 % band of energy, travel time and cross-track per current and method;
+    the title names the uncertainty studied (``spec``)."""
     from ..plots import METHOD_COLORS, _new_figure
 
     sub = cases[cases["mission"] == mission]
@@ -213,14 +224,17 @@ def cases_figure(cases, mission: str):
                         label=method_label(method))
         ax.set_xticks(np.arange(len(currents)), currents, rotation=30, ha="right", fontsize=8)
         ax.set_ylabel(f"{label} ({unit})")
+        ax.set_xlabel("current (m/s, north, east) or field")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.suptitle(f"{mission}: median and 5-95 % band", fontsize=10)
+    studied = f"\n{uncertainty_text(spec)}" if spec is not None else ""
+    fig.suptitle(f"{mission}: median and 5-95 % band{studied}", fontsize=10)
     return fig
 
 
-def savings_figure(savings, mission: str):
-    """The paired saving against LOS per current (box: quartiles, whiskers: 5-95 %)."""
+def savings_figure(savings, mission: str, spec: SweepSpec | None = None):
+    """The paired saving against LOS per current (box: quartiles, whiskers: 5-95 %); the
+    title names the uncertainty studied (``spec``)."""
     from ..plots import _new_figure
 
     sub = savings[savings["mission"] == mission]
@@ -240,7 +254,11 @@ def savings_figure(savings, mission: str):
     ax.set_xticks(np.arange(1, len(labels) + 1), labels, rotation=30, ha="right", fontsize=8)
     ax.axhline(0.0, color="0.5", lw=0.8)
     ax.set_ylabel(f"saving against {method_label(BASELINE)} (%)")
-    ax.set_title(f"{mission}: paired propulsion-energy saving per sample", fontsize=10)
+    ax.set_xlabel("current (m/s, north, east) or field" + (", method" if len(methods) > 1
+                                                          else ""))
+    studied = f"\n{uncertainty_text(spec)}" if spec is not None else ""
+    ax.set_title(f"{mission}: paired propulsion-energy saving per sample{studied}",
+                 fontsize=10)
     ax.grid(alpha=0.3, axis="y")
     return fig
 
@@ -256,11 +274,12 @@ def write_report(df, spec: SweepSpec, directory: str | Path) -> list[Path]:
     for mission in dict.fromkeys(df["mission"]):
         path = directory / f"cases_{_stem(mission)}.png"
         with writing(path):
-            written.append(save_figure(cases_figure(cases, mission), path, dpi=120))
+            written.append(save_figure(cases_figure(cases, mission, spec), path, dpi=120))
         if savings is not None and (savings["mission"] == mission).any():
             path = directory / f"savings_{_stem(mission)}.png"
             with writing(path):
-                written.append(save_figure(savings_figure(savings, mission), path, dpi=120))
+                written.append(save_figure(savings_figure(savings, mission, spec), path,
+                                           dpi=120))
     # summary.md last: its presence says the report is complete
     with writing(directory / "summary.md"):
         written.append(write_text_atomic(directory / "summary.md", summary_markdown(df, spec)))
