@@ -25,7 +25,8 @@ from auvpf.currents import ConstantCurrent
 from auvpf.fossen import rk4
 from auvpf.missions import get_mission
 from auvpf.mpc import HorizontalMPC, VerticalMPC
-from auvpf.simulation import LOG_DTYPE, SimulationSettings, simulate
+from auvpf.runlog import LOG_DTYPE
+from auvpf.simulation import SimulationSettings, simulate
 from auvpf.vehicle import default_vehicle
 
 V = default_vehicle()

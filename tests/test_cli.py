@@ -23,7 +23,8 @@ import pytest
 from auvpf import cli
 from auvpf import experiments as ex
 from auvpf.missions import Mission
-from auvpf.simulation import LOG_COLUMNS, LOG_CSV_NAMES, SimulationResult, SimulationSettings
+from auvpf.runlog import LOG_COLUMNS, LOG_CSV_NAMES
+from auvpf.simulation import SimulationResult, SimulationSettings
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

@@ -335,9 +335,9 @@ def test_check_output_dir_names_and_probe(tmp_path):
 
     (tmp_path / "o" / "table1.md").mkdir(parents=True)
     with pytest.raises(InputError, match="table1.md is a folder"):
-        cli.check_output_dir(str(tmp_path / "o"), names=cli.TABLE1_OUTPUTS)
-    assert cli.check_output_dir(str(tmp_path / "o")) == tmp_path / "o"  # names not given
-    assert cli.check_output_dir(str(tmp_path / "new" / "deep"),
+        aio.check_output_dir(str(tmp_path / "o"), names=cli.TABLE1_OUTPUTS)
+    assert aio.check_output_dir(str(tmp_path / "o")) == tmp_path / "o"  # names not given
+    assert aio.check_output_dir(str(tmp_path / "new" / "deep"),
                                 names=cli.RUN_OUTPUTS) == tmp_path / "new" / "deep"
     assert _listing(tmp_path) == ["o", "o/table1.md"]  # the probe files are gone
 

@@ -24,7 +24,8 @@ from auvpf.fossen import Rzyx
 from auvpf.inputs import InputError
 from auvpf.io import OutputSet
 from auvpf.missions import make_mission
-from auvpf.simulation import LOG_COLUMNS, LOG_CSV_NAMES, LOG_DTYPE, SimulationResult
+from auvpf.runlog import LOG_COLUMNS, LOG_CSV_NAMES, LOG_DTYPE
+from auvpf.simulation import SimulationResult
 from auvpf.vehicle import default_vehicle
 
 mcap_reader = pytest.importorskip("mcap.reader")

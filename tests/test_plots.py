@@ -17,7 +17,8 @@ from auvpf import plots
 from auvpf.currents import ConstantCurrent
 from auvpf.fossen import ssa
 from auvpf.missions import inspection, lawnmower, make_mission
-from auvpf.simulation import LOG_DTYPE, SimulationResult
+from auvpf.runlog import LOG_DTYPE
+from auvpf.simulation import SimulationResult
 from auvpf.vehicle import default_vehicle
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

@@ -19,7 +19,8 @@ from auvpf.controllers import ControllerSettings, make_controller
 from auvpf.currents import ConstantCurrent
 from auvpf.metrics import propulsion_energy, summarize
 from auvpf.missions import make_mission
-from auvpf.simulation import LOG_CSV_NAMES, SimulationSettings, simulate
+from auvpf.runlog import LOG_CSV_NAMES
+from auvpf.simulation import SimulationSettings, simulate
 from auvpf.vehicle import default_vehicle
 
 V = default_vehicle()

@@ -12,8 +12,9 @@ from auvpf.controllers import make_controller
 from auvpf.currents import ConstantCurrent
 from auvpf.metrics import summarize
 from auvpf.missions import inspection, make_mission
+from auvpf.runlog import LOG_COLUMNS
 from auvpf.setpoints import steady_state_thrusts
-from auvpf.simulation import LOG_COLUMNS, SimulationSettings, plant_step, simulate
+from auvpf.simulation import SimulationSettings, plant_step, simulate
 from auvpf.vehicle import default_vehicle
 
 V = default_vehicle()

@@ -27,6 +27,7 @@ from auvpf.inputs import (
     parse_finite_float,
     printable,
 )
+from auvpf.io import check_output_dir
 from auvpf.missions import (
     MAX_COORDINATE_M,
     MAX_WAYPOINTS,
@@ -402,7 +403,7 @@ def test_default_time_limit_must_fit():
     ("ok/" + "y" * 300 + "/z", "longer than 255 bytes")])
 def test_output_dir_names(tmp_path, monkeypatch, path, needle):
     monkeypatch.chdir(tmp_path)
-    err = _error(cli.check_output_dir, path)
+    err = _error(check_output_dir, path)
     assert err.source == "--out" and needle in err.message, err
     assert os.listdir(tmp_path) == []
 

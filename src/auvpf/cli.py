@@ -56,6 +56,7 @@ from typing import TextIO
 
 from . import __version__
 from .inputs import DECIMAL_NUMBER, MAX_JOBS, InputError, check_path_text, parse_jobs, printable
+from .methods import METHODS
 from .workers import Terminated, signal_handlers
 
 #: Longest simulated time (s) of one run, given by ``--max-time`` or derived from the path
@@ -118,8 +119,6 @@ def build_parser() -> argparse.ArgumentParser:
                     "depth) and time_series.png.")
     run.add_argument("--mission", required=True, metavar="lawnmower|inspection|FILE",
                      help="built-in mission name, or a YAML/CSV waypoint file")
-    from .controllers import METHODS
-
     run.add_argument("--method", required=True, choices=METHODS,
                      help="proposed (the paper's energy-optimal method), los (its 3D LOS "
                           "benchmark) or eco (proposed with energy-aware turns)")
@@ -203,105 +202,10 @@ def check_time_limit(mission, max_time: float | None, source: str = "--mission")
                                      f"S <= {MAX_SIMULATED_TIME_S:g}")
 
 
-def check_output_dir(path: str, source: str = "--out", names: Sequence[str] = ()) -> Path:
-    """``--out``: a folder that exists or can be created, and is writable; nothing is left.
-
-    The check is real: a hidden file is created and removed in the folder if it exists, else
-    in its nearest existing ancestor (where the folder will be created).
-
-    Parameters
-    ----------
-    path : str
-        The output folder.
-    source : str
-        Where ``path`` came from (for the error message).
-    names : sequence of str
-        The files that will be written into the folder; none of them may be a folder.
-
-    Raises
-    ------
-    InputError
-        ``path`` is empty or has a NUL byte, exists as a file, is (or goes through) a dangling
-        symbolic link, holds a folder named like one of ``names``, its nearest existing
-        ancestor is not a folder or no file can be created in it, or the operating system
-        rejects the name (too long ...).
-    """
-    from .io import nearest_existing_ancestor, os_error_text, probe_writable
-
-    path = check_path_text(path, source)
-    out = Path(path)
-    try:
-        if out.exists() and not out.is_dir():
-            raise InputError(source, "", f"{path} exists and is not a folder")
-        for place in (Path(os.path.abspath(out)), *Path(os.path.abspath(out)).parents):
-            if os.path.lexists(place):
-                if not os.path.exists(place):
-                    raise InputError(source, "", f"{place} is a symbolic link to a missing "
-                                                 f"target (or a loop)")
-                break
-        for name in names:
-            if (out / name).is_dir():
-                raise InputError(source, "", f"{out / name} is a folder; the output file "
-                                             f"{name} cannot be written there")
-        base = nearest_existing_ancestor(out)
-        if not base.is_dir():
-            raise InputError(source, "", f"cannot create {path}: {base} is not a folder")
-        if not os.access(base, os.W_OK | os.X_OK):
-            raise InputError(source, "", f"cannot write to {base}")
-        for part in out.parts:
-            if len(os.fsencode(part)) > 255:
-                raise InputError(source, "", f"a folder name in {path!r} is longer than 255 "
-                                             f"bytes")
-        try:
-            probe_writable(base)
-        except OSError as exc:
-            raise InputError(source, "", f"cannot create files in {base} "
-                                         f"({os_error_text(exc)})") from None
-    except (OSError, ValueError) as exc:
-        if isinstance(exc, InputError):
-            raise
-        raise InputError(source, "", f"cannot use {path!r}: "
-                                     f"{getattr(exc, 'strerror', None) or exc}") from None
-    return out
-
-
 #: The files ``auvpf run`` writes into ``--out``, and the fixed ones of ``auvpf table1``.
 RUN_OUTPUTS = ("summary.json", "trajectory.csv", "trajectory.png", "trajectory_views.png",
                "time_series.png")
 TABLE1_OUTPUTS = ("table1.csv", "table1.md")
-
-
-def prepare_output(path: str, names: Sequence[str] = (), source: str = "--out",
-                   stack: contextlib.ExitStack | None = None) -> Path:
-    """Check ``--out`` (:func:`check_output_dir`) and lock it until the command has ended.
-
-    Called before anything is simulated. The lock (:class:`auvpf.io.OutputLock`) is released
-    by ``stack``, by default that of the running :func:`main` (when the command returns,
-    after its outputs are published).
-
-    Raises
-    ------
-    InputError
-        ``path`` cannot be used (exit code 2).
-    auvpf.io.OutputBusyError
-        Another process is producing the same folder (exit code 1).
-    RuntimeError
-        No ``stack`` outside :func:`main`.
-    """
-    from .io import OutputLock
-
-    if stack is None:
-        if not _COMMANDS:
-            raise RuntimeError("prepare_output needs an ExitStack outside auvpf.cli.main")
-        command = _COMMANDS[-1]
-        stack = command.cleanup
-    else:
-        command = None
-    out = check_output_dir(path, source=source, names=names)
-    stack.enter_context(OutputLock(out))
-    if command is not None:
-        command.out_dir = out
-    return out
 
 
 def check_current_speed(current, vehicle, source: str = "--current",
@@ -409,7 +313,7 @@ def _note_replaced(stream: TextIO, out_dir: Path, replaced: Sequence[str]) -> No
 def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     """``auvpf run``: one mission, one method; summary.json, trajectory.csv and the figures."""
     from .controllers import ControllerSettings, make_controller
-    from .io import OutputSet
+    from .io import OutputSet, prepare_output
     from .metrics import current_field_record, summarize
     from .simulation import SimulationSettings, simulate
     from .vehicle import default_vehicle, load_vehicle
@@ -592,7 +496,7 @@ def cmd_table1(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
     case saying why.
     """
     from . import experiments as ex
-    from .io import OutputSet
+    from .io import OutputSet, prepare_output
 
     jobs = parse_jobs(args.jobs)
     out_dir = prepare_output(args.out, names=TABLE1_OUTPUTS)  # checked, probed and locked
@@ -654,18 +558,6 @@ def _join_negative_values(argv: list[str], options: Sequence[str] = ("--current"
 
 # SIGINT / SIGTERM: one mechanism for the command and its worker processes (auvpf.workers)
 _signal_handlers = signal_handlers
-
-
-class _Command:
-    """What the running :func:`main` has set up: locks to release, the output folder."""
-
-    def __init__(self):
-        self.cleanup = contextlib.ExitStack()
-        self.out_dir: Path | None = None
-
-
-#: The commands being run (a stack: :func:`main` may be called from within a command).
-_COMMANDS: list[_Command] = []
 
 
 class _SafeStream:
@@ -791,20 +683,18 @@ def main(argv: Sequence[str] | None = None, *,
         usage, 1 internal error or environment fault (a full disk, stdout closed, ``--out`` in
         use by another run ...), 130 interrupted (SIGINT), 143 terminated (SIGTERM).
     """
+    from .io import RunningCommand
+
     if report_internal_errors is None:
         report_internal_errors = argv is None
     _fill_closed_standard_fds()
-    with _safe_standard_streams() as (stdout, stderr):
-        command = _Command()
-        _COMMANDS.append(command)
+    with _safe_standard_streams() as (stdout, stderr), RunningCommand() as command:
         try:
-            with command.cleanup:
+            with command.cleanup:  # the output lock (auvpf.io.prepare_output)
                 code = _main(argv, stdout, stderr, report_internal_errors)
         except OSError as exc:  # releasing the lock failed
             stderr.write(_os_error_line(exc))
             code = 1
-        finally:
-            _COMMANDS.remove(command)
         stdout.flush()
         if stdout.error is not None and code in _EXIT_OUTPUTS_WRITTEN:
             where = f"; outputs are in {command.out_dir}" if command.out_dir else ""

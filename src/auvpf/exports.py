@@ -1,6 +1,6 @@
 """Trajectory logs for the tools of the field: MCAP for Foxglove, CF NetCDF for ocean software.
 
-``auvpf run --formats csv,mcap,netcdf`` writes the run's log (:data:`auvpf.simulation.
+``auvpf run --formats csv,mcap,netcdf`` writes the run's log (:data:`auvpf.runlog.
 LOG_COLUMNS`, one row per control step) in any of three forms (:data:`FORMATS`):
 
 ``csv``, ``trajectory.csv``
@@ -183,7 +183,7 @@ def _foxglove_messages():
 
 def _json_schema(topic: str) -> bytes:
     """A JSON schema of the plottable topic ``topic``: one number per column, unit noted."""
-    from .simulation import LOG_CSV_NAMES, LOG_UNITS
+    from .runlog import LOG_CSV_NAMES, LOG_UNITS
 
     props = {}
     for c in MCAP_PLOTS[topic]:
@@ -230,7 +230,7 @@ def write_mcap(path: Path | str, result: SimulationResult) -> Path:
     """
     from mcap.writer import CompressionType, Writer
 
-    from .simulation import LOG_CSV_NAMES
+    from .runlog import LOG_CSV_NAMES
 
     m = _foxglove_messages()
     log = result.trajectory
@@ -389,7 +389,7 @@ def trajectory_dataset(result: SimulationResult):
     """
     import xarray as xr
 
-    from .simulation import LOG_COLUMNS, LOG_UNITS
+    from .runlog import LOG_COLUMNS, LOG_UNITS
 
     log = result.trajectory
     frame, start = geo_reference(result)
@@ -463,7 +463,7 @@ def write_trajectory_netcdf(path: Path | str, result: SimulationResult) -> Path:
 def write_formats(out, result: SimulationResult, formats: Sequence[str]) -> None:
     """Stage the trajectory files of ``formats`` in the :class:`auvpf.io.OutputSet` ``out``
     (published with the other outputs, all or nothing)."""
-    from .simulation import LOG_CSV_NAMES, log_with_units
+    from .runlog import LOG_CSV_NAMES, log_with_units
 
     for name in formats:
         if name == "csv":

@@ -55,10 +55,13 @@ __all__ = [
     "OutputError",
     "OutputLock",
     "OutputSet",
+    "RunningCommand",
+    "check_output_dir",
     "csv_text",
     "json_text",
     "nearest_existing_ancestor",
     "os_error_text",
+    "prepare_output",
     "probe_writable",
     "remove_stale_staging",
     "save_figure_atomic",
@@ -823,144 +826,128 @@ class OutputLock:
             _unlock_and_remove(fd, path)
 
 
-# ---------------------------------------------------------------------- reading a run back
-#: What :func:`load_run` may name the columns: the CSV's names with units, or the log's.
-LOAD_RUN_COLUMNS = ("csv", "log")
+# ---------------------------------------------------------------------- a command's output folder
+class RunningCommand:
+    """What a running command has set up: the locks to release, and its output folder.
+
+    Inside ``with RunningCommand() as command:`` it is the running command, the one whose
+    :attr:`cleanup` :func:`prepare_output` enters the output lock into; commands nest
+    (:func:`auvpf.cli.main` may be called from within a command). Leaving the block does not
+    close :attr:`cleanup`: the caller does, after the outputs are published.
+
+    Attributes
+    ----------
+    cleanup : contextlib.ExitStack
+        What to release when the command has ended (the output lock).
+    out_dir : pathlib.Path or None
+        The output folder, once :func:`prepare_output` has checked it.
+    """
+
+    def __init__(self):
+        self.cleanup = contextlib.ExitStack()
+        self.out_dir: Path | None = None
+
+    def __enter__(self) -> RunningCommand:
+        _COMMANDS.append(self)
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        _COMMANDS.remove(self)
 
 
-def load_run(directory: Path | str, columns: str = "csv"):
-    """The outputs of ``auvpf run`` in ``directory``: the log and the summary, checked whole.
+#: The commands being run, innermost last.
+_COMMANDS: list[RunningCommand] = []
+
+
+def check_output_dir(path: str, source: str = "--out", names: Sequence[str] = ()) -> Path:
+    """``--out``: a folder that exists or can be created, and is writable; nothing is left.
+
+    The check is real: a hidden file is created and removed in the folder if it exists, else
+    in its nearest existing ancestor (where the folder will be created).
 
     Parameters
     ----------
-    directory : path-like
-        A folder written by ``auvpf run``.
-    columns : {"csv", "log"}
-        The column names: ``"csv"`` (default), those of ``trajectory.csv``'s header, with
-        their units (``t_s``, ``x_m``, ``u_r_mps``, ``T1_N`` ...); ``"log"``, the names of
-        :data:`auvpf.simulation.LOG_COLUMNS` (``t``, ``x``, ``u_r``, ``T1`` ...), as
-        :meth:`auvpf.simulation.SimulationResult.to_pandas` gives them (and as ``load_run``
-        named them up to auvpf 0.2.0: pass ``columns="log"`` to keep old code working).
-
-    Returns
-    -------
-    pandas.DataFrame
-        ``trajectory.csv``, one row per control step and the final state (the last row);
-        ``df.attrs["units"]`` maps each column to its SI unit and ``df.attrs["summary"]`` is
-        ``summary.json``.
+    path : str
+        The output folder.
+    source : str
+        Where ``path`` came from (for the error message).
+    names : sequence of str
+        The files that will be written into the folder; none of them may be a folder.
 
     Raises
     ------
     InputError
-        The folder, or one of the two files, is missing or not what ``auvpf run`` writes: a
-        ``summary.json`` that is not a JSON object or has no whole ``steps``; a
-        ``trajectory.csv`` with unknown or missing columns, cut mid-line (no line end at the
-        end), with an empty or non-numeric cell, or with another number of rows than the
-        summary says (``trajectory_rows``, or ``steps`` for a run without a final-state row).
-        The error names the file.
+        ``path`` is empty or has a NUL byte, exists as a file, is (or goes through) a dangling
+        symbolic link, holds a folder named like one of ``names``, its nearest existing
+        ancestor is not a folder or no file can be created in it, or the operating system
+        rejects the name (too long ...).
     """
-    import pandas as pd
+    from .inputs import InputError, check_path_text
 
-    from .inputs import InputError, describe
-    from .simulation import LOG_COLUMNS, LOG_CSV_NAMES, LOG_UNITS
+    path = check_path_text(path, source)
+    out = Path(path)
+    try:
+        if out.exists() and not out.is_dir():
+            raise InputError(source, "", f"{path} exists and is not a folder")
+        for place in (Path(os.path.abspath(out)), *Path(os.path.abspath(out)).parents):
+            if os.path.lexists(place):
+                if not os.path.exists(place):
+                    raise InputError(source, "", f"{place} is a symbolic link to a missing "
+                                                 f"target (or a loop)")
+                break
+        for name in names:
+            if (out / name).is_dir():
+                raise InputError(source, "", f"{out / name} is a folder; the output file "
+                                             f"{name} cannot be written there")
+        base = nearest_existing_ancestor(out)
+        if not base.is_dir():
+            raise InputError(source, "", f"cannot create {path}: {base} is not a folder")
+        if not os.access(base, os.W_OK | os.X_OK):
+            raise InputError(source, "", f"cannot write to {base}")
+        for part in out.parts:
+            if len(os.fsencode(part)) > 255:
+                raise InputError(source, "", f"a folder name in {path!r} is longer than 255 "
+                                             f"bytes")
+        try:
+            probe_writable(base)
+        except OSError as exc:
+            raise InputError(source, "", f"cannot create files in {base} "
+                                         f"({os_error_text(exc)})") from None
+    except (OSError, ValueError) as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise InputError(source, "", f"cannot use {path!r}: "
+                                     f"{getattr(exc, 'strerror', None) or exc}") from None
+    return out
 
-    if columns not in LOAD_RUN_COLUMNS:
-        raise InputError("load_run", "columns", f"expected one of "
-                                                f"{', '.join(LOAD_RUN_COLUMNS)}, got "
-                                                f"{describe(columns)}")
-    folder = Path(directory)
-    summary_path, log_path = folder / "summary.json", folder / "trajectory.csv"
-    for path in (summary_path, log_path):
-        if not path.is_file():
-            raise InputError(str(folder), path.name, "missing (not an auvpf run folder?)")
-    summary = _read_run_summary(summary_path)
-    rows = summary.get("trajectory_rows", summary["steps"])
-    source = str(log_path)
-    try:
-        data = log_path.read_bytes()
-    except OSError as exc:
-        raise InputError(source, "", f"cannot read: {os_error_text(exc)}") from None
-    if not data.endswith(b"\n"):
-        raise InputError(source, "", "the last line is cut (the file does not end with a line "
-                                     "end): the file is truncated")
-    try:
-        df = pd.read_csv(io.BytesIO(data), encoding="utf-8")
-    except (ValueError, UnicodeDecodeError) as exc:
-        reason = " ".join(str(exc).split())
-        raise InputError(source, "", f"not a trajectory.csv of auvpf run: {reason}") from None
-    names = [LOG_CSV_NAMES[c] for c in LOG_COLUMNS]
-    unknown = [c for c in df.columns if c not in names]
-    if unknown:
-        raise InputError(source, "header", f"unknown column(s) {', '.join(map(str, unknown))}")
-    missing = [c for c in names if c not in df.columns]
-    if missing:
-        raise InputError(source, "header", f"missing column(s) {', '.join(missing)}")
-    _check_log_cells(df, source)
-    if len(df) != rows:
-        raise InputError(source, "", f"{len(df)} rows, but {summary_path.name} says {rows} "
-                                     f"(the file is truncated, or not of this run)")
-    df = df[names]
-    if columns == "log":
-        df = df.rename(columns={LOG_CSV_NAMES[c]: c for c in LOG_COLUMNS})
-        units = dict(LOG_UNITS)
+
+def prepare_output(path: str, names: Sequence[str] = (), source: str = "--out",
+                   stack: contextlib.ExitStack | None = None) -> Path:
+    """Check ``--out`` (:func:`check_output_dir`) and lock it until the command has ended.
+
+    Called before anything is simulated. The lock (:class:`auvpf.io.OutputLock`) is released
+    by ``stack``, by default that of the running command (:class:`RunningCommand`; for
+    ``auvpf``, when :func:`auvpf.cli.main` returns, after the outputs are published).
+
+    Raises
+    ------
+    InputError
+        ``path`` cannot be used (exit code 2).
+    auvpf.io.OutputBusyError
+        Another process is producing the same folder (exit code 1).
+    RuntimeError
+        No ``stack``, and no command running.
+    """
+    if stack is None:
+        if not _COMMANDS:
+            raise RuntimeError("prepare_output needs an ExitStack outside auvpf.cli.main")
+        command = _COMMANDS[-1]
+        stack = command.cleanup
     else:
-        units = {LOG_CSV_NAMES[c]: LOG_UNITS[c] for c in LOG_COLUMNS}
-    df.attrs["units"] = units
-    df.attrs["summary"] = summary
-    return df
-
-
-def _read_run_summary(path: Path) -> dict:
-    """``summary.json`` of a run: a JSON object with a whole, non-negative ``steps`` (and
-    ``trajectory_rows`` when present)."""
-    from .inputs import InputError, describe
-
-    source = str(path)
-    try:
-        summary = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(source, "", f"cannot read: {os_error_text(exc)}") from None
-    except (UnicodeDecodeError, ValueError) as exc:
-        raise InputError(source, "", f"not valid JSON: {' '.join(str(exc).split())}") from None
-    if not isinstance(summary, dict):
-        kind = {list: "an array", str: "a string", bool: "a boolean", type(None): "null"}.get(
-            type(summary), "a number")
-        raise InputError(source, "", f"expected a JSON object (the summary of auvpf run), got "
-                                     f"{kind}")
-    for key in ("steps", "trajectory_rows"):
-        if key == "trajectory_rows" and key not in summary:
-            continue  # a run written before the final-state row: as many rows as steps
-        value = summary.get(key)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise InputError(source, key, f"expected a whole number >= 0, got "
-                                          f"{describe(value)}")
-    return summary
-
-
-def _check_log_cells(df, source: str) -> None:
-    """Every cell of the log read back is there and of its column's kind (numbers; the
-    target a whole number; feasible true or false); the error names the line."""
-    import pandas as pd
-
-    from .inputs import InputError
-    from .simulation import LOG_CSV_NAMES
-
-    target, feasible = LOG_CSV_NAMES["target"], LOG_CSV_NAMES["feasible"]
-    for name in df.columns:
-        column = df[name]
-        if name == feasible:
-            good = column.astype(str).str.lower().isin(("true", "false"))
-            what = "true or false"
-        else:
-            numbers = pd.to_numeric(column, errors="coerce")
-            good = numbers.notna()
-            what = "a number"
-            if name == target:
-                good &= numbers.where(good, 0.0) % 1 == 0
-                what = "a whole number"
-        if not good.all():
-            row = int(np.flatnonzero(~good.to_numpy())[0])
-            cell = column.iloc[row]
-            shown = "an empty cell" if pd.isna(cell) else f"{str(cell)[:40]!r}"
-            raise InputError(source, name, f"line {row + 2}: expected {what}, got {shown} (the "
-                                           f"file is damaged or truncated)")
+        command = None
+    out = check_output_dir(path, source=source, names=names)
+    stack.enter_context(OutputLock(out))
+    if command is not None:
+        command.out_dir = out
+    return out

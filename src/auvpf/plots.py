@@ -15,7 +15,7 @@ anticlockwise).
 
 The ``results`` and ``summaries`` mappings are keyed by the legend label (e.g.
 ``"Proposed"``, ``"LOS"``); the simulation's method names ``"proposed"`` and ``"los"`` are
-shown as ``"Proposed"`` and ``"LOS"`` (:func:`auvpf.controllers.method_label`), other
+shown as ``"Proposed"`` and ``"LOS"`` (:func:`auvpf.methods.method_label`), other
 keys as they are. Their insertion order fixes the colour of each method, the same in every
 figure. Files are saved with :func:`auvpf.io.save_figure_atomic` (temporary file, then
 :func:`os.replace`).
@@ -80,9 +80,9 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 from mpl_toolkits.mplot3d import proj3d  # noqa: E402
 
-from .controllers import method_label  # noqa: E402
 from .fossen import ssa  # noqa: E402
 from .io import save_figure_atomic  # noqa: E402
+from .methods import method_label  # noqa: E402
 
 if TYPE_CHECKING:
     from .missions import Mission
@@ -1325,6 +1325,29 @@ def plot_trajectory(results: Mapping[str, SimulationResult], mission: Mission,
     pathlib.Path
     """
     return save_figure(trajectory_figure(results, mission), path, dpi=dpi)
+
+
+def plot_run(result: SimulationResult, path: Path | str | None = None, **kwargs) -> Figure:
+    """The trajectory figure of one run (:func:`trajectory_figure`), saved if ``path`` is given.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run; its method names the track.
+    path : path-like or None
+        Where to save it (PNG, PDF ... by extension); None: not saved.
+    **kwargs
+        Passed on to :func:`trajectory_figure`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
+    fig = trajectory_figure({result.method: result}, result.mission, **kwargs)
+    if path is not None:
+        save_figure(fig, path)
+    return fig
 
 
 def plot_trajectory_views(results: Mapping[str, SimulationResult], mission: Mission,

@@ -30,10 +30,11 @@ value (:class:`~auvpf.currents.ShearCurrent`, the top level of a
 
 Only ``completed`` sets :attr:`SimulationResult.completed`.
 
-The log is a NumPy structured array with named columns (:data:`LOG_COLUMNS`, units in
-:data:`LOG_UNITS`), filled from named per-group buffers preallocated for the time limit: one
-row per control step. :attr:`SimulationResult.trajectory` adds the final state, the one at
-which completion was decided (what ``trajectory.csv`` holds); the metrics use the log.
+The log is a NumPy structured array with named columns (:data:`auvpf.runlog.LOG_COLUMNS`,
+units in :data:`auvpf.runlog.LOG_UNITS`), filled from named per-group buffers preallocated
+for the time limit: one row per control step. :attr:`SimulationResult.trajectory` adds the
+final state, the one at which completion was decided (what ``trajectory.csv`` holds); the
+metrics use the log.
 """
 
 from __future__ import annotations
@@ -51,37 +52,20 @@ from .currents.grid import GriddedCurrent, grid_current_into
 from .fossen import Rzyx, rk4, sat
 from .inputs import InputError, as_finite_float
 from .missions import Mission, advance_target
+from .runlog import (
+    CURRENT_COLUMNS,
+    LOG_COLUMNS,
+    LOG_DTYPE,
+    LOG_UNITS,
+    SETPOINT_COLUMNS,
+    STATE_COLUMNS,
+    THRUST_COLUMNS,
+)
 from .vehicle import Vehicle, integrate_plant, plant_derivative_varying
 
 if TYPE_CHECKING:
     import pandas
 
-#: The state vector's components, in order (``x = [eta, nu_r]``).
-STATE_COLUMNS = ("x", "y", "z", "phi", "theta", "psi", "u_r", "v_r", "w_r", "p", "q", "r")
-#: The delivered thrusts.
-THRUST_COLUMNS = ("T1", "T2", "T3", "T4")
-#: The stage-1 setpoints.
-SETPOINT_COLUMNS = ("u_r_s", "w_r_s", "theta_s", "psi_s")
-#: Columns of the simulation log.
-#: The true current at the vehicle (NED).
-CURRENT_COLUMNS = ("V_c_x", "V_c_y", "V_c_z")
-#: Columns of the simulation log.
-LOG_COLUMNS = ("t", *STATE_COLUMNS, *THRUST_COLUMNS, *SETPOINT_COLUMNS, *CURRENT_COLUMNS,
-               "target", "feasible")
-#: SI unit of each log column (``""``: a count or a flag).
-LOG_UNITS = {
-    "t": "s", "x": "m", "y": "m", "z": "m", "phi": "rad", "theta": "rad", "psi": "rad",
-    "u_r": "m/s", "v_r": "m/s", "w_r": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s",
-    "T1": "N", "T2": "N", "T3": "N", "T4": "N", "u_r_s": "m/s", "w_r_s": "m/s",
-    "theta_s": "rad", "psi_s": "rad", "V_c_x": "m/s", "V_c_y": "m/s", "V_c_z": "m/s",
-    "target": "", "feasible": ""}
-#: Suffix of each unit in the CSV header (``u_r`` -> ``u_r_mps``).
-UNIT_SUFFIXES = {"s": "_s", "m": "_m", "rad": "_rad", "m/s": "_mps", "rad/s": "_radps",
-                 "N": "_N", "": ""}
-#: The CSV header name of each log column: the name with its unit (``T1_N``, ``psi_rad``).
-LOG_CSV_NAMES = {c: c + UNIT_SUFFIXES[LOG_UNITS[c]] for c in LOG_COLUMNS}
-LOG_DTYPE = np.dtype([(c, np.int32 if c == "target" else (np.bool_ if c == "feasible"
-                       else np.float64)) for c in LOG_COLUMNS])
 #: Bytes of log per control step (what a time limit costs in memory).
 LOG_BYTES_PER_STEP = LOG_DTYPE.itemsize + 8 * len(LOG_COLUMNS)
 #: Largest log a run may allocate (bytes): the time limit is refused above it.
@@ -102,11 +86,6 @@ SURFACE_MARGIN_M = 1.0
 #: Outcomes of a run.
 TERMINATIONS = ("completed", "missed_waypoints", "timeout", "diverged", "outside_current_field",
                 "surfaced")
-
-
-def log_with_units(log: np.ndarray) -> np.ndarray:
-    """The log with its columns renamed to :data:`LOG_CSV_NAMES` (for ``trajectory.csv``)."""
-    return log.view(np.dtype([(LOG_CSV_NAMES[c], log.dtype[c]) for c in log.dtype.names]))
 
 
 @runtime_checkable
@@ -171,7 +150,8 @@ class SimulationResult:
     Attributes
     ----------
     log : numpy.ndarray
-        Structured array, one row per control step, columns :data:`LOG_COLUMNS`.
+        Structured array, one row per control step, columns
+        :data:`auvpf.runlog.LOG_COLUMNS`.
     mission, vehicle, method, current, current_estimate
         What was run: the plant's vehicle, the method name, the true current field and the
         one the controller was told.
@@ -236,34 +216,17 @@ class SimulationResult:
         """Waypoints to reach: ``WP_1 .. WP_Nw`` (the start ``WP_0`` is not counted)."""
         return self.mission.n_segments
 
-    def summary(self) -> dict:
-        """The run's summary, as ``summary.json`` holds it (:func:`auvpf.metrics.summarize`)."""
-        from .metrics import summarize
-
-        return summarize(self)
-
     def to_pandas(self) -> pandas.DataFrame:
         """The :attr:`trajectory` (the log and the final state) as a
         :class:`pandas.DataFrame` with the log's column names (units in ``df.attrs["units"]``);
-        ``trajectory.csv`` names the columns with their units (:func:`log_with_units`)."""
+        ``trajectory.csv`` names the columns with their units
+        (:func:`auvpf.runlog.log_with_units`)."""
         import pandas as pd
 
         trajectory = self.trajectory
         df = pd.DataFrame({name: trajectory[name] for name in LOG_COLUMNS})
         df.attrs["units"] = dict(LOG_UNITS)
         return df
-
-    def plot(self, path=None, **kwargs):
-        """The trajectory figure of this run (:func:`auvpf.plots.trajectory_figure`).
-
-        Saved to ``path`` when given (PNG, PDF ... by extension); returns the figure.
-        """
-        from .plots import save_figure, trajectory_figure
-
-        fig = trajectory_figure({self.method: self}, self.mission, **kwargs)
-        if path is not None:
-            save_figure(fig, path)
-        return fig
 
 
 def plant_step(vehicle: Vehicle, x: np.ndarray, thrusts: np.ndarray, current: CurrentField,
@@ -508,7 +471,7 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
 
 def _final_row(x: np.ndarray, t: float, current: CurrentField, target: int,
                log: np.ndarray) -> np.ndarray:
-    """The log row of the state at which the run ended (0 or 1 rows of :data:`LOG_DTYPE`).
+    """The log row of the state at which the run ended (0 or 1 rows of the log's dtype).
 
     The state ``x`` at time ``t`` (s) where completion (or the time limit) was decided, the
     current there, the target of the last segment flown, zero thrusts (the thrusters stop)

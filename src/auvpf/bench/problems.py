@@ -122,7 +122,7 @@ def problems_from_log(log: np.ndarray, count: int = 50,
     ----------
     log : numpy structured array
         A :class:`~auvpf.simulation.SimulationResult` log (columns of
-        :data:`~auvpf.simulation.LOG_COLUMNS`).
+        :data:`~auvpf.runlog.LOG_COLUMNS`).
     count : int
         Number of states (fewer if the log is shorter).
     planes : dict or None

@@ -30,14 +30,8 @@ from ..controllers import ControllerSettings, Segment, make_controller
 from ..currents import ConstantCurrent, CurrentField
 from ..metrics import summarize
 from ..missions import Mission, make_mission
-from ..simulation import (
-    STATE_COLUMNS,
-    THRUST_COLUMNS,
-    SimulationResult,
-    SimulationSettings,
-    plant_step,
-    simulate,
-)
+from ..runlog import STATE_COLUMNS, THRUST_COLUMNS
+from ..simulation import SimulationResult, SimulationSettings, plant_step, simulate
 from ..vehicle import Vehicle
 
 #: Waypoint counts of :func:`time_waypoint_scaling` in the full suite (1, 999, 9,999 segments).

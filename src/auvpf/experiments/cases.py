@@ -13,9 +13,9 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from ..controllers import METHODS
 from ..currents import ConstantCurrent
 from ..inputs import InputError, describe
+from ..methods import METHODS
 from ..missions import Mission, get_mission
 
 #: The five constant currents ``[V_c^x, V_c^y]`` (m/s, NED) of Table I, in the paper's order.

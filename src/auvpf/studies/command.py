@@ -52,9 +52,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 def cmd_sweep(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
     """Run ``auvpf sweep``; returns the exit code (InputError propagates: exit 2)."""
-    from ..cli import Terminated, prepare_output
-    from ..io import OutputError
-    from ..workers import raise_if_signalled
+    from ..io import OutputError, prepare_output
+    from ..workers import Terminated, raise_if_signalled
     from .engine import check_dask_address, make_engine
     from .runs import check_model_draws
     from .spec import load_spec

@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..controllers import method_label
 from ..io import write_text_atomic
+from ..methods import method_label
 from .spec import SweepSpec
 from .store import writing
 
