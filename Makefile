@@ -18,9 +18,10 @@ $(STAMP): pyproject.toml
 reproduce: $(STAMP)
 	$(BIN)/auvpf table1 --out $(OUT) --jobs $(JOBS)
 
-## Lint and the whole test suite
+## Lint, the import layers (pyproject.toml) and the whole test suite
 test: $(STAMP)
 	$(BIN)/ruff check src tests examples
+	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -q
 
 BENCH_STAMP := $(VENV)/.auvpf-bench-installed
