@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auvpf.bench import compare, problems, reference, suite, timing
+from auvpf.bench import command, compare, problems, reference, suite, timing
 from auvpf.bench.memory import process_tree, pss_kb
 from auvpf.bench.problems import PLANES, PlaneProblem
 from auvpf.cli import main
@@ -309,8 +309,8 @@ def test_bench_parser_has_the_suites_arguments():
     from auvpf.cli import build_parser
 
     args = build_parser().parse_args(["bench", "--quick"])
-    assert args.quick and suite.out_file(args) == suite.DEFAULT_QUICK_OUT
-    assert suite.out_file(build_parser().parse_args(["bench"])) == suite.DEFAULT_OUT
+    assert args.quick and command.out_file(args) == command.DEFAULT_QUICK_OUT
+    assert command.out_file(build_parser().parse_args(["bench"])) == command.DEFAULT_OUT
 
 
 @pytest.mark.parametrize("argv, expected", [

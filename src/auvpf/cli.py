@@ -159,7 +159,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Time the controller step, the plant, Table I and the waypoint-count "
                     "scaling, and compare our MPC with CasADi + IPOPT and do-mpc on the same "
                     "problems (those two need the optional extra: pip install 'auvpf[bench]').")
-    from .bench.suite import add_arguments as add_bench_arguments
+    from .bench.command import add_arguments as add_bench_arguments
 
     add_bench_arguments(bench)
 

@@ -43,8 +43,6 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 
-import numpy as np
-
 try:
     import fcntl
 except ImportError:  # not POSIX (Windows): OutputLock does nothing
@@ -206,6 +204,8 @@ def to_jsonable(obj):
     TypeError
         For an object JSON cannot represent.
     """
+    import numpy as np  # here, not at the top: ``auvpf --help`` imports this module
+
     if obj is None or isinstance(obj, bool | str):
         return obj
     if isinstance(obj, np.bool_):
@@ -252,6 +252,8 @@ def write_json_atomic(path: Path | str, obj) -> Path:
 
 def _csv_cell(value) -> str:
     """One CSV cell: round-trip floats, ``true``/``false``, empty for None and NaN."""
+    import numpy as np
+
     if value is None:
         return ""
     if isinstance(value, bool | np.bool_):
@@ -266,6 +268,8 @@ def _csv_cell(value) -> str:
 
 def _records(data, columns: Sequence[str]) -> Iterable[Sequence]:
     """Rows of ``data`` as sequences of values in the order of ``columns``."""
+    import numpy as np
+
     if isinstance(data, np.ndarray):
         if data.dtype.names is None:
             array = np.atleast_2d(data)

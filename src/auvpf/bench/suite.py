@@ -2,9 +2,9 @@
 
 :func:`run_benchmarks` runs the sections of :mod:`auvpf.bench` in order and rewrites the
 JSON (atomically, :func:`auvpf.io.write_json_atomic`) after each; :func:`format_results_table`
-is the printed table; :func:`add_arguments` and :func:`run` are the ``auvpf bench``
-subcommand (:mod:`auvpf.cli` owns the parser). ``--out`` is checked by
-:func:`check_out_file` before anything runs.
+is the printed table; :func:`run` is the ``auvpf bench`` subcommand (its arguments are in
+:mod:`auvpf.bench.command`, light enough for :mod:`auvpf.cli` to build its parser with).
+``--out`` is checked by :func:`check_out_file` before anything runs.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from ..missions import get_mission
 from ..mpc import MPCSettings
 from ..simulation import SimulationResult, simulate
 from ..vehicle import Vehicle, default_vehicle
+from .command import DEFAULT_OUT, out_file
 from .compare import nmpc_loop, side_by_side
 from .memory import time_table1
 from .problems import PLANES, problems_from_log, transient_problems_from_log
@@ -52,12 +53,6 @@ BENCH_METHODS: tuple[str, ...] = ("proposed", "los", "eco")
 NMPC_LOOP_BUDGET_S = 900.0
 #: The shorter mission of the NMPC loop when the lawnmower would exceed the budget.
 NMPC_FALLBACK_MISSION = "inspection"
-#: Default results file of ``auvpf bench`` (committed: the README quotes it).
-DEFAULT_OUT = os.path.join("bench", "results.json")
-#: Default results file of ``auvpf bench --quick``: in the ignored ``results/`` folder, so a
-#: quick look never replaces the committed :data:`DEFAULT_OUT` (that needs ``--out``).
-DEFAULT_QUICK_OUT = os.path.join("results", "bench_quick.json")
-
 #: ``progress(message)``: where the benchmark reports what it is doing.
 ProgressCallback = Callable[[str], None]
 
@@ -464,34 +459,14 @@ def format_results_table(results: dict) -> str:
 
 
 # ---------------------------------------------------------------------- command line
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--out FILE`` and ``--quick`` to the ``auvpf bench`` parser."""
-    parser.add_argument("--out", default=None, metavar="FILE",
-                        help=f"results file (default: {DEFAULT_OUT}; with --quick "
-                             f"{DEFAULT_QUICK_OUT}, so a quick run never replaces the "
-                             f"committed {DEFAULT_OUT} unless --out names it)")
-    parser.add_argument("--quick", action="store_true",
-                        help="skip Table I, the waypoint scaling and the NMPC loop; "
-                             f"6 states side by side; written to {DEFAULT_QUICK_OUT} by "
-                             f"default")
-
-
-def out_file(args: argparse.Namespace) -> str:
-    """The results file of ``auvpf bench``: ``--out``, else :data:`DEFAULT_QUICK_OUT` with
-    ``--quick`` and :data:`DEFAULT_OUT` without."""
-    if args.out is not None:
-        return args.out
-    return DEFAULT_QUICK_OUT if args.quick else DEFAULT_OUT
-
-
 def run(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
     """``auvpf bench``: check ``--out``, run the suite, print the table, write the JSON.
 
     Parameters
     ----------
     args : argparse.Namespace
-        ``out`` (str or None, see :func:`out_file`) and ``quick`` (bool), from
-        :func:`add_arguments`.
+        ``out`` (str or None, see :func:`~auvpf.bench.command.out_file`) and ``quick``
+        (bool), from :func:`auvpf.bench.command.add_arguments`.
     stdout, stderr : text streams
         The table goes to ``stdout``; progress messages to ``stderr``.
 

@@ -6,28 +6,40 @@ simulated into a row (:mod:`.runs`); an engine executes batches of runs (:mod:`.
 the rows are written as Parquet parts as they arrive and assembled in product order
 (:mod:`.store`); the report summarises them (:mod:`.report`). :mod:`.sweep` ties it together
 and measures throughput; :mod:`.command` is ``auvpf sweep``.
+
+The names below are imported on first use (``auvpf.studies.run_sweep`` imports
+:mod:`.sweep`), so that ``auvpf --help``, which builds the ``sweep`` parser from
+:mod:`.command`, does not load SciPy and the simulation.
 """
 
-from .engine import DaskEngine, PoolEngine, SerialEngine, make_engine
-from .report import case_table, paired_savings, saving_table, write_report
-from .runs import COLUMN_NAMES, run_batch, run_row, simulate_run
-from .spec import Run, SweepSpec, canonical_json, digest, load_spec, spec_from_mapping
-from .store import ResultStore, read_results
-from .sweep import SweepOutcome, SweepProgress, run_sweep, throughput
-from .uncertainty import (
-    EstimatedCurrent,
-    GaussMarkovSequence,
-    NoisyNavigation,
-    UncertaintySpec,
-    perturbed_vehicle,
-    run_seed_sequence,
-)
+from __future__ import annotations
 
-__all__ = [
-    "COLUMN_NAMES", "DaskEngine", "EstimatedCurrent", "GaussMarkovSequence", "NoisyNavigation",
-    "PoolEngine", "ResultStore", "Run", "SerialEngine", "SweepOutcome", "SweepProgress",
-    "SweepSpec", "UncertaintySpec", "canonical_json", "case_table", "digest", "load_spec",
-    "make_engine", "paired_savings", "perturbed_vehicle", "read_results", "run_batch",
-    "run_row", "run_seed_sequence", "run_sweep", "saving_table", "simulate_run",
-    "spec_from_mapping", "throughput", "write_report",
-]
+import importlib
+
+#: Where each public name lives (submodule of this package).
+_HOMES = {
+    "engine": ("DaskEngine", "PoolEngine", "SerialEngine", "make_engine"),
+    "report": ("case_table", "paired_savings", "saving_table", "write_report"),
+    "runs": ("COLUMN_NAMES", "run_batch", "run_row", "simulate_run"),
+    "spec": ("Run", "SweepSpec", "canonical_json", "digest", "load_spec", "spec_from_mapping"),
+    "store": ("ResultStore", "read_results"),
+    "sweep": ("SweepOutcome", "SweepProgress", "run_sweep", "throughput"),
+    "uncertainty": ("EstimatedCurrent", "GaussMarkovSequence", "NoisyNavigation",
+                    "UncertaintySpec", "perturbed_vehicle", "run_seed_sequence"),
+}
+_HOME_OF = {name: module for module, names in _HOMES.items() for name in names}
+
+__all__ = sorted(_HOME_OF)
+
+
+def __getattr__(name: str):
+    module = _HOME_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value  # imported once
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
