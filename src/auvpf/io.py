@@ -15,6 +15,12 @@ names the output folder.
 
 :class:`OutputLock` keeps two processes from producing the same output folder at once, and
 :func:`probe_writable` tests a folder by creating and removing a file in it.
+:func:`check_output_dir` checks a command's ``--out`` for real before anything runs, and
+:func:`prepare_output` checks it and locks it until the running command
+(:class:`RunningCommand`) has ended.
+
+This module is low in the layers (docs/architecture.md): it imports only
+:mod:`auvpf.inputs`, and NumPy inside the functions that convert its values.
 
 Formats
 -------

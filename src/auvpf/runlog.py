@@ -6,8 +6,9 @@ structured array of dtype :data:`LOG_DTYPE`, one row per control step, with the 
 its unit (:data:`LOG_CSV_NAMES`, :func:`log_with_units`), and :func:`load_run` (also
 ``auvpf.load_run``) reads the folder of ``auvpf run`` back.
 
-This module sits below the simulation: the simulation, the metrics, the exports, the figures
-and the command line take the log's layout from here.
+This module sits below the simulation (it imports only :mod:`auvpf.inputs` and
+:mod:`auvpf.io`): the simulation, the exports and the benchmark take the log's layout from
+here.
 """
 
 from __future__ import annotations
