@@ -361,8 +361,10 @@ def test_run_writes_the_chosen_formats(tmp_path, capsys):
     names = set(os.listdir(out))
     assert {"trajectory.mcap", "trajectory.nc", "summary.json"} <= names
     assert "trajectory.csv" not in names
-    steps = json.loads((out / "summary.json").read_text())["steps"]
+    run = json.loads((out / "summary.json").read_text())
+    rows = run["trajectory_rows"]  # the control steps and the final state, as the CSV's
+    assert rows == run["steps"] + 1
     summary, _, _ = read_mcap(out / "trajectory.mcap")
-    assert max(summary.statistics.channel_message_counts.values()) == steps
+    assert max(summary.statistics.channel_message_counts.values()) == rows
     with xr.open_dataset(out / "trajectory.nc") as ds:
-        assert ds.sizes["obs"] == steps and "lat" in ds
+        assert ds.sizes["obs"] == rows and "lat" in ds
