@@ -1,0 +1,849 @@
+"""Ride the tide: when to leave and how fast to fly along a given path through a forecast.
+
+Eq. 9 chooses the relative speed for the current at this instant and assumes it holds. This
+module plans the whole transit instead: the departure time and a relative-speed schedule along
+the path that minimise the total energy (propulsion and hotel) through a current forecast.
+
+Method: dynamic programming over (distance along the path, time)
+--------------------------------------------------------------------
+* The path is cut into stations ``s_0 = 0 < s_1 < ... < s_K = L`` (m, 3D distance along the
+  waypoint polyline), at most ``station_spacing_m`` apart (each leg evenly).
+* Time is a grid ``t_j = t_0 + j dt`` (s of the field's clock) from the start of the departure
+  window to the latest arrival (``--arrive-by``, the end of the forecast, or the window's end
+  plus the mission's default time limit, whichever is first).
+* On segment ``k`` (``s_k .. s_k+1``, horizontal length ``d_xy``, slope ``d_z / d_xy``) the
+  vehicle flies a constant horizontal relative speed ``V`` from a grid of speeds
+  ``dV, 2 dV, ...``. The current is the forecast at the segment's midpoint at the time ``t``
+  the vehicle enters it. The stage cost is eq. 8b with the steady-state model of eqs. 5-7,
+  ``E = (P^t + P_hotel) d_xy / U_h``, and the time over ground is ``d_xy / U_h``, both from
+  :func:`auvpf.setpoints._eq9_objective` -- the very function eq. 9's search minimises, so
+  the crab angle in a cross-current (eq. 8), the thrust limits, 9b and the directional
+  stability bound (:data:`auvpf.setpoints.STABLE_SPEED_FRACTION`) are the controller's. The
+  pitch at each ``(segment, V)`` minimises that objective in still water (on a level segment
+  the optimal pitch does not depend on the current: 9b gives ``z_dot = 0``).
+* Backward recursion ``J_K(t) = 0`` (``inf`` after ``--arrive-by``),
+  ``J_k(t_j) = min_V [E_k(V, t_j) + J_k+1(t_j + d_xy / U_h)]`` with ``J_k+1`` linear in time
+  between grid points. ``J_0(t)`` over the window is the best plan of every departure at once
+  (``departures.csv``); the departure is its minimum.
+* The schedule is then read forward from the chosen departure in continuous time (the
+  forecast sampled at the exact entry times, the choice re-made against ``J_k+1``); its sum of
+  stage costs is the predicted energy.
+
+Resolution and convergence
+--------------------------
+Default grid: ``ds = 20 m``, ``dt = 30 s``, ``dV = 0.005 m/s``. The example
+(``examples/tide_channel.yaml``, 2465 m, M2 tide of 0.3 m/s, 10 W hotel load, departures over
+12.42 h) gives (``python examples/tide_channel_netcdf.py --convergence``):
+
+=========  ======  ==========  ===================  ===============
+ds (m)     dt (s)  dV (m/s)    best departure (s)   total energy (J)
+=========  ======  ==========  ===================  ===============
+40         60      0.01        see docs/planning.md
+20         30      0.005       (default)
+10         15      0.0025
+=========  ======  ==========  ===================  ===============
+
+The measured table is in ``docs/planning.md``; ``tests/test_planning.py`` checks that halving
+every step changes the energy by less than 1 %.
+
+Flying a plan
+-------------
+:class:`ScheduledController` is the proposed method with the schedule's relative surge in
+place of eq. 9's (looked up by the distance along the path); yaw (eq. 4, with the crab for the
+scheduled speed), heave, pitch (eq. 9) and stage 2 (eqs. 10-11) are unchanged. It runs the
+compiled stage-1 pieces of :mod:`auvpf.controllers` and the MPC objects' compiled solves from
+Python, so the compiled control step itself is untouched.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import json
+import math
+import os
+import time
+from dataclasses import dataclass
+from typing import TextIO
+
+import numpy as np
+from numba import njit
+
+from .controllers import (
+    ControlOutput,
+    EnergyOptimalController,
+    Segment,
+    Setpoints,
+    _real_vector,
+    _steady_proposed,
+    _yaw_setpoint,
+)
+from .currents.grid import grid_current
+from .fossen import sat
+from .inputs import InputError, describe
+from .setpoints import MIN_HORIZONTAL_DISTANCE, PITCH_LIMIT, _eq9_objective, steady_state_params
+
+#: One M2 tidal period (s): the default departure window.
+M2_PERIOD_S = 44714.0
+#: Columns of ``schedule.csv`` (units in the names).
+SCHEDULE_COLUMNS = ("s_m", "t_s", "relative_speed_mps", "u_r_mps", "theta_rad",
+                    "current_along_mps", "ground_speed_mps", "energy_J")
+#: Columns of ``departures.csv``.
+DEPARTURE_COLUMNS = ("departure_s", "predicted_total_energy_J")
+
+
+@dataclass(frozen=True)
+class PlanGrid:
+    """Resolution of the dynamic programme.
+
+    Attributes
+    ----------
+    station_spacing_m : float
+        Largest distance between stations along the path (m); each leg is cut evenly.
+    time_step_s : float
+        Step of the time grid (s); departures are candidates at every step of the window.
+    speed_step_mps : float
+        Step of the relative-speed grid (m/s), from ``dV`` up to the vehicle's limits.
+    """
+
+    station_spacing_m: float = 20.0
+    time_step_s: float = 30.0
+    speed_step_mps: float = 0.005
+
+    def __post_init__(self):
+        for name in ("station_spacing_m", "time_step_s", "speed_step_mps"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise InputError("PlanGrid", name, f"expected a number > 0, got "
+                                                   f"{describe(value)}")
+
+    def describe(self) -> dict:
+        """The resolution as ``plan.json`` holds it."""
+        return {"station_spacing_m": self.station_spacing_m, "time_step_s": self.time_step_s,
+                "speed_step_mps": self.speed_step_mps}
+
+
+@dataclass
+class Plan:
+    """A planned transit (what ``auvpf plan`` writes).
+
+    Attributes
+    ----------
+    departure_s, arrival_s : float
+        Planned departure and arrival (s of the field's clock).
+    predicted_energy_J, predicted_hotel_energy_J, predicted_total_energy_J : float
+        Propulsion, hotel and total energy of the schedule (J), steady-state model.
+    predicted_myopic_total_energy_J : float
+        The same model flown myopically from the same departure (at each station eq. 9's
+        speed for the current there and then); NaN if it cannot complete.
+    schedule : numpy.ndarray
+        Structured array, :data:`SCHEDULE_COLUMNS`: one row per station (the last one the
+        arrival, with the last segment's speeds).
+    departures : numpy.ndarray
+        Structured array, :data:`DEPARTURE_COLUMNS`: the best plan of every candidate
+        departure (``inf`` energy where none reaches the end in time).
+    grid : PlanGrid
+    planning_time_s : float
+        Wall time of :func:`plan_transit` (s).
+    """
+
+    departure_s: float
+    arrival_s: float
+    predicted_energy_J: float
+    predicted_hotel_energy_J: float
+    predicted_total_energy_J: float
+    predicted_myopic_total_energy_J: float
+    schedule: np.ndarray
+    departures: np.ndarray
+    grid: PlanGrid
+    planning_time_s: float = math.nan
+
+
+class InfeasibleArrival(InputError):
+    """``arrive_by`` cannot be met; :attr:`earliest_s` is the earliest possible arrival (s)."""
+
+    def __init__(self, source: str, field: str, message: str, earliest_s: float):
+        super().__init__(source, field, message)
+        self.earliest_s = earliest_s
+
+
+# ---------------------------------------------------------------------- path and forecast
+def path_stations(waypoints: np.ndarray, spacing_m: float) -> np.ndarray:
+    """Stations along the waypoint polyline, at most ``spacing_m`` apart (m, NED), ``(K+1, 3)``.
+
+    Every waypoint is a station; each leg is cut into ``ceil(length / spacing)`` equal parts.
+    Legs of zero length are skipped.
+    """
+    wps = np.asarray(waypoints, dtype=float)
+    out = [wps[0]]
+    for a, b in zip(wps[:-1], wps[1:], strict=True):
+        length = float(np.linalg.norm(b - a))
+        if length <= 0.0:
+            continue
+        n = max(1, math.ceil(length / spacing_m - 1e-9))
+        for i in range(1, n + 1):
+            out.append(a + (b - a) * i / n)
+    return np.array(out)
+
+
+def forecast_span(field) -> tuple[float, float]:
+    """The times (s of the field's clock) a field is defined over: ``(-inf, inf)`` for
+    analytic fields, a gridded forecast's first and last time, the overlap of a sum's parts."""
+    parts = getattr(field, "fields", None)
+    if parts is not None:
+        lo, hi = -math.inf, math.inf
+        for part in parts:
+            a, b = forecast_span(part)
+            lo, hi = max(lo, a), min(hi, b)
+        return lo, hi
+    arrays = getattr(field, "arrays", None)
+    t_s = getattr(arrays, "t_s", None)
+    if t_s is not None and len(t_s) > 1:
+        return float(t_s[0]), float(t_s[-1])
+    return -math.inf, math.inf
+
+
+@dataclass(frozen=True)
+class TimeShiftedCurrent:
+    """A current field read ``offset_s`` later: ``velocity(p, t) = field.velocity(p, t + S)``.
+
+    What ``auvpf run --start-time S`` flies in (``t = 0`` of the run is ``t = S`` of the
+    field's clock). A gridded field is shifted in its time axis instead
+    (:func:`shift_time`), which keeps the compiled plant path.
+    """
+
+    field: object
+    offset_s: float
+    is_constant: bool = False
+    kind: str = "time_shifted"
+
+    def velocity(self, position, t):
+        return self.field.velocity(position, t + self.offset_s)
+
+    def gradient(self, position, t):
+        return self.field.gradient(position, t + self.offset_s)
+
+    def time_derivative(self, position, t):
+        return self.field.time_derivative(position, t + self.offset_s)
+
+    def describe(self) -> dict:
+        inner = self.field.describe() if callable(getattr(self.field, "describe", None)) \
+            else {}
+        return {**inner, "start_time_s": self.offset_s}
+
+
+def shift_time(field, offset_s: float):
+    """``field`` with ``t = 0`` moved to ``t = offset_s`` of its clock (see
+    :class:`TimeShiftedCurrent`); a constant field is returned as it is."""
+    from .currents import GriddedCurrent, SumCurrent, make_grid_arrays
+
+    offset_s = float(offset_s)
+    if offset_s == 0.0 or getattr(field, "is_constant", False):
+        return field
+    if isinstance(field, GriddedCurrent):
+        g = field.arrays
+        t_s = g.t_s - offset_s if len(g.t_s) > 1 else g.t_s
+        arrays = make_grid_arrays(g.x_m, g.y_m, g.z_m, t_s, g.velocity_mps, field.source)
+        start = field.start_time
+        if start is not None:
+            start = start + np.timedelta64(int(round(offset_s * 1e9)), "ns")
+        return dataclasses.replace(field, arrays=arrays, start_time=start)
+    if isinstance(field, SumCurrent):
+        return SumCurrent(tuple(shift_time(part, offset_s) for part in field.fields))
+    return TimeShiftedCurrent(field, offset_s)
+
+
+def sample_forecast(field, positions: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """The horizontal current ``[V_N, V_E]`` (m/s) at each position and time, ``(P, T, 2)``.
+
+    A field uniform in space (zero gradient, tidal) is asked once per time.
+    """
+    from .currents import GriddedCurrent, TidalCurrent
+
+    positions = np.asarray(positions, dtype=float)
+    times = np.asarray(times, dtype=float)
+    out = np.empty((len(positions), len(times), 2))
+    if isinstance(field, GriddedCurrent):
+        _sample_grid(field.arrays, positions, times, out)
+        return out
+    if getattr(field, "is_constant", False):
+        out[:] = np.asarray(field.velocity(positions[0], 0.0), dtype=float)[0:2]
+        return out
+    if isinstance(field, TidalCurrent) or (
+            isinstance(field, TimeShiftedCurrent) and isinstance(field.field, TidalCurrent)):
+        row = np.array([np.asarray(field.velocity(positions[0], t), dtype=float)[0:2]
+                        for t in times])
+        out[:] = row[None, :, :]
+        return out
+    for i, p in enumerate(positions):
+        for j, t in enumerate(times):
+            out[i, j] = np.asarray(field.velocity(p, float(t)), dtype=float)[0:2]
+    return out
+
+
+@njit(cache=True)
+def _sample_grid(g, positions, times, out):
+    for i in range(positions.shape[0]):
+        for j in range(times.shape[0]):
+            v = grid_current(g, positions[i], times[j])[0]
+            out[i, j, 0] = v[0]
+            out[i, j, 1] = v[1]
+
+
+# ---------------------------------------------------------------------- compiled kernels
+@njit(cache=True)
+def _best_pitch(sp, v_uw, slope, pitch_limit):
+    """The pitch (rad) that minimises :func:`_eq9_objective` at ``V_uw`` in still water: a grid
+    of 41 angles, then golden-section search in the best one's bracket; NaN if none is
+    feasible."""
+    n = 41
+    best_th, best_c = math.nan, math.inf
+    for j in range(n):
+        th = -pitch_limit + 2.0 * pitch_limit * j / (n - 1.0)
+        c = _eq9_objective(sp, v_uw, th, slope, 0.0, 0.0)[0]
+        if c < best_c:
+            best_th, best_c = th, c
+    if not math.isfinite(best_c):
+        return math.nan
+    step = 2.0 * pitch_limit / (n - 1.0)
+    lo, hi = max(best_th - step, -pitch_limit), min(best_th + step, pitch_limit)
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+    ca = _eq9_objective(sp, v_uw, a, slope, 0.0, 0.0)[0]
+    cb = _eq9_objective(sp, v_uw, b, slope, 0.0, 0.0)[0]
+    for _ in range(40):
+        if ca < cb:
+            hi, b, cb = b, a, ca
+            a = hi - g * (hi - lo)
+            ca = _eq9_objective(sp, v_uw, a, slope, 0.0, 0.0)[0]
+        else:
+            lo, a, ca = a, b, cb
+            b = lo + g * (hi - lo)
+            cb = _eq9_objective(sp, v_uw, b, slope, 0.0, 0.0)[0]
+    th = a if ca < cb else b
+    if min(ca, cb) < best_c:
+        return th
+    return best_th
+
+
+@njit(cache=True)
+def _pitch_table(params, speeds, slopes, pitch_limit):
+    """:func:`_best_pitch` for every segment slope and speed, ``(K, S)`` (rad)."""
+    sp = params[0]
+    out = np.empty((slopes.shape[0], speeds.shape[0]))
+    for k in range(slopes.shape[0]):
+        same = k > 0 and slopes[k] == slopes[k - 1]
+        for i in range(speeds.shape[0]):
+            out[k, i] = out[k - 1, i] if same else _best_pitch(sp, speeds[i], slopes[k],
+                                                               pitch_limit)
+    return out
+
+
+@njit(cache=True)
+def _interp_time(values, t0, dt, t):
+    """``values`` (on the grid ``t0 + j dt``) linearly at ``t``; inf beyond the grid or next to
+    an inf node."""
+    x = (t - t0) / dt
+    if x < 0.0:
+        x = 0.0
+    j = int(math.floor(x))
+    n = values.shape[0]
+    if j >= n - 1:
+        if j == n - 1 and x - j < 1e-9:
+            return values[n - 1]
+        return math.inf
+    w = x - j
+    a, b = values[j], values[j + 1]
+    if w == 0.0:
+        return a
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return math.inf
+    return a + w * (b - a)
+
+
+@njit(cache=True)
+def _stage(sp, v_uw, theta, slope, vn, ve, gamma, d_xy):
+    """``(energy J, duration s, u_r m/s)`` of one segment at ``V_uw``; energy inf if
+    infeasible."""
+    u_c = math.hypot(vn, ve)
+    psi_cd = math.atan2(ve, vn) - gamma
+    c, u_r, _w_r, u_h = _eq9_objective(sp, v_uw, theta, slope, u_c, psi_cd)
+    if not math.isfinite(c):
+        return math.inf, math.inf, u_r
+    return c * d_xy, d_xy / u_h, u_r
+
+
+@njit(cache=True)
+def _dp_station(params, speeds, pitch, slope, gamma, d_xy, current, t0, dt, j_next, j_out,
+                policy):
+    """One backward step of the DP: ``J_k`` (``j_out``) and the speed index (``policy``) at
+    every time node from ``J_k+1`` (``j_next``); ``current`` ``(T, 2)`` at the segment."""
+    sp = params[0]
+    for j in range(j_out.shape[0]):
+        t = t0 + j * dt
+        best, best_i = math.inf, -1
+        for i in range(speeds.shape[0]):
+            if not math.isfinite(pitch[i]):
+                continue
+            e, tau, _u_r = _stage(sp, speeds[i], pitch[i], slope, current[j, 0], current[j, 1],
+                                  gamma, d_xy)
+            if not math.isfinite(e):
+                continue
+            total = e + _interp_time(j_next, t0, dt, t + tau)
+            if total < best:
+                best, best_i = total, i
+        j_out[j] = best
+        policy[j] = best_i
+
+
+@njit(cache=True)
+def _choose(sp, speeds, pitch, slope, gamma, d_xy, vn, ve, t, t0, dt, j_next, myopic):
+    """The speed index at continuous time ``t`` against ``J_k+1`` (or, ``myopic``, eq. 9's
+    choice: the least energy per metre for this current alone); -1 if none."""
+    best, best_i = math.inf, -1
+    for i in range(speeds.shape[0]):
+        if not math.isfinite(pitch[i]):
+            continue
+        e, tau, _u_r = _stage(sp, speeds[i], pitch[i], slope, vn, ve, gamma, d_xy)
+        if not math.isfinite(e):
+            continue
+        total = e if myopic else e + _interp_time(j_next, t0, dt, t + tau)
+        if total < best:
+            best, best_i = total, i
+    return best_i
+
+
+@njit(cache=True)
+def _fastest(sp, speeds, pitch, slope, gamma, d_xy, vn, ve):
+    """The speed index with the shortest segment time (-1 if none is feasible)."""
+    best, best_i = math.inf, -1
+    for i in range(speeds.shape[0]):
+        if not math.isfinite(pitch[i]):
+            continue
+        e, tau, _u_r = _stage(sp, speeds[i], pitch[i], slope, vn, ve, gamma, d_xy)
+        if math.isfinite(e) and tau < best:
+            best, best_i = tau, i
+    return best_i
+
+
+# ---------------------------------------------------------------------- the planner
+class _Problem:
+    """The discretised problem: stations, segments, speeds, pitches and the forecast."""
+
+    def __init__(self, vehicle, mission, field, grid, pitch_limit, t0, t_end):
+        self.params = steady_state_params(vehicle)
+        self.hotel_W = float(vehicle.hotel_load_W)
+        self.field = field
+        self.stations = path_stations(mission.waypoints, grid.station_spacing_m)
+        a, b = self.stations[:-1], self.stations[1:]
+        d = b - a
+        self.s = np.concatenate(([0.0], np.cumsum(np.linalg.norm(d, axis=1))))
+        self.d_xy_true = np.hypot(d[:, 0], d[:, 1])
+        self.d_xy = np.maximum(self.d_xy_true, MIN_HORIZONTAL_DISTANCE)
+        self.slope = d[:, 2] / self.d_xy
+        self.gamma = np.arctan2(d[:, 1], d[:, 0])
+        self.midpoints = 0.5 * (a + b)
+        sp = self.params[0]
+        top = min(float(sp["v_max"]), float(sp["u_stable"]) / math.cos(pitch_limit)
+                  + grid.speed_step_mps)
+        n_speeds = max(1, int(math.floor(top / grid.speed_step_mps + 1e-9)))
+        self.speeds = grid.speed_step_mps * np.arange(1, n_speeds + 1)
+        self.pitch = _pitch_table(self.params, self.speeds, self.slope, float(pitch_limit))
+        self.dt = float(grid.time_step_s)
+        self.t0 = float(t0)
+        n_times = int(math.floor((t_end - t0) / self.dt + 1e-9)) + 1
+        self.times = self.t0 + self.dt * np.arange(n_times)
+
+    @property
+    def segments(self) -> int:
+        return len(self.stations) - 1
+
+    def current_at(self, k: int, t: float) -> tuple[float, float]:
+        v = np.asarray(self.field.velocity(self.midpoints[k], float(t)), dtype=float)
+        return float(v[0]), float(v[1])
+
+    def fly(self, t_start, value=None, myopic=False, fastest=False):
+        """Forward pass from ``t_start``: rows of the schedule, or None if it cannot finish."""
+        sp = self.params[0]
+        rows = []
+        t, energy = float(t_start), 0.0
+        for k in range(self.segments):
+            vn, ve = self.current_at(k, t)
+            args = (sp, self.speeds, self.pitch[k], self.slope[k], self.gamma[k], self.d_xy[k],
+                    vn, ve)
+            if fastest:
+                i = _fastest(*args)
+            else:
+                j_next = value[k + 1] if value is not None else np.zeros(1)
+                i = _choose(*args, t, self.t0, self.dt, j_next, myopic)
+            if i < 0:
+                return None
+            e, tau, u_r = _stage(sp, self.speeds[i], self.pitch[k, i], self.slope[k], vn, ve,
+                                 self.gamma[k], self.d_xy[k])
+            along = vn * math.cos(self.gamma[k]) + ve * math.sin(self.gamma[k])
+            rows.append((self.s[k], t, self.speeds[i], u_r, self.pitch[k, i], along,
+                         self.d_xy_true[k] / tau, energy))
+            t += tau
+            energy += e
+        last = rows[-1]
+        rows.append((self.s[-1], t, *last[2:7], energy))
+        return rows
+
+
+def _progress_writer(stream: TextIO | None, tty: bool | None):
+    """``report(done, total)``: a bar on a terminal, a plain line every 10 % otherwise."""
+    if stream is None:
+        return lambda done, total: None
+    is_tty = bool(getattr(stream, "isatty", lambda: False)()) if tty is None else tty
+    state = {"last": -1}
+
+    def report(done: int, total: int) -> None:
+        if is_tty:
+            width = 30
+            filled = int(round(width * done / max(total, 1)))
+            stream.write(f"\rplanning [{'#' * filled}{'.' * (width - filled)}] "
+                         f"{done}/{total} stations\x1b[K")
+            if done == total:
+                stream.write("\n")
+        else:
+            tenth = (10 * done) // max(total, 1)
+            if tenth == state["last"]:
+                return
+            state["last"] = tenth
+            stream.write(f"planning: {done}/{total} stations\n")
+        stream.flush()
+
+    return report
+
+
+def plan_transit(vehicle, mission, field, depart_between: tuple[float, float],
+                 arrive_by: float | None = None, grid: PlanGrid | None = None,
+                 pitch_limit: float = PITCH_LIMIT, horizon_s: float | None = None,
+                 progress: TextIO | None = None, tty: bool | None = None) -> Plan:
+    """Plan the departure and the relative-speed schedule of least total energy.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Its steady-state model (eqs. 5-7), limits and hotel load give the costs.
+    mission : Mission
+        The path (its waypoints, flown in order).
+    field : CurrentField
+        The forecast, ``t`` in seconds of the field's clock.
+    depart_between : (float, float)
+        The departure window ``T1 <= T2`` (s of the field's clock); ``T1 == T2`` fixes it.
+    arrive_by : float or None
+        Latest arrival (s); None: free.
+    grid : PlanGrid or None
+        The DP's resolution (default :class:`PlanGrid`).
+    pitch_limit : float
+        Pitch range of the steady-state model (rad), as eq. 9's.
+    horizon_s : float or None
+        Longest transit considered (s) when ``arrive_by`` is None; default the mission's
+        default time limit (:func:`auvpf.simulation.default_max_time`).
+    progress : text stream or None
+        Where to report the DP's progress (a bar on a terminal, plain lines otherwise).
+    tty : bool or None
+        Force the bar (True) or the lines (False); None asks the stream.
+
+    Returns
+    -------
+    Plan
+
+    Raises
+    ------
+    InputError
+        A window that is reversed, or outside the forecast; an ``arrive_by`` before the
+        window. :class:`InfeasibleArrival` (an InputError) when no departure in the window
+        arrives by ``arrive_by``: its message gives the earliest possible arrival.
+    """
+    from .simulation import default_max_time
+
+    started = time.perf_counter()
+    grid = PlanGrid() if grid is None else grid
+    t1, t2 = (float(v) for v in depart_between)
+    if not (math.isfinite(t1) and math.isfinite(t2)):
+        raise InputError("--depart-between", "", "expected two finite times")
+    if t2 < t1:
+        raise InputError("--depart-between", "", f"reversed window: {t2:g} s is before "
+                                                 f"{t1:g} s")
+    lo, hi = forecast_span(field)
+    if t1 < lo or t2 > hi:
+        raise InputError("--depart-between", "", f"the window {t1:g}..{t2:g} s is outside "
+                                                 f"the forecast, which covers {lo:g}..{hi:g} s "
+                                                 f"of the field's clock")
+    if arrive_by is not None:
+        arrive_by = float(arrive_by)
+        if not arrive_by > t1:
+            raise InputError("--arrive-by", "", f"{arrive_by:g} s is not after the first "
+                                                f"departure {t1:g} s")
+        t_end = min(arrive_by, hi)
+    else:
+        horizon = default_max_time(mission) if horizon_s is None else float(horizon_s)
+        t_end = min(t2 + horizon, hi)
+    problem = _Problem(vehicle, mission, field, grid, pitch_limit, t1, t_end)
+    times = problem.times
+    current = sample_forecast(field, problem.midpoints, times)
+    report = _progress_writer(progress, tty)
+    K = problem.segments
+    value = np.empty((K + 1, len(times)))
+    value[K] = 0.0
+    if arrive_by is not None:
+        value[K][times > arrive_by + 1e-9] = math.inf
+    policy = np.empty(len(times), dtype=np.int64)
+    report(0, K)
+    for k in range(K - 1, -1, -1):
+        _dp_station(problem.params, problem.speeds, problem.pitch[k], problem.slope[k],
+                    problem.gamma[k], problem.d_xy[k], current[k], problem.t0, problem.dt,
+                    value[k + 1], value[k], policy)
+        report(K - k, K)
+    in_window = times <= t2 + 1e-9
+    departures_t = times[in_window]
+    energies = value[0][in_window]
+    if not np.any(np.isfinite(energies)):
+        earliest = _earliest_arrival(problem, departures_t)
+        if arrive_by is not None:
+            raise InfeasibleArrival(
+                "--arrive-by", "", f"infeasible: the earliest possible arrival is "
+                f"{earliest:.1f} s of the field's clock (leaving at {t1:g} s or later)",
+                earliest)
+        raise InputError("--current-field", "", "no departure in the window reaches the end "
+                                                "of the path within the forecast")
+    best = int(np.argmin(energies))
+    rows = problem.fly(departures_t[best], value)
+    if rows is None or (arrive_by is not None and rows[-1][1] > arrive_by + problem.dt):
+        raise InputError("plan", "", "the forward pass of the plan did not reach the end "
+                                     "(the grid is too coarse for this forecast)")
+    schedule = np.array(rows, dtype=[(c, "f8") for c in SCHEDULE_COLUMNS])
+    myopic = problem.fly(departures_t[best], myopic=True)
+    departures = np.zeros(len(departures_t), dtype=[(c, "f8") for c in DEPARTURE_COLUMNS])
+    departures["departure_s"] = departures_t
+    departures["predicted_total_energy_J"] = energies
+    total = float(schedule["energy_J"][-1])
+    duration = float(schedule["t_s"][-1] - schedule["t_s"][0])
+    hotel = problem.hotel_W * duration
+    return Plan(departure_s=float(departures_t[best]), arrival_s=float(schedule["t_s"][-1]),
+                predicted_energy_J=total - hotel, predicted_hotel_energy_J=hotel,
+                predicted_total_energy_J=total,
+                predicted_myopic_total_energy_J=math.nan if myopic is None
+                else float(myopic[-1][-1]),
+                schedule=schedule, departures=departures, grid=grid,
+                planning_time_s=time.perf_counter() - started)
+
+
+def _earliest_arrival(problem: _Problem, departures: np.ndarray) -> float:
+    """The earliest arrival (s) over the window's departures at full feasible speed."""
+    best = math.inf
+    for t in departures:
+        rows = problem.fly(t, fastest=True)
+        if rows is not None:
+            best = min(best, rows[-1][1])
+    return best
+
+
+# ---------------------------------------------------------------------- files
+def mission_record(mission) -> dict:
+    """What identifies the planned path in ``plan.json``."""
+    return {"name": mission.name, "waypoints": np.asarray(mission.waypoints).tolist(),
+            "path_length_m": float(mission.path_length)}
+
+
+def plan_record(plan: Plan, mission, vehicle, method: str, field_file: str,
+                start_iso: str | None = None) -> dict:
+    """``plan.json``: the departure, the predicted energies, the grid and what was planned.
+
+    ``start_iso`` is the UTC time of the field's ``t = 0`` (NetCDF fields): then the
+    departure and the arrival are also given in ISO 8601.
+    """
+    out = {"departure_s": plan.departure_s, "arrival_s": plan.arrival_s,
+           "predicted_energy_J": plan.predicted_energy_J,
+           "predicted_hotel_energy_J": plan.predicted_hotel_energy_J,
+           "predicted_total_energy_J": plan.predicted_total_energy_J,
+           "predicted_myopic_total_energy_J": plan.predicted_myopic_total_energy_J,
+           "predicted_travel_time_s": plan.arrival_s - plan.departure_s,
+           "grid": plan.grid.describe(), "method": method,
+           "planning_time_s": plan.planning_time_s, "mission": mission_record(mission),
+           "vehicle": getattr(vehicle, "name", None), "hotel_load_W": vehicle.hotel_load_W,
+           "current_field": {"file": field_file}}
+    if start_iso is not None:
+        start = np.datetime64(start_iso.replace("Z", ""))
+        for key in ("departure", "arrival"):
+            moment = start + np.timedelta64(int(round(out[f"{key}_s"] * 1e3)), "ms")
+            out[f"{key}_time"] = str(moment.astype("datetime64[s]")) + "Z"
+        out["field_start_time"] = start_iso
+    return out
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """A schedule read back for flying (``auvpf run --schedule``).
+
+    Attributes
+    ----------
+    s_m, u_r_mps : numpy.ndarray
+        Station distances along the path (m) and the relative surge of the segment that
+        begins there (m/s).
+    plan : dict
+        The ``plan.json`` next to it.
+    """
+
+    s_m: np.ndarray
+    u_r_mps: np.ndarray
+    plan: dict
+
+    def surge_at(self, s: float) -> float:
+        """The scheduled relative surge (m/s) at distance ``s`` along the path (m)."""
+        i = int(np.searchsorted(self.s_m, s, side="right")) - 1
+        return float(self.u_r_mps[min(max(i, 0), len(self.u_r_mps) - 1)])
+
+    def summary(self) -> dict:
+        """What ``summary.json`` reports of the plan (the flown energy is next to it)."""
+        keys = ("departure_s", "arrival_s", "predicted_energy_J", "predicted_hotel_energy_J",
+                "predicted_total_energy_J", "predicted_travel_time_s", "departure_time")
+        return {k: self.plan[k] for k in keys if k in self.plan}
+
+
+def load_schedule(path: str, mission, source: str = "--schedule") -> Schedule:
+    """Read ``DIR/schedule.csv`` and ``DIR/plan.json`` and check they are for ``mission``.
+
+    Raises
+    ------
+    InputError
+        A file missing or malformed, or planned for another path.
+    """
+    folder = os.path.dirname(os.path.abspath(path))
+    plan_path = os.path.join(folder, "plan.json")
+    try:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read(2**24)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(source, "", f"cannot read {path}: {getattr(exc, 'strerror', exc)}"
+                         ) from None
+    try:
+        with open(plan_path, encoding="utf-8") as fh:
+            plan = json.load(fh)
+    except (OSError, ValueError) as exc:
+        raise InputError(source, "plan.json", f"cannot read {plan_path} (written by auvpf "
+                                              f"plan next to schedule.csv): "
+                                              f"{getattr(exc, 'strerror', None) or exc}"
+                         ) from None
+    reader = csv.DictReader(io.StringIO(text))
+    missing = [c for c in ("s_m", "u_r_mps") if c not in (reader.fieldnames or [])]
+    if missing:
+        raise InputError(source, missing[0], "column missing (expected a schedule.csv of "
+                                             "auvpf plan)")
+    try:
+        rows = [(float(r["s_m"]), float(r["u_r_mps"])) for r in reader]
+    except (TypeError, ValueError):
+        raise InputError(source, "s_m", "a value is not a number") from None
+    data = np.array(rows, dtype=float).reshape(-1, 2)
+    if len(data) < 2 or not np.all(np.isfinite(data)) or not np.all(np.diff(data[:, 0]) > 0):
+        raise InputError(source, "s_m", "expected at least 2 rows of finite values with "
+                                        "increasing s_m")
+    if not isinstance(plan, dict) or not isinstance(plan.get("mission"), dict) \
+            or not isinstance(plan.get("departure_s"), int | float):
+        raise InputError(source, "plan.json", "not a plan of auvpf plan (no mission or "
+                                              "departure_s)")
+    planned = np.asarray(plan["mission"].get("waypoints"), dtype=float)
+    wps = np.asarray(mission.waypoints, dtype=float)
+    same = planned.shape == wps.shape and np.allclose(planned, wps, rtol=0.0, atol=1e-6) \
+        and abs(data[-1, 0] - mission.path_length) <= 1e-6 * max(1.0, mission.path_length)
+    if not same:
+        raise InputError(source, "mission", f"planned for the mission "
+                                            f"{plan['mission'].get('name')!r} "
+                                            f"({len(planned)} waypoints, "
+                                            f"{plan['mission'].get('path_length_m')} m), not "
+                                            f"{mission.name!r} ({len(wps)} waypoints, "
+                                            f"{mission.path_length:.6g} m)")
+    return Schedule(data[:, 0], data[:, 1], plan)
+
+
+# ---------------------------------------------------------------------- flying a plan
+class ScheduledController(EnergyOptimalController):
+    """The proposed method flying a planned relative surge (``auvpf run --schedule``).
+
+    Stage 1 is the proposed method's (eq. 9 for heave and pitch, with its warm start; eq. 4
+    for yaw) except that the relative surge setpoint is the schedule's at the vehicle's
+    distance along the path (its projection onto the active segment, plus the legs before),
+    and the crab angle of eq. 4 is for the scheduled speed. Stage 2 is the built-in MPCs'
+    (eqs. 10-11), with the same fallbacks as :meth:`PathFollowingController.step`.
+    """
+
+    name = "proposed"
+    label = "Proposed (scheduled)"
+
+    def __init__(self, vehicle, schedule: Schedule, waypoints, settings=None):
+        super().__init__(vehicle, settings)
+        self.schedule = schedule
+        wps = np.asarray(waypoints, dtype=float)
+        self._waypoints = wps
+        self._leg_start = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(wps, axis=0),
+                                                                        axis=1))))
+        self._leg = 1
+
+    def reset(self) -> None:
+        super().reset()
+        self._leg = 1
+
+    def along_path(self, position: np.ndarray, segment: Segment) -> float:
+        """Distance along the path (m) of ``position`` on the active segment."""
+        wps = self._waypoints
+        for leg in range(self._leg, len(wps)):
+            if np.array_equal(wps[leg - 1], segment.start) and np.array_equal(wps[leg],
+                                                                              segment.end):
+                self._leg = leg
+                break
+        a, b = wps[self._leg - 1], wps[self._leg]
+        d = b - a
+        length = float(np.linalg.norm(d))
+        frac = 0.0 if length == 0.0 else float(np.dot(position[0:3] - a, d)) / length
+        return float(self._leg_start[self._leg - 1] + min(max(frac, 0.0), length))
+
+    def step(self, state, current_ned, segment) -> ControlOutput:
+        state = _real_vector(state, 12, "step", "state", "a state of 12 numbers")
+        current_ned = _real_vector(current_ned, 3, "step", "current_ned",
+                                   "a current estimate of 3 numbers")
+        if not isinstance(segment, Segment):
+            raise InputError("step", "segment", f"expected a Segment, got {describe(segment)}")
+        start, end = segment.start, segment.end
+        m = self._memory[0]
+        u_s = w_s = th_s = psi_s = math.nan
+        feasible = False
+        if np.all(np.isfinite(state)) and np.all(np.isfinite(current_ned)):
+            st = _steady_proposed(self._steady_params, self._config, self._memory, state,
+                                  current_ned, end)
+            u_s = self.schedule.surge_at(self.along_path(state, segment))
+            w_s, th_s, feasible = st.w_r, st.theta, st.feasible
+            v_uw = math.cos(th_s) * u_s + math.sin(th_s) * w_s
+            psi_s = _yaw_setpoint(self._config, self._memory, state, current_ned, start, end,
+                                  v_uw)
+        fallbacks = 0
+        if not math.isfinite(u_s + w_s + th_s + psi_s):
+            fallbacks = 1
+            m["has_steady"] = False
+            m["has_crab"] = False
+            if m["has_setpoints"]:
+                u_s, w_s, th_s, psi_s = m["u_r_s"], m["w_r_s"], m["theta_s"], m["psi_s"]
+                feasible = bool(m["setpoints_feasible"])
+            else:
+                u_s, w_s, th_s, psi_s, feasible = 0.0, 0.0, 0.0, state[5], False
+        m["has_setpoints"] = True
+        m["u_r_s"], m["w_r_s"], m["theta_s"], m["psi_s"] = u_s, w_s, th_s, psi_s
+        m["setpoints_feasible"] = feasible
+        thrusts = np.array([m["T1"], m["T2"], m["T3"], m["T4"]])
+        u_r, v_r, w_r, _p, q, r = state[6:12]
+        theta, psi = state[4], state[5]
+        try:
+            thrusts[0:2] = self.horizontal_mpc.solve(u_r, v_r, r, psi, theta, u_s, psi_s)
+        except FloatingPointError:
+            fallbacks += 1
+        try:
+            thrusts[2:4] = self.vertical_mpc.solve(u_r, w_r, q, theta, w_s, th_s)
+        except FloatingPointError:
+            fallbacks += 1
+        thrusts = sat(thrusts, self.vehicle.T_max)
+        m["T1"], m["T2"], m["T3"], m["T4"] = thrusts
+        return self._output(thrusts, Setpoints(float(u_s), float(w_s), float(th_s),
+                                               float(psi_s), bool(feasible)), fallbacks)
+
