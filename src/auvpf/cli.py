@@ -134,9 +134,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--origin", default=None, metavar="LAT,LON",
                      help="where the mission frame's origin is on the globe (deg), for a "
                           "NetCDF field (default: the mission file's origin key)")
-    run.add_argument("--start-time", default=None, metavar="ISO8601", dest="start_time",
-                     help="the mission's start in the field's time (default: the file's first "
-                          "time)")
+    run.add_argument("--start-time", default=None, metavar="ISO8601|S", dest="start_time",
+                     help="the mission's start in the field's time: ISO 8601 (NetCDF), or "
+                          "seconds of the field's clock (any field; default: its t = 0, a "
+                          "NetCDF file's first time)")
+    run.add_argument("--schedule", default=None, metavar="DIR/schedule.csv",
+                     help="fly the plan of 'auvpf plan' (its departure and relative-speed "
+                          "schedule; --method proposed)")
     run.add_argument("--current-knowledge", default="local", choices=("local", "segment"),
                      dest="current_knowledge",
                      help="what the controller is told: the current at the vehicle (local, the "
@@ -151,6 +155,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--max-time", default=None, metavar="S", dest="max_time",
                      help="stop the run after S seconds of simulated time "
                           "(default: from the path length)")
+
+    _add_plan_parser(sub)
 
     bench = sub.add_parser(
         "bench", help="run the benchmark suite, write bench/results.json",
@@ -421,7 +427,8 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     mission = _load_mission(args.mission)
     max_time = parse_max_time(args.max_time)
     check_time_limit(mission, max_time)
-    current = _current_argument(args, mission, vehicle, max_time)
+    schedule = _schedule_argument(args, mission)
+    current, start_s = _run_current(args, mission, vehicle, max_time, schedule)
     out_dir = prepare_output(args.out, names=RUN_OUTPUTS)  # checked, probed and locked
     write_run_figures = _import_plots()[2]
 
@@ -429,13 +436,15 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
 
     warm_up(controller_vehicle, on_compile=lambda: _say_on_terminal(sys.stderr, COMPILING_MESSAGE))
     controller = make_controller(args.method, controller_vehicle,
-                                 ControllerSettings().for_mission(mission))
+                                 ControllerSettings().for_mission(mission)) if schedule is None \
+        else _scheduled_controller(controller_vehicle, schedule, mission)
     result = simulate(vehicle, mission, controller, current,
                       settings=SimulationSettings(max_time_s=max_time,
                                                   current_knowledge=args.current_knowledge))
     summary = summarize(result)
     if args.current_field is not None:
         summary["current_field"]["file"] = args.current_field
+    _add_plan_keys(summary, schedule, start_s)
 
     with OutputSet(out_dir) as out:
         out.write_json("summary.json", summary)
@@ -477,6 +486,145 @@ def _current_argument(args: argparse.Namespace, mission, vehicle, max_time: floa
                                bbox_ned_m=bbox, duration_s=duration, margin_m=margin)
     check_covers(field, bbox, duration, margin)
     return field
+
+
+# ---------------------------------------------------------------------- planning (issue 19)
+#: The files ``auvpf plan`` writes into ``--out``.
+PLAN_OUTPUTS = ("plan.json", "departures.csv", "schedule.csv", "departures.png", "schedule.png")
+
+
+def _add_plan_parser(sub) -> None:
+    """The ``plan`` subcommand's arguments."""
+    from .controllers import METHODS
+
+    plan = sub.add_parser(
+        "plan", help="plan the departure and the speed along the path through a forecast",
+        description="Find the departure time and the relative-speed schedule along the path "
+                    "that minimise the total energy (propulsion and hotel) through a current "
+                    "forecast, by dynamic programming over (distance along the path, time) "
+                    "with the steady-state model of eqs. 7-9. Writes plan.json, "
+                    "departures.csv, schedule.csv, departures.png and schedule.png.")
+    plan.add_argument("--mission", required=True, metavar="lawnmower|inspection|FILE")
+    plan.add_argument("--current-field", required=True, metavar="FILE", dest="current_field",
+                      help="the forecast: a YAML spec (t in seconds of its clock) or a NetCDF "
+                           "file (ISO 8601 times)")
+    plan.add_argument("--vehicle", default=None, metavar="FILE",
+                      help="vehicle parameter YAML (default: DROP-Sphere)")
+    plan.add_argument("--method", default="proposed",
+                      choices=[m for m in METHODS if m in ("proposed", "eco")],
+                      help="the method the plan is for (both fly eq. 9 on the legs; default "
+                           "proposed)")
+    plan.add_argument("--origin", default=None, metavar="LAT,LON",
+                      help="the mission frame's origin (deg) for a NetCDF field")
+    plan.add_argument("--depart-between", default=None, metavar="T1,T2", dest="depart_between",
+                      help="departure window (default: one M2 period from the field's t = 0)")
+    plan.add_argument("--arrive-by", default=None, metavar="T", dest="arrive_by",
+                      help="latest arrival (default: free)")
+    plan.add_argument("--out", default=os.path.join("results", "plan"), metavar="DIR",
+                      help="output folder (default: results/plan)")
+
+
+def cmd_plan(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
+    """``auvpf plan``: the departure and the relative-speed schedule of least energy."""
+    from . import planning
+    from .currents import check_covers, load_current_field
+    from .io import OutputSet
+    from .missions import parse_origin
+    from .vehicle import default_vehicle, load_vehicle
+
+    vehicle = default_vehicle() if args.vehicle is None else \
+        load_vehicle(check_path_text(args.vehicle, "--vehicle"))
+    mission = _load_mission(args.mission)
+    path = check_path_text(args.current_field, "--current-field")
+    origin = mission.origin if args.origin is None else \
+        parse_origin(args.origin, "--origin", "LAT,LON")
+    wps = mission.waypoints
+    bbox = np.array([wps.min(axis=0), wps.max(axis=0)])
+    margin = FIELD_MARGIN_M + mission.acceptance_radius_m
+    field = load_current_field(path, origin=origin, bbox_ned_m=bbox, margin_m=margin)
+    check_covers(field, bbox, None, margin)
+    epoch = planning.field_epoch(field)
+    if args.depart_between is None:
+        lo, hi = planning.forecast_span(field)
+        window = (max(0.0, lo), min(planning.M2_PERIOD_S, hi))
+    else:
+        window = planning.parse_window(args.depart_between, epoch)
+    arrive_by = None if args.arrive_by is None else \
+        planning.parse_clock_time(args.arrive_by, epoch, "--arrive-by")
+    out_dir = prepare_output(args.out, names=PLAN_OUTPUTS)  # checked, probed and locked
+    plan = planning.plan_transit(vehicle, mission, field, window, arrive_by=arrive_by,
+                                 progress=stderr)
+    epoch_iso = None if epoch is None else str(epoch.astype("datetime64[s]")) + "Z"
+    record = planning.plan_record(plan, mission, vehicle, args.method, args.current_field,
+                                  epoch_iso)
+    with OutputSet(out_dir) as out:
+        out.write_json("plan.json", record)
+        out.write_csv("departures.csv", plan.departures, planning.DEPARTURE_COLUMNS)
+        out.write_csv("schedule.csv", plan.schedule, planning.SCHEDULE_COLUMNS)
+        planning.plot_departures(plan, out.path("departures.png"))
+        planning.plot_schedule(plan, out.path("schedule.png"))
+    stdout.write(planning.format_plan(record, out_dir))
+    return 0
+
+
+def _schedule_argument(args: argparse.Namespace, mission):
+    """``run --schedule``: the checked schedule (None without it)."""
+    if getattr(args, "schedule", None) is None:
+        return None
+    from .planning import load_schedule
+
+    if args.method != "proposed":
+        raise InputError("--schedule", "", f"a schedule is flown by --method proposed, not "
+                                           f"{args.method!r}")
+    if args.start_time is not None:
+        raise InputError("--start-time", "", "not with --schedule (the departure comes from "
+                                             "the plan)")
+    return load_schedule(check_path_text(args.schedule, "--schedule"), mission)
+
+
+def _run_current(args: argparse.Namespace, mission, vehicle, max_time, schedule):
+    """The run's current and its start in the field's clock (s, None if not given in s):
+    the plan's departure, or ``--start-time`` in seconds (the field read from then on)."""
+    from .planning import parse_seconds, shift_time
+    from .simulation import default_max_time
+
+    start_s = None if schedule is None else float(schedule.plan["departure_s"])
+    if start_s is None and args.start_time is not None:
+        start_s = parse_seconds(args.start_time)
+    if start_s is None:
+        return _current_argument(args, mission, vehicle, max_time), None
+    if args.current_field is None:
+        if schedule is None:
+            raise InputError("--start-time", "", "only used with --current-field")
+        return _current_argument(args, mission, vehicle, max_time), start_s
+    duration = default_max_time(mission) if max_time is None else max_time
+    unshifted = argparse.Namespace(**{**vars(args), "start_time": None})
+    field = _current_argument(unshifted, mission, vehicle, max(start_s, 0.0) + duration)
+    return shift_time(field, start_s), start_s
+
+
+def _scheduled_controller(vehicle, schedule, mission):
+    from .controllers import ControllerSettings
+    from .planning import ScheduledController
+
+    return ScheduledController(vehicle, schedule, mission.waypoints,
+                               ControllerSettings().for_mission(mission))
+
+
+def _add_plan_keys(summary: dict, schedule, start_s) -> None:
+    """A scheduled run's summary: the plan's predicted energies next to the flown ones."""
+    if start_s is not None:
+        summary["start_time_s"] = start_s
+    if schedule is None:
+        return
+    plan = schedule.summary()
+    for key in ("predicted_energy_J", "predicted_hotel_energy_J", "predicted_total_energy_J"):
+        summary[key] = plan.get(key)
+    flown = summary.get("total_energy_J")
+    predicted = plan.get("predicted_total_energy_J")
+    summary["predicted_over_flown_total_energy"] = predicted / flown \
+        if flown and predicted is not None else None
+    summary["plan"] = plan
 
 
 def incomplete_reason(result) -> str:
@@ -821,6 +969,8 @@ def _main(argv: Sequence[str] | None, stdout: TextIO, stderr: TextIO,
         try:
             if args.command == "run":
                 return cmd_run(args, stdout)
+            if args.command == "plan":
+                return cmd_plan(args, stdout, stderr)
             if args.command == "sweep":
                 from .studies.command import cmd_sweep
                 return cmd_sweep(args, stdout, stderr)

@@ -68,7 +68,7 @@ from dataclasses import dataclass
 from typing import TextIO
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .controllers import (
     ControlOutput,
@@ -366,29 +366,36 @@ def _interp_time(values, t0, dt, t):
 def _stage(sp, v_uw, theta, slope, vn, ve, gamma, d_xy):
     """``(energy J, duration s, u_r m/s)`` of one segment at ``V_uw``; energy inf if
     infeasible."""
-    u_c = math.hypot(vn, ve)
-    psi_cd = math.atan2(ve, vn) - gamma
+    return _stage_polar(sp, v_uw, theta, slope, math.hypot(vn, ve),
+                        math.atan2(ve, vn) - gamma, d_xy)
+
+
+@njit(cache=True)
+def _stage_polar(sp, v_uw, theta, slope, u_c, psi_cd, d_xy):
+    """:func:`_stage` with the current as ``U_c`` (m/s) and ``psi_cd`` (rad) of eq. 8."""
     c, u_r, _w_r, u_h = _eq9_objective(sp, v_uw, theta, slope, u_c, psi_cd)
     if not math.isfinite(c):
         return math.inf, math.inf, u_r
     return c * d_xy, d_xy / u_h, u_r
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _dp_station(params, speeds, pitch, slope, gamma, d_xy, current, t0, dt, j_next, j_out,
                 policy):
     """One backward step of the DP: ``J_k`` (``j_out``) and the speed index (``policy``) at
-    every time node from ``J_k+1`` (``j_next``); ``current`` ``(T, 2)`` at the segment."""
-    sp = params[0]
-    for j in range(j_out.shape[0]):
+    every time node from ``J_k+1`` (``j_next``); ``current`` ``(T, 2)`` at the segment. The
+    time nodes are shared between the cores (``prange``)."""
+    for j in prange(j_out.shape[0]):
+        sp = params[0]
         t = t0 + j * dt
+        u_c = math.hypot(current[j, 0], current[j, 1])
+        psi_cd = math.atan2(current[j, 1], current[j, 0]) - gamma
         best, best_i = math.inf, -1
         for i in range(speeds.shape[0]):
             if not math.isfinite(pitch[i]):
                 continue
-            e, tau, _u_r = _stage(sp, speeds[i], pitch[i], slope, current[j, 0], current[j, 1],
-                                  gamma, d_xy)
-            if not math.isfinite(e):
+            e, tau, _u_r = _stage_polar(sp, speeds[i], pitch[i], slope, u_c, psi_cd, d_xy)
+            if not math.isfinite(e) or e >= best:
                 continue
             total = e + _interp_time(j_next, t0, dt, t + tau)
             if total < best:
@@ -847,3 +854,112 @@ class ScheduledController(EnergyOptimalController):
         return self._output(thrusts, Setpoints(float(u_s), float(w_s), float(th_s),
                                                float(psi_s), bool(feasible)), fallbacks)
 
+
+
+# ---------------------------------------------------------------------- times on the field's clock
+def field_epoch(field) -> np.datetime64 | None:
+    """The UTC time of a field's ``t = 0`` (a gridded forecast's start), or None (a YAML
+    field's clock has no calendar)."""
+    parts = getattr(field, "fields", None)
+    if parts is not None:
+        for part in parts:
+            epoch = field_epoch(part)
+            if epoch is not None:
+                return epoch
+        return None
+    return getattr(field, "start_time", None)
+
+
+def parse_seconds(text) -> float | None:
+    """``text`` as seconds if it is a plain decimal number, else None (an ISO 8601 time)."""
+    from .inputs import DECIMAL_NUMBER
+
+    if isinstance(text, str) and DECIMAL_NUMBER.fullmatch(text.strip()):
+        value = float(text.strip())
+        return value if math.isfinite(value) else None
+    return None
+
+
+def parse_clock_time(text: str, epoch: np.datetime64 | None, source: str) -> float:
+    """A time on the field's clock (s): seconds, or ISO 8601 for a field with an epoch."""
+    from .currents.grid import as_datetime64
+
+    seconds = parse_seconds(text)
+    if seconds is not None:
+        return seconds
+    if epoch is None:
+        raise InputError(source, "", f"expected seconds of the field's clock (a YAML field's "
+                                     f"t), got {text!r}")
+    moment = as_datetime64(text.strip(), source, "time")
+    return float((moment - epoch) / np.timedelta64(1, "s"))
+
+
+def parse_window(text: str, epoch: np.datetime64 | None,
+                 source: str = "--depart-between") -> tuple[float, float]:
+    """``T1,T2`` (s or ISO 8601): a departure window with ``T1 < T2``."""
+    parts = str(text).split(",")
+    if len(parts) != 2 or not all(p.strip() for p in parts):
+        raise InputError(source, "", f"expected T1,T2 (two times), got {text!r}")
+    t1, t2 = (parse_clock_time(p, epoch, source) for p in parts)
+    if t2 == t1:
+        raise InputError(source, "", f"empty window: T1 = T2 = {t1:g} s")
+    if t2 < t1:
+        raise InputError(source, "", f"reversed window: T2 = {t2:g} s is before T1 = {t1:g} s")
+    return t1, t2
+
+
+# ---------------------------------------------------------------------- figures and text
+def plot_departures(plan: Plan, path) -> None:
+    """Predicted total energy against departure time, the chosen departure marked."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.0, 3.6), layout="constrained")
+    ax = fig.add_subplot()
+    d = plan.departures
+    energy = np.where(np.isfinite(d["predicted_total_energy_J"]),
+                      d["predicted_total_energy_J"], np.nan)
+    ax.plot(d["departure_s"] / 3600.0, energy / 1e3, color="C0", label="best plan")
+    ax.plot([plan.departure_s / 3600.0], [plan.predicted_total_energy_J / 1e3], "o",
+            color="C3", label=f"chosen: {plan.departure_s / 3600.0:.2f} h, "
+                              f"{plan.predicted_total_energy_J / 1e3:.1f} kJ")
+    ax.set_xlabel("departure (h of the field's clock)")
+    ax.set_ylabel("predicted total energy (kJ)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best")
+    fig.savefig(path, dpi=120)
+
+
+def plot_schedule(plan: Plan, path) -> None:
+    """The relative-speed schedule along the path over the along-path current."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.0, 3.6), layout="constrained")
+    ax = fig.add_subplot()
+    s = plan.schedule
+    ax.step(s["s_m"], s["relative_speed_mps"], where="post", color="C0",
+            label="planned relative speed")
+    ax.plot(s["s_m"], s["current_along_mps"], color="C2", label="along-path current")
+    ax.plot(s["s_m"], s["ground_speed_mps"], color="C1", ls="--", label="ground speed")
+    ax.axhline(0.0, color="k", lw=0.5)
+    ax.set_xlabel("distance along the path (m)")
+    ax.set_ylabel("speed (m/s)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best")
+    ax.set_title(f"departure {plan.departure_s:.0f} s, arrival {plan.arrival_s:.0f} s")
+    fig.savefig(path, dpi=120)
+
+
+def format_plan(record: dict, out_dir) -> str:
+    """A few lines describing a plan (units in the labels)."""
+    when = f" ({record['departure_time']})" if "departure_time" in record else ""
+    g = record["grid"]
+    return (f"plan for {record['mission']['name']}: depart at {record['departure_s']:.0f} s"
+            f"{when}, arrive at {record['arrival_s']:.0f} s\n"
+            f"  predicted     {record['predicted_total_energy_J']:.1f} J total "
+            f"({record['predicted_energy_J']:.1f} J propulsion, "
+            f"{record['predicted_hotel_energy_J']:.1f} J hotel)\n"
+            f"  myopic eq. 9  {record['predicted_myopic_total_energy_J']:.1f} J total, same "
+            f"departure (same model)\n"
+            f"  grid          ds {g['station_spacing_m']:g} m, dt {g['time_step_s']:g} s, "
+            f"dV {g['speed_step_mps']:g} m/s; planned in {record['planning_time_s']:.1f} s\n"
+            f"  written to    {out_dir}\n")
