@@ -822,7 +822,7 @@ class ScheduledController(EnergyOptimalController):
                                   current_ned, end)
             u_s = self.schedule.surge_at(self.along_path(state, segment))
             w_s, th_s, feasible = st.w_r, st.theta, st.feasible
-            v_uw = math.cos(th_s) * u_s + math.sin(th_s) * w_s
+            v_uw = st.v_uw + math.cos(th_s) * (u_s - st.u_r)  # V_uw at the scheduled u_r
             psi_s = _yaw_setpoint(self._config, self._memory, state, current_ned, start, end,
                                   v_uw)
         fallbacks = 0
