@@ -341,25 +341,32 @@ def _pitch_table(params, speeds, slopes, pitch_limit):
 
 
 @njit(cache=True)
-def _interp_time(values, t0, dt, t):
-    """``values`` (on the grid ``t0 + j dt``) linearly at ``t``; inf beyond the grid or next to
-    an inf node."""
+def _interp_time(values, t0, dt, t, t_max, e_max):
+    """``values`` (on the grid ``t0 + j dt``) linearly at ``t``; inf after ``t_max`` (the latest
+    time from which the rest of the path can be flown in time, at full speed, for ``e_max``
+    J). Between the last finite node and ``t_max`` the value is interpolated towards
+    ``(t_max, e_max)``, so the feasible set does not shrink by a time step at every station
+    and the dear last moment is priced."""
+    if t > t_max + 1e-9:
+        return math.inf
     x = (t - t0) / dt
     if x < 0.0:
         x = 0.0
     j = int(math.floor(x))
     n = values.shape[0]
-    if j >= n - 1:
-        if j == n - 1 and x - j < 1e-9:
-            return values[n - 1]
-        return math.inf
-    w = x - j
-    a, b = values[j], values[j + 1]
-    if w == 0.0:
-        return a
-    if not (math.isfinite(a) and math.isfinite(b)):
-        return math.inf
-    return a + w * (b - a)
+    if j > n - 1:
+        j = n - 1
+    a = values[j]
+    b = values[j + 1] if j + 1 < n else math.inf
+    if math.isfinite(a) and math.isfinite(b):
+        return a + (x - j) * (b - a)
+    if not math.isfinite(a):
+        return e_max
+    t_a = t0 + j * dt
+    if t_max - t_a <= 1e-9:
+        return e_max
+    w = min(max((t - t_a) / (t_max - t_a), 0.0), 1.0)
+    return a + w * (e_max - a)
 
 
 @njit(cache=True)
@@ -380,8 +387,8 @@ def _stage_polar(sp, v_uw, theta, slope, u_c, psi_cd, d_xy):
 
 
 @njit(cache=True, parallel=True)
-def _dp_station(params, speeds, pitch, slope, gamma, d_xy, current, t0, dt, j_next, j_out,
-                policy):
+def _dp_station(params, speeds, pitch, slope, gamma, d_xy, current, t0, dt, j_next, t_max,
+                e_max, j_out, policy):
     """One backward step of the DP: ``J_k`` (``j_out``) and the speed index (``policy``) at
     every time node from ``J_k+1`` (``j_next``); ``current`` ``(T, 2)`` at the segment. The
     time nodes are shared between the cores (``prange``)."""
@@ -397,7 +404,7 @@ def _dp_station(params, speeds, pitch, slope, gamma, d_xy, current, t0, dt, j_ne
             e, tau, _u_r = _stage_polar(sp, speeds[i], pitch[i], slope, u_c, psi_cd, d_xy)
             if not math.isfinite(e) or e >= best:
                 continue
-            total = e + _interp_time(j_next, t0, dt, t + tau)
+            total = e + _interp_time(j_next, t0, dt, t + tau, t_max, e_max)
             if total < best:
                 best, best_i = total, i
         j_out[j] = best
@@ -405,7 +412,8 @@ def _dp_station(params, speeds, pitch, slope, gamma, d_xy, current, t0, dt, j_ne
 
 
 @njit(cache=True)
-def _choose(sp, speeds, pitch, slope, gamma, d_xy, vn, ve, t, t0, dt, j_next, myopic):
+def _choose(sp, speeds, pitch, slope, gamma, d_xy, vn, ve, t, t0, dt, j_next, t_max, e_max,
+            myopic):
     """The speed index at continuous time ``t`` against ``J_k+1`` (or, ``myopic``, eq. 9's
     choice: the least energy per metre for this current alone); -1 if none."""
     best, best_i = math.inf, -1
@@ -415,7 +423,7 @@ def _choose(sp, speeds, pitch, slope, gamma, d_xy, vn, ve, t, t0, dt, j_next, my
         e, tau, _u_r = _stage(sp, speeds[i], pitch[i], slope, vn, ve, gamma, d_xy)
         if not math.isfinite(e):
             continue
-        total = e if myopic else e + _interp_time(j_next, t0, dt, t + tau)
+        total = e if myopic else e + _interp_time(j_next, t0, dt, t + tau, t_max, e_max)
         if total < best:
             best, best_i = total, i
     return best_i
@@ -462,6 +470,36 @@ class _Problem:
         n_times = int(math.floor((t_end - t0) / self.dt + 1e-9)) + 1
         self.times = self.t0 + self.dt * np.arange(n_times)
 
+    def latest_times(self, t_end: float) -> np.ndarray:
+        """``T_k``: the latest time at each station from which the rest of the path can be
+        flown by ``t_end`` at full feasible speed (s; -inf if none), by a fixed-point
+        iteration on each segment's time at the current of its entry time; the energy of that
+        flight goes to :attr:`e_max` (J)."""
+        sp = self.params[0]
+        out = np.full(self.segments + 1, -math.inf)
+        out[-1] = t_end
+        self.e_max = np.full(self.segments + 1, math.inf)
+        self.e_max[-1] = 0.0
+        for k in range(self.segments - 1, -1, -1):
+            t = out[k + 1]
+            for _ in range(6):
+                vn, ve = self.current_at(k, t)
+                i = _fastest(sp, self.speeds, self.pitch[k], self.slope[k], self.gamma[k],
+                             self.d_xy[k], vn, ve)
+                if i < 0:
+                    return out
+                e, tau, _u_r = _stage(sp, self.speeds[i], self.pitch[k, i], self.slope[k],
+                                      vn, ve, self.gamma[k], self.d_xy[k])
+                t_new = out[k + 1] - tau
+                if abs(t_new - t) < 1e-6:
+                    break
+                t = t_new
+            if t < self.t0 - 1e6:
+                return out
+            out[k] = t
+            self.e_max[k] = e + self.e_max[k + 1]
+        return out
+
     @property
     def segments(self) -> int:
         return len(self.stations) - 1
@@ -483,7 +521,9 @@ class _Problem:
                 i = _fastest(*args)
             else:
                 j_next = value[k + 1] if value is not None else np.zeros(1)
-                i = _choose(*args, t, self.t0, self.dt, j_next, myopic)
+                t_max = self.t_max[k + 1] if value is not None else math.inf
+                e_max = self.e_max[k + 1] if value is not None else 0.0
+                i = _choose(*args, t, self.t0, self.dt, j_next, t_max, e_max, myopic)
             if i < 0:
                 return None
             e, tau, u_r = _stage(sp, self.speeds[i], self.pitch[k, i], self.slope[k], vn, ve,
@@ -599,11 +639,13 @@ def plan_transit(vehicle, mission, field, depart_between: tuple[float, float],
     if arrive_by is not None:
         value[K][times > arrive_by + 1e-9] = math.inf
     policy = np.empty(len(times), dtype=np.int64)
+    problem.t_max = problem.latest_times(t_end)
     report(0, K)
     for k in range(K - 1, -1, -1):
         _dp_station(problem.params, problem.speeds, problem.pitch[k], problem.slope[k],
                     problem.gamma[k], problem.d_xy[k], current[k], problem.t0, problem.dt,
-                    value[k + 1], value[k], policy)
+                    value[k + 1], problem.t_max[k + 1], problem.e_max[k + 1], value[k],
+                    policy)
         report(K - k, K)
     in_window = times <= t2 + 1e-9
     departures_t = times[in_window]
