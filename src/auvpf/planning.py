@@ -681,6 +681,22 @@ def plan_transit(vehicle, mission, field, depart_between: tuple[float, float],
                 planning_time_s=time.perf_counter() - started)
 
 
+def predict_myopic(vehicle, mission, field, departures, grid: PlanGrid | None = None,
+                   pitch_limit: float = PITCH_LIMIT) -> np.ndarray:
+    """The steady-state model flown myopically (eq. 9's speed for the current at each station
+    and moment) from each departure (s): total energy (J), NaN where it cannot finish."""
+    grid = PlanGrid() if grid is None else grid
+    departures = np.asarray(departures, dtype=float)
+    problem = _Problem(vehicle, mission, field, grid, pitch_limit, float(departures.min()),
+                       float(departures.max()) + grid.time_step_s)
+    out = np.full(len(departures), math.nan)
+    for n, t in enumerate(departures):
+        rows = problem.fly(t, myopic=True)
+        if rows is not None:
+            out[n] = rows[-1][-1]
+    return out
+
+
 def _earliest_arrival(problem: _Problem, departures: np.ndarray) -> float:
     """The earliest arrival (s) over the window's departures at full feasible speed."""
     best = math.inf
