@@ -35,13 +35,13 @@ Default grid: ``ds = 20 m``, ``dt = 30 s``, ``dV = 0.005 m/s``. The example
 (``examples/tide_channel.yaml``, 2465 m, M2 tide of 0.3 m/s, 10 W hotel load, departures over
 12.42 h) gives (``python examples/tide_channel_netcdf.py --convergence``):
 
-=========  ======  ==========  ===================  ===============
-ds (m)     dt (s)  dV (m/s)    best departure (s)   total energy (J)
-=========  ======  ==========  ===================  ===============
-40         60      0.01        see docs/planning.md
-20         30      0.005       (default)
-10         15      0.0025
-=========  ======  ==========  ===================  ===============
+======  ======  ========  ==================  ================
+ds (m)  dt (s)  dV (m/s)  best departure (s)  total energy (J)
+======  ======  ========  ==================  ================
+40      60      0.01      42540               62942.1
+20      30      0.005     42540               62940.1
+10      15      0.0025    42540               62939.7
+======  ======  ========  ==================  ================
 
 The measured table is in ``docs/planning.md``; ``tests/test_planning.py`` checks that halving
 every step changes the energy by less than 1 %.
@@ -144,8 +144,8 @@ class Plan:
         Structured array, :data:`DEPARTURE_COLUMNS`: the best plan of every candidate
         departure (``inf`` energy where none reaches the end in time).
     grid : PlanGrid
-    planning_time_s : float
-        Wall time of :func:`plan_transit` (s).
+    planning_time_s, planning_cpu_s : float
+        Wall time and CPU time (all threads) of :func:`plan_transit` (s).
     """
 
     departure_s: float
@@ -158,6 +158,7 @@ class Plan:
     departures: np.ndarray
     grid: PlanGrid
     planning_time_s: float = math.nan
+    planning_cpu_s: float = math.nan
 
 
 class InfeasibleArrival(InputError):
@@ -607,7 +608,7 @@ def plan_transit(vehicle, mission, field, depart_between: tuple[float, float],
     """
     from .simulation import default_max_time
 
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     grid = PlanGrid() if grid is None else grid
     t1, t2 = (float(v) for v in depart_between)
     if not (math.isfinite(t1) and math.isfinite(t2)):
@@ -678,7 +679,8 @@ def plan_transit(vehicle, mission, field, depart_between: tuple[float, float],
                 predicted_myopic_total_energy_J=math.nan if myopic is None
                 else float(myopic[-1][-1]),
                 schedule=schedule, departures=departures, grid=grid,
-                planning_time_s=time.perf_counter() - started)
+                planning_time_s=time.perf_counter() - started,
+                planning_cpu_s=time.process_time() - cpu_started)
 
 
 def predict_myopic(vehicle, mission, field, departures, grid: PlanGrid | None = None,
@@ -728,7 +730,8 @@ def plan_record(plan: Plan, mission, vehicle, method: str, field_file: str,
            "predicted_myopic_total_energy_J": plan.predicted_myopic_total_energy_J,
            "predicted_travel_time_s": plan.arrival_s - plan.departure_s,
            "grid": plan.grid.describe(), "method": method,
-           "planning_time_s": plan.planning_time_s, "mission": mission_record(mission),
+           "planning_time_s": plan.planning_time_s, "planning_cpu_s": plan.planning_cpu_s,
+           "mission": mission_record(mission),
            "vehicle": getattr(vehicle, "name", None), "hotel_load_W": vehicle.hotel_load_W,
            "current_field": {"file": field_file}}
     if start_iso is not None:
@@ -1019,5 +1022,6 @@ def format_plan(record: dict, out_dir) -> str:
             f"  myopic eq. 9  {record['predicted_myopic_total_energy_J']:.1f} J total, same "
             f"departure (same model)\n"
             f"  grid          ds {g['station_spacing_m']:g} m, dt {g['time_step_s']:g} s, "
-            f"dV {g['speed_step_mps']:g} m/s; planned in {record['planning_time_s']:.1f} s\n"
+            f"dV {g['speed_step_mps']:g} m/s; planned in {record['planning_time_s']:.1f} s "
+            f"({record['planning_cpu_s']:.1f} s CPU)\n"
             f"  written to    {out_dir}\n")
