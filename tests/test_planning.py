@@ -237,3 +237,21 @@ def test_scheduled_controller_flies_the_schedule_by_distance(vehicle):
         state[0], state[1] = x, y
         assert ctrl.step(state, np.zeros(3), seg).setpoints.u_r == expected
     assert ctrl.along_path(np.array([101.0, 30.0, 5.0]), Segment(wps[1], wps[2])) == 130.0
+
+
+def test_progress_is_a_bar_on_a_terminal_and_lines_otherwise(vehicle):
+    import io
+
+    for tty in (True, False):
+        stream = io.StringIO()
+        plan_transit(vehicle, _line(200.0), ConstantCurrent(0.05, 0.0), (0.0, 60.0),
+                     grid=PlanGrid(10.0, 30.0, 0.01), horizon_s=2000.0, progress=stream,
+                     tty=tty)
+        text = stream.getvalue()
+        if tty:
+            assert text.count("\r") == 21 and "[" + "#" * 30 + "] 20/20" in text
+            assert text.endswith("\n") and text.count("\n") == 1
+        else:
+            lines = text.splitlines()
+            assert "\r" not in text and 2 <= len(lines) <= 11
+            assert lines[-1] == "planning: 20/20 stations"
