@@ -20,6 +20,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from auvpf.controllers import EnergyOptimalController, Segment
 from auvpf.currents import ConstantCurrent, TidalCurrent, make_grid_arrays
@@ -255,3 +257,21 @@ def test_progress_is_a_bar_on_a_terminal_and_lines_otherwise(vehicle):
             lines = text.splitlines()
             assert "\r" not in text and 2 <= len(lines) <= 11
             assert lines[-1] == "planning: 20/20 stations"
+
+
+@settings(max_examples=5)
+@given(amplitude=st.floats(0.05, 0.35), phase=st.floats(0.0, 360.0),
+       cross=st.floats(-0.1, 0.1), hotel=st.floats(2.0, 20.0))
+def test_plan_is_never_dearer_than_myopic_eq9(vehicle, amplitude, phase, cross, hotel):
+    """On the same model and grid the DP's plan costs at most what eq. 9's myopic choice costs
+    from the same departure (to the DP's time interpolation, 0.2 %)."""
+    from auvpf.planning import predict_myopic
+
+    v = dataclasses.replace(vehicle, hotel_load_W=hotel)
+    field = TidalCurrent((0.0, 0.0, 0.0), [((amplitude, cross, 0.0), 7200.0, phase)])
+    mission = Mission(np.array([[0.0, 0.0, 5.0], [300.0, 0.0, 5.0], [500.0, 150.0, 5.0]]))
+    grid = PlanGrid(25.0, 20.0, 0.01)
+    plan = plan_transit(v, mission, field, (0.0, 1800.0), grid=grid, horizon_s=4000.0)
+    myopic = predict_myopic(v, mission, field, [plan.departure_s], grid=grid)[0]
+    assert plan.predicted_total_energy_J <= myopic * 1.002
+    assert plan.predicted_myopic_total_energy_J == pytest.approx(myopic)
