@@ -198,11 +198,10 @@ def test_scheduled_run_reports_predicted_next_to_flown(tmp_path, capsys):
     assert 0.75 < ratio < 1.25
     with open(out / "trajectory.csv") as fh:
         rows = list(csv.DictReader(fh))
-    u_s = [float(r["u_r_s_mps"]) for r in rows]
-    speeds = np.array(json_schedule_speeds(plan_dir))
-    assert np.all(np.min(np.abs(np.array(u_s)[:, None] - speeds[None, :]), axis=1) < 1e-12)
-
-
-def json_schedule_speeds(plan_dir):
+    # every step flies one of the schedule's horizontal relative speeds
+    th = np.array([float(r["theta_s_rad"]) for r in rows])
+    v_uw = np.cos(th) * np.array([float(r["u_r_s_mps"]) for r in rows]) \
+        + np.sin(th) * np.array([float(r["w_r_s_mps"]) for r in rows])
     with open(plan_dir / "schedule.csv") as fh:
-        return [float(r["u_r_mps"]) for r in csv.DictReader(fh)]
+        speeds = np.array([float(r["relative_speed_mps"]) for r in csv.DictReader(fh)])
+    assert np.all(np.min(np.abs(v_uw[:, None] - speeds[None, :]), axis=1) < 1e-9)

@@ -202,28 +202,52 @@ def test_time_shift_reads_the_field_later():
     assert shift_time(ConstantCurrent(0.1, 0.0), 99.0) == ConstantCurrent(0.1, 0.0)
 
 
-def test_scheduled_controller_with_eq9_speed_is_the_proposed_controller(vehicle):
-    """Fed eq. 9's own surge setpoint, the Python-composed scheduled step gives the compiled
-    proposed step's thrusts and setpoints exactly, step after step (memory, warm starts)."""
+def test_scheduled_controller_with_eq9_setpoints_is_the_proposed_controller(vehicle,
+                                                                           monkeypatch):
+    """With eq. 9's own setpoints put in place of the schedule's, the scheduled step (stage 1
+    from the compiled pieces, the MPCs composed in Python) is the compiled proposed step, bit
+    for bit, step after step (memory, crab filter, warm starts, segment switch)."""
+    import auvpf.planning as planning
+
     wps = np.array([[0.0, 0.0, 5.0], [30.0, 0.0, 5.0], [30.0, 30.0, 8.0]])
-    mission = Mission(wps)
     reference = EnergyOptimalController(vehicle)
-    surge = np.zeros(2)
-    schedule = Schedule(np.array([0.0, 1e9]), surge, {})
-    scheduled = ScheduledController(vehicle, schedule, mission.waypoints)
+    probe = EnergyOptimalController(vehicle)  # eq. 9 alone, along the same warm-start chain
+    speed = np.zeros(2)
+    scheduled = ScheduledController(vehicle, Schedule(np.array([0.0, 1e9]), speed, {}), wps)
+    eq9 = {}
+    monkeypatch.setattr(planning, "_scheduled_setpoints",
+                        lambda *args: (eq9["st"].u_r, eq9["st"].w_r, eq9["st"].theta, True))
     rng = np.random.default_rng(3)
     state = np.zeros(12)
     state[2] = 5.0
     current = np.array([0.05, -0.08, 0.0])
     for k in range(60):
         seg = Segment(wps[0], wps[1]) if k < 40 else Segment(wps[1], wps[2])
+        eq9["st"] = probe.steady_setpoints(state, current, seg)
+        speed[:] = eq9["st"].v_uw
         ref = reference.step(state, current, seg)
-        surge[:] = ref.setpoints.u_r
         out = scheduled.step(state, current, seg)
-        assert np.array_equal(out.thrusts, ref.thrusts)
-        assert out.setpoints == ref.setpoints
+        assert np.array_equal(out.thrusts, ref.thrusts), k
+        assert out.setpoints == ref.setpoints, k
         state = state + rng.normal(0.0, 0.02, 12) * np.r_[10, 10, 1, 0.1, 0.1, 1, np.ones(6)]
         state[6] = abs(state[6]) + 0.1
+
+
+def test_scheduled_pitch_is_never_dearer_than_eq9s_at_the_same_speed(vehicle):
+    """Descending (slope 0.1), the steady-state cost has two pitch minima near +-20 deg; at
+    eq. 9's own speed the scheduled search takes the cheaper one."""
+    from auvpf.planning import _scheduled_setpoints
+    from auvpf.setpoints import _eq9_objective, optimal_setpoints, steady_state_params
+
+    params = steady_state_params(vehicle)
+    for u_c, psi_cd in ((0.0, 0.0), (0.09, -1.1), (0.15, 2.5), (0.2, 0.4)):
+        st = optimal_setpoints(vehicle, 30.0, 3.0, u_c, psi_cd)
+        u_r, w_r, theta, ok = _scheduled_setpoints(params, st.v_uw, 30.0, 3.0, u_c, psi_cd,
+                                                   math.radians(20.0), math.nan)
+        assert ok
+        cost = _eq9_objective(params[0], st.v_uw, theta, 0.1, u_c, psi_cd)[0]
+        assert cost <= st.energy / 30.0 * (1 + 1e-3)
+        assert math.cos(theta) * u_r + math.sin(theta) * w_r == pytest.approx(st.v_uw)
 
 
 def test_scheduled_controller_flies_the_schedule_by_distance(vehicle):
@@ -237,7 +261,12 @@ def test_scheduled_controller_flies_the_schedule_by_distance(vehicle):
                                 (60.0, 1.0, Segment(wps[0], wps[1]), 0.3),
                                 (100.5, 30.0, Segment(wps[1], wps[2]), 0.4)):
         state[0], state[1] = x, y
-        assert ctrl.step(state, np.zeros(3), seg).setpoints.u_r == expected
+        sp = ctrl.step(state, np.array([0.1, 0.05, 0.0]), seg).setpoints
+        # level, at the target's depth: 9b asks for no vertical speed, V_uw is the schedule's
+        v_uw = math.cos(sp.theta) * sp.u_r + math.sin(sp.theta) * sp.w_r
+        assert v_uw == pytest.approx(expected, abs=1e-9)
+        assert -math.sin(sp.theta) * sp.u_r + math.cos(sp.theta) * sp.w_r == pytest.approx(
+            0.0, abs=1e-9)
     assert ctrl.along_path(np.array([101.0, 30.0, 5.0]), Segment(wps[1], wps[2])) == 130.0
 
 

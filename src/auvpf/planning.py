@@ -75,6 +75,7 @@ from .controllers import (
     EnergyOptimalController,
     Segment,
     Setpoints,
+    _current_geometry,
     _real_vector,
     _steady_proposed,
     _yaw_setpoint,
@@ -294,38 +295,80 @@ def _sample_grid(g, positions, times, out):
 
 # ---------------------------------------------------------------------- compiled kernels
 @njit(cache=True)
-def _best_pitch(sp, v_uw, slope, pitch_limit):
-    """The pitch (rad) that minimises :func:`_eq9_objective` at ``V_uw`` in still water: a grid
-    of 41 angles, then golden-section search in the best one's bracket; NaN if none is
-    feasible."""
+def _golden_pitch(sp, v_uw, slope, u_c, psi_cd, lo, hi):
+    """Golden-section search of :func:`_eq9_objective` over the pitch in ``[lo, hi]`` (rad):
+    ``(theta, cost)``."""
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+    ca = _eq9_objective(sp, v_uw, a, slope, u_c, psi_cd)[0]
+    cb = _eq9_objective(sp, v_uw, b, slope, u_c, psi_cd)[0]
+    for _ in range(40):
+        if ca < cb:
+            hi, b, cb = b, a, ca
+            a = hi - g * (hi - lo)
+            ca = _eq9_objective(sp, v_uw, a, slope, u_c, psi_cd)[0]
+        else:
+            lo, a, ca = a, b, cb
+            b = lo + g * (hi - lo)
+            cb = _eq9_objective(sp, v_uw, b, slope, u_c, psi_cd)[0]
+    return (a, ca) if ca < cb else (b, cb)
+
+
+@njit(cache=True)
+def _pitch_for_speed(sp, v_uw, slope, u_c, psi_cd, pitch_limit, theta_prev):
+    """Eq. 9 with ``V_uw`` given: the pitch (rad) that minimises :func:`_eq9_objective` under
+    9b at this current; NaN if no pitch is feasible.
+
+    With a previous pitch (``theta_prev`` finite) the search is local (+-0.05 rad around it),
+    so that the setpoint follows one minimum, as eq. 9's warm start does; otherwise a grid of
+    41 angles, then golden-section search in the best one's bracket.
+    """
+    if math.isfinite(theta_prev):
+        lo = max(theta_prev - 0.05, -pitch_limit)
+        hi = min(theta_prev + 0.05, pitch_limit)
+        th, c = _golden_pitch(sp, v_uw, slope, u_c, psi_cd, lo, hi)
+        if math.isfinite(c):
+            return th
     n = 41
     best_th, best_c = math.nan, math.inf
     for j in range(n):
         th = -pitch_limit + 2.0 * pitch_limit * j / (n - 1.0)
-        c = _eq9_objective(sp, v_uw, th, slope, 0.0, 0.0)[0]
+        c = _eq9_objective(sp, v_uw, th, slope, u_c, psi_cd)[0]
         if c < best_c:
             best_th, best_c = th, c
     if not math.isfinite(best_c):
         return math.nan
     step = 2.0 * pitch_limit / (n - 1.0)
-    lo, hi = max(best_th - step, -pitch_limit), min(best_th + step, pitch_limit)
-    g = (math.sqrt(5.0) - 1.0) / 2.0
-    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
-    ca = _eq9_objective(sp, v_uw, a, slope, 0.0, 0.0)[0]
-    cb = _eq9_objective(sp, v_uw, b, slope, 0.0, 0.0)[0]
-    for _ in range(40):
-        if ca < cb:
-            hi, b, cb = b, a, ca
-            a = hi - g * (hi - lo)
-            ca = _eq9_objective(sp, v_uw, a, slope, 0.0, 0.0)[0]
-        else:
-            lo, a, ca = a, b, cb
-            b = lo + g * (hi - lo)
-            cb = _eq9_objective(sp, v_uw, b, slope, 0.0, 0.0)[0]
-    th = a if ca < cb else b
-    if min(ca, cb) < best_c:
-        return th
-    return best_th
+    th, c = _golden_pitch(sp, v_uw, slope, u_c, psi_cd, max(best_th - step, -pitch_limit),
+                          min(best_th + step, pitch_limit))
+    return th if c < best_c else best_th
+
+
+@njit(cache=True)
+def _best_pitch(sp, v_uw, slope, pitch_limit):
+    """:func:`_pitch_for_speed` in still water (the planner's pitch of a segment)."""
+    return _pitch_for_speed(sp, v_uw, slope, 0.0, 0.0, pitch_limit, math.nan)
+
+
+@njit(cache=True)
+def _scheduled_setpoints(params, v_uw, d_xy, d_z, u_c, psi_cd, pitch_limit, theta_prev):
+    """``(u_r, w_r, theta, ok)``: eq. 9 with the horizontal relative speed fixed at ``V_uw``
+    (m/s): the pitch by :func:`_pitch_for_speed`, ``u_r, w_r`` from ``(V_uw, theta)`` and 9b.
+    As eq. 9 does, the slope of 9b is halved (up to 12 times) while no pitch is feasible;
+    ``ok`` is False if none is."""
+    sp = params[0]
+    d = max(d_xy, MIN_HORIZONTAL_DISTANCE)
+    scale = 1.0
+    for _ in range(12):
+        slope = scale * d_z / d
+        th = _pitch_for_speed(sp, v_uw, slope, u_c, psi_cd, pitch_limit,
+                              theta_prev if scale == 1.0 else math.nan)
+        if math.isfinite(th):
+            c, u_r, w_r, _u_h = _eq9_objective(sp, v_uw, th, slope, u_c, psi_cd)
+            if math.isfinite(c):
+                return u_r, w_r, th, True
+        scale *= 0.5
+    return math.nan, math.nan, math.nan, False
 
 
 @njit(cache=True)
@@ -749,21 +792,21 @@ class Schedule:
 
     Attributes
     ----------
-    s_m, u_r_mps : numpy.ndarray
-        Station distances along the path (m) and the relative surge of the segment that
-        begins there (m/s).
+    s_m, speed_mps : numpy.ndarray
+        Station distances along the path (m) and the horizontal relative speed ``V_uw`` of the
+        segment that begins there (m/s).
     plan : dict
         The ``plan.json`` next to it.
     """
 
     s_m: np.ndarray
-    u_r_mps: np.ndarray
+    speed_mps: np.ndarray
     plan: dict
 
-    def surge_at(self, s: float) -> float:
-        """The scheduled relative surge (m/s) at distance ``s`` along the path (m)."""
+    def speed_at(self, s: float) -> float:
+        """The scheduled relative speed ``V_uw`` (m/s) at distance ``s`` along the path (m)."""
         i = int(np.searchsorted(self.s_m, s, side="right")) - 1
-        return float(self.u_r_mps[min(max(i, 0), len(self.u_r_mps) - 1)])
+        return float(self.speed_mps[min(max(i, 0), len(self.speed_mps) - 1)])
 
     def summary(self) -> dict:
         """What ``summary.json`` reports of the plan (the flown energy is next to it)."""
@@ -797,18 +840,19 @@ def load_schedule(path: str, mission, source: str = "--schedule") -> Schedule:
                                               f"{getattr(exc, 'strerror', None) or exc}"
                          ) from None
     reader = csv.DictReader(io.StringIO(text))
-    missing = [c for c in ("s_m", "u_r_mps") if c not in (reader.fieldnames or [])]
+    missing = [c for c in ("s_m", "relative_speed_mps") if c not in (reader.fieldnames or [])]
     if missing:
         raise InputError(source, missing[0], "column missing (expected a schedule.csv of "
                                              "auvpf plan)")
     try:
-        rows = [(float(r["s_m"]), float(r["u_r_mps"])) for r in reader]
+        rows = [(float(r["s_m"]), float(r["relative_speed_mps"])) for r in reader]
     except (TypeError, ValueError):
         raise InputError(source, "s_m", "a value is not a number") from None
     data = np.array(rows, dtype=float).reshape(-1, 2)
-    if len(data) < 2 or not np.all(np.isfinite(data)) or not np.all(np.diff(data[:, 0]) > 0):
+    if len(data) < 2 or not np.all(np.isfinite(data)) or not np.all(np.diff(data[:, 0]) > 0) \
+            or not np.all(data[:, 1] > 0):
         raise InputError(source, "s_m", "expected at least 2 rows of finite values with "
-                                        "increasing s_m")
+                                        "increasing s_m and relative speeds > 0")
     if not isinstance(plan, dict) or not isinstance(plan.get("mission"), dict) \
             or not isinstance(plan.get("departure_s"), int | float):
         raise InputError(source, "plan.json", "not a plan of auvpf plan (no mission or "
@@ -829,30 +873,34 @@ def load_schedule(path: str, mission, source: str = "--schedule") -> Schedule:
 
 # ---------------------------------------------------------------------- flying a plan
 class ScheduledController(EnergyOptimalController):
-    """The proposed method flying a planned relative surge (``auvpf run --schedule``).
+    """The proposed method flying a planned relative speed (``auvpf run --schedule``).
 
-    Stage 1 is the proposed method's (eq. 9 for heave and pitch, with its warm start; eq. 4
-    for yaw) except that the relative surge setpoint is the schedule's at the vehicle's
-    distance along the path (its projection onto the active segment, plus the legs before),
-    and the crab angle of eq. 4 is for the scheduled speed. Stage 2 is the built-in MPCs'
-    (eqs. 10-11), with the same fallbacks as :meth:`PathFollowingController.step`.
+    Stage 1: the horizontal relative speed ``V_uw`` is the schedule's at the vehicle's
+    distance along the path (its projection onto the active segment, plus the legs before);
+    eq. 9 then chooses the rest with that speed fixed: the pitch that minimises eq. 8b under
+    9b for the current and the depth to go, and ``u_r, w_r`` from ``(V_uw, theta)``
+    (:func:`_scheduled_setpoints`, warm-started at the previous pitch on the same leg). If
+    no pitch is
+    feasible at the scheduled speed, that step is the plain proposed method's eq. 9. Yaw is
+    eq. 4 with the crab for the flown speed. Stage 2 is the built-in MPCs' (eqs. 10-11),
+    with the same fallbacks as :meth:`PathFollowingController.step`.
     """
 
     name = "proposed"
     label = "Proposed (scheduled)"
 
     def __init__(self, vehicle, schedule: Schedule, waypoints, settings=None):
-        super().__init__(vehicle, settings)
         self.schedule = schedule
         wps = np.asarray(waypoints, dtype=float)
         self._waypoints = wps
         self._leg_start = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(wps, axis=0),
                                                                         axis=1))))
-        self._leg = 1
+        super().__init__(vehicle, settings)
 
     def reset(self) -> None:
         super().reset()
         self._leg = 1
+        self._theta = math.nan
 
     def along_path(self, position: np.ndarray, segment: Segment) -> float:
         """Distance along the path (m) of ``position`` on the active segment."""
@@ -879,16 +927,25 @@ class ScheduledController(EnergyOptimalController):
         u_s = w_s = th_s = psi_s = math.nan
         feasible = False
         if np.all(np.isfinite(state)) and np.all(np.isfinite(current_ned)):
-            st = _steady_proposed(self._steady_params, self._config, self._memory, state,
-                                  current_ned, end)
-            u_s = self.schedule.surge_at(self.along_path(state, segment))
-            w_s, th_s, feasible = st.w_r, st.theta, st.feasible
-            v_uw = st.v_uw + math.cos(th_s) * (u_s - st.u_r)  # V_uw at the scheduled u_r
+            leg = self._leg
+            v_uw = self.schedule.speed_at(self.along_path(state, segment))
+            if self._leg != leg:  # a new target: search every pitch, as eq. 9 does
+                self._theta = math.nan
+            d_xy, d_z, u_c, psi_cd = _current_geometry(state, end, current_ned)
+            u_s, w_s, th_s, feasible = _scheduled_setpoints(
+                self._steady_params, v_uw, d_xy, d_z, u_c, psi_cd, self.settings.pitch_limit,
+                self._theta)
+            if not feasible:  # this step is eq. 9's own
+                st = _steady_proposed(self._steady_params, self._config, self._memory, state,
+                                      current_ned, end)
+                u_s, w_s, th_s, feasible, v_uw = st.u_r, st.w_r, st.theta, st.feasible, st.v_uw
+            self._theta = th_s
             psi_s = _yaw_setpoint(self._config, self._memory, state, current_ned, start, end,
                                   v_uw)
         fallbacks = 0
         if not math.isfinite(u_s + w_s + th_s + psi_s):
             fallbacks = 1
+            self._theta = math.nan
             m["has_steady"] = False
             m["has_crab"] = False
             if m["has_setpoints"]:
@@ -914,7 +971,6 @@ class ScheduledController(EnergyOptimalController):
         m["T1"], m["T2"], m["T3"], m["T4"] = thrusts
         return self._output(thrusts, Setpoints(float(u_s), float(w_s), float(th_s),
                                                float(psi_s), bool(feasible)), fallbacks)
-
 
 
 # ---------------------------------------------------------------------- times on the field's clock
