@@ -48,11 +48,14 @@ every step changes the energy by less than 1 %.
 
 Flying a plan
 -------------
-:class:`ScheduledController` is the proposed method with the schedule's relative surge in
-place of eq. 9's (looked up by the distance along the path); yaw (eq. 4, with the crab for the
-scheduled speed), heave, pitch (eq. 9) and stage 2 (eqs. 10-11) are unchanged. It runs the
-compiled stage-1 pieces of :mod:`auvpf.controllers` and the MPC objects' compiled solves from
-Python, so the compiled control step itself is untouched.
+:class:`ScheduledController` is the proposed method with the schedule's horizontal relative
+speed ``V_uw`` (looked up by the distance along the path) in place of eq. 9's choice of it;
+eq. 9 still chooses the rest at that speed (the pitch under 9b for the current and the depth
+to go, and from it ``u_r, w_r``), yaw is eq. 4 with the crab for that speed, and stage 2
+(eqs. 10-11) is unchanged. It runs the compiled stage-1 pieces of :mod:`auvpf.controllers` and
+the MPC objects' compiled solves from Python, so the compiled control step itself is
+untouched. (Taking eq. 9's heave and pitch for its own speed with the schedule's surge broke
+9b: at a turning tide the vehicle rose 4.9 m off its depth.)
 """
 
 from __future__ import annotations
