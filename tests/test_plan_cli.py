@@ -205,3 +205,26 @@ def test_scheduled_run_reports_predicted_next_to_flown(tmp_path, capsys):
     with open(plan_dir / "schedule.csv") as fh:
         speeds = np.array([float(r["relative_speed_mps"]) for r in csv.DictReader(fh)])
     assert np.all(np.min(np.abs(v_uw[:, None] - speeds[None, :]), axis=1) < 1e-9)
+
+
+def test_malformed_schedule_is_refused(inputs, tmp_path, capsys):
+    out = tmp_path / "plan"
+    assert _plan(inputs, out, "--depart-between", "0,600") == 0
+    capsys.readouterr()
+    text = (out / "schedule.csv").read_text()
+    for bad, what in ((text.replace("relative_speed_mps", "speed"), "relative_speed_mps"),
+                      (text.splitlines()[0] + "\n", "at least 2 rows")):
+        (out / "schedule.csv").write_text(bad)
+        run_out = tmp_path / "run"
+        assert cli.main(["run", "--mission", inputs["mission"], "--method", "proposed",
+                         "--current-field", inputs["field"], "--schedule",
+                         str(out / "schedule.csv"), "--out", str(run_out)]) == 2
+        line = _error_line(capsys)
+        assert "--schedule" in line and what in line
+        assert not run_out.exists()
+    (out / "plan.json").unlink()
+    (out / "schedule.csv").write_text(text)
+    assert cli.main(["run", "--mission", inputs["mission"], "--method", "proposed",
+                     "--current-field", inputs["field"], "--schedule", str(out / "schedule.csv"),
+                     "--out", str(tmp_path / "run")]) == 2
+    assert "plan.json" in _error_line(capsys)
