@@ -55,7 +55,14 @@ from .guidance import (
     vertical_path_angle,
 )
 from .inputs import InputError, describe
-from .mpc import HorizontalMPC, MPCSettings, VerticalMPC, horizontal_plan, vertical_plan
+from .mpc import (
+    HorizontalMPC,
+    MPCSettings,
+    VerticalMPC,
+    horizontal_plan_into,
+    plane_workspace_size,
+    vertical_plan_into,
+)
 from .records import record
 from .setpoints import (
     PITCH_LIMIT,
@@ -68,7 +75,6 @@ from .setpoints import (
 from .turns import (
     TurnSettings,
     committed_change,
-    eco_horizontal_plan,
     landing_rate,
     mean_ramp_reference,
     optimal_turn_rate,
@@ -78,6 +84,10 @@ from .turns import (
 )
 from .vehicle import Vehicle
 
+#: The float64 dtype of native arrays (an identity test is ~0.1 us cheaper per step than ``==``;
+#: any other float64 dtype object takes the full check, with the same result).
+_FLOAT64 = np.dtype(np.float64)
+
 
 def _real_vector(value, size: int, source: str, field: str, what: str) -> np.ndarray:
     """``value`` as a float array of shape ``(size,)``: a shape and type check, no loop.
@@ -86,7 +96,7 @@ def _real_vector(value, size: int, source: str, field: str, what: str) -> np.nda
     checked (NaN stands for a missing measurement). A float64 array of the right shape (what
     the closed loop passes every step) is returned as it is, at once.
     """
-    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,):
+    if type(value) is np.ndarray and value.dtype is _FLOAT64 and value.shape == (size,):
         return value
     try:
         array = np.asarray(value)
@@ -143,6 +153,23 @@ class ControlOutput:
 
     thrusts: np.ndarray
     setpoints: Setpoints
+
+
+_new_object = object.__new__
+
+
+def _control_output(thrusts, u_r, w_r, theta, psi, feasible) -> ControlOutput:
+    """``ControlOutput(thrusts, Setpoints(u_r, w_r, theta, psi, feasible))`` without the
+    frozen dataclasses' ``__init__`` (one ``object.__setattr__`` per field, about half the
+    Python-level cost of a control step): the same objects, equal and immutable as before."""
+    setpoints = _new_object(Setpoints)
+    fields = setpoints.__dict__
+    fields["u_r"], fields["w_r"], fields["theta"], fields["psi"] = u_r, w_r, theta, psi
+    fields["feasible"] = feasible
+    out = _new_object(ControlOutput)
+    fields = out.__dict__
+    fields["thrusts"], fields["setpoints"] = thrusts, setpoints
+    return out
 
 
 @dataclass(frozen=True)
@@ -570,29 +597,40 @@ def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_n
                                                          current_ned, seg_start, seg_end,
                                                          seg_next)
     m = mem[0]
-    thrusts = np.array([m.T1, m.T2, m.T3, m.T4])
+    c = cfg[0]
+    horizon = c.horizon
+    thrusts = np.empty(4)
+    thrusts[0], thrusts[1], thrusts[2], thrusts[3] = m.T1, m.T2, m.T3, m.T4
+    # one scratch for both planes, in turn (each plan's first thrusts are read at once)
+    ws = np.empty(plane_workspace_size(horizon) + 2 * horizon + 7)
+    iws = np.empty(2 + 4 * horizon, dtype=np.int64)
+    U = ws[0:2 * horizon]
+    xh = ws[2 * horizon:2 * horizon + 4]
+    xv = ws[2 * horizon + 4:2 * horizon + 7]
+    ws_plane = ws[2 * horizon + 7:]
     psi = state[5]
     psi_ref = psi + ssa(psi_s - psi)
-    xh = np.array([state[6], state[7], state[11], psi])
+    xh[0], xh[1], xh[2], xh[3] = state[6], state[7], state[11], psi
     if method == METHOD_ECO:
-        if cfg[0].turn_feedforward:
-            psi_ref = mean_ramp_reference(psi_ref, m.eco_yaw_rate, cfg[0].horizon, cfg[0].dt)
-        U, status, _it = eco_horizontal_plan(hp, xh, state[4], u_s, psi_ref, cfg[0].horizon,
-                                             cfg[0].dt, cfg[0].surge_weight,
-                                             cfg[0].input_weight, cfg[0].yaw_input_weight,
-                                             cfg[0].T_max, warm_h)
+        if c.turn_feedforward:
+            psi_ref = mean_ramp_reference(psi_ref, m.eco_yaw_rate, horizon, c.dt)
+        status, _it = horizontal_plan_into(hp, xh, state[4], u_s, psi_ref, horizon, c.dt,
+                                           c.surge_weight, c.input_weight, True,
+                                           c.yaw_input_weight, c.T_max, warm_h, U, ws_plane,
+                                           iws)
     else:
-        U, status, _it = horizontal_plan(hp, xh, state[4], u_s, psi_ref, cfg[0].horizon,
-                                         cfg[0].dt, cfg[0].surge_weight, cfg[0].input_weight,
-                                         cfg[0].T_max, warm_h)
+        status, _it = horizontal_plan_into(hp, xh, state[4], u_s, psi_ref, horizon, c.dt,
+                                           c.surge_weight, c.input_weight, False, 0.0,
+                                           c.T_max, warm_h, U, ws_plane, iws)
     if status >= 1:
         thrusts[0], thrusts[1] = U[0], U[1]
     else:
         fallbacks += 1
         warm_h[:] = 0.0
-    xv = np.array([state[8], state[10], state[4]])
-    U, status, _it = vertical_plan(vp, xv, state[6], w_s, th_s, cfg[0].horizon, cfg[0].dt,
-                                   cfg[0].heave_weight, cfg[0].input_weight, cfg[0].T_max, warm_v)
+    xv[0], xv[1], xv[2] = state[8], state[10], state[4]
+    status, _it = vertical_plan_into(vp, xv, state[6], w_s, th_s, horizon, c.dt,
+                                     c.heave_weight, c.input_weight, c.T_max, warm_v, U,
+                                     ws_plane, iws)
     if status >= 1:
         thrusts[2], thrusts[3] = U[0], U[1]
     else:
@@ -697,16 +735,21 @@ class PathFollowingController:
         if not isinstance(segment, Segment):
             raise InputError("step", "segment", f"expected a Segment(start, end), got "
                                                 f"{describe(segment)}")
-        start, end, after = segment.start, segment.end, _next_end(segment)
-        if type(self.horizontal_mpc) is not HorizontalMPC \
-                or type(self.vertical_mpc) is not VerticalMPC:
-            return self._step_composed(state, current_ned, start, end, after)
+        after = segment.next_end
+        if after is None:
+            after = _NO_NEXT_END
+        hmpc, vmpc = self.horizontal_mpc, self.vertical_mpc
+        if type(hmpc) is not HorizontalMPC or type(vmpc) is not VerticalMPC:
+            return self._step_composed(state, current_ned, segment.start, segment.end, after)
         thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _control_step(
-            self._method, self._steady_params, self.horizontal_mpc.params,
-            self.vertical_mpc.params, self._config, self._memory,
-            self.horizontal_mpc.warm_start, self.vertical_mpc.warm_start, state, current_ned,
-            start, end, after)
-        return self._output(thrusts, Setpoints(u_s, w_s, th_s, psi_s, feasible), fallbacks)
+            self._method, self._steady_params, hmpc.params, vmpc.params, self._config,
+            self._memory, hmpc.warm_start, vmpc.warm_start, state, current_ned, segment.start,
+            segment.end, after)
+        if fallbacks:
+            self.solver_fallbacks += fallbacks
+        if not feasible:
+            self.infeasible_setpoints += 1
+        return _control_output(thrusts, u_s, w_s, th_s, psi_s, feasible)
 
     def _output(self, thrusts, setpoints: Setpoints, fallbacks: int) -> ControlOutput:
         self.solver_fallbacks += fallbacks

@@ -44,9 +44,12 @@ from .qp import (
     BOX_QP_TOL,
     QP_SOLVERS,
     QPStats,
-    box_qp,
+    _box_qp_into,
+    _tracking_qp_into,
+    box_qp_size,
     solve_box_qp,
     tracking_qp,
+    tracking_qp_size,
 )
 from .records import record
 from .vehicle import Vehicle
@@ -124,25 +127,31 @@ def vertical_params(v: Vehicle) -> np.ndarray:
 
 @njit(cache=True)
 def _horizontal_model(hp, x, theta):
+    f0, A, B = np.empty(4), np.empty((4, 4)), np.empty((4, 2))
+    _horizontal_model_into(hp, x, theta, f0, A, B)
+    return f0, A, B
+
+
+@njit(cache=True)
+def _horizontal_model_into(hp, x, theta, f0, A, B):
+    """:func:`_horizontal_model` into given ``f0`` (4,), ``A`` (4, 4) and ``B`` (4, 2)."""
     p = hp[0]
     m11, m22, m66 = p.m11, p.m22, p.m66
     X_u, Y_v, N_r, WmB, l2 = p.X_u, p.Y_v, p.N_r, p.W_minus_B, p.l_2
     u, vv, r = x[0], x[1], x[2]
     sec = 1.0 / math.cos(theta)
-    f0 = np.empty(4)
     f0[0] = (-X_u * u + m22 * vv * r - WmB * math.sin(theta)) / m11
     f0[1] = (-Y_v * vv - m11 * u * r) / m22
     f0[2] = (-N_r * r - (m22 - m11) * u * vv) / m66
     f0[3] = r * sec
-    A = np.zeros((4, 4))
+    A[:, :] = 0.0
     A[0, 0], A[0, 1], A[0, 2] = -X_u / m11, m22 * r / m11, m22 * vv / m11
     A[1, 0], A[1, 1], A[1, 2] = -m11 * r / m22, -Y_v / m22, -m11 * u / m22
     A[2, 0], A[2, 1], A[2, 2] = -(m22 - m11) * vv / m66, -(m22 - m11) * u / m66, -N_r / m66
     A[3, 2] = sec
-    B = np.zeros((4, 2))
+    B[:, :] = 0.0
     B[0, 0], B[0, 1] = 1.0 / m11, 1.0 / m11
     B[2, 0], B[2, 1] = l2 / m66, -l2 / m66
-    return f0, A, B
 
 
 def horizontal_model(v: Vehicle, x: np.ndarray, theta: float = 0.0):
@@ -168,26 +177,32 @@ def horizontal_model(v: Vehicle, x: np.ndarray, theta: float = 0.0):
 
 @njit(cache=True)
 def _vertical_model(vp, x, u_r):
+    f0, A, B = np.empty(3), np.empty((3, 3)), np.empty((3, 2))
+    _vertical_model_into(vp, x, u_r, f0, A, B)
+    return f0, A, B
+
+
+@njit(cache=True)
+def _vertical_model_into(vp, x, u_r, f0, A, B):
+    """:func:`_vertical_model` into given ``f0`` (3,), ``A`` (3, 3) and ``B`` (3, 2)."""
     p = vp[0]
     m11, m33, m55, mzg = p.m11, p.m33, p.m55, p.m_z_g
     Z_w, M_q, WmB, l1 = p.Z_w, p.M_q, p.W_minus_B, p.l_1
     bg_z, bg_x = p.restoring_z, p.restoring_x
     w, q, th = x[0], x[1], x[2]
     sth, cth = math.sin(th), math.cos(th)
-    f0 = np.empty(3)
     f0[0] = (-Z_w * w + (m11 * u_r + mzg * q) * q + WmB * cth) / m33
     f0[1] = (-M_q * q - (m11 - m33) * u_r * w - mzg * q * w - bg_z * sth - bg_x * cth) / m55
     f0[2] = q
-    A = np.zeros((3, 3))
+    A[:, :] = 0.0
     A[0, 0], A[0, 1], A[0, 2] = -Z_w / m33, (m11 * u_r + 2.0 * mzg * q) / m33, -WmB * sth / m33
     A[1, 0] = (-(m11 - m33) * u_r - mzg * q) / m55
     A[1, 1] = (-M_q - mzg * w) / m55
     A[1, 2] = (-bg_z * cth + bg_x * sth) / m55
     A[2, 1] = 1.0
-    B = np.zeros((3, 2))
+    B[:, :] = 0.0
     B[0, 0], B[0, 1] = 1.0 / m33, 1.0 / m33
     B[1, 0], B[1, 1] = l1 / m55, -l1 / m55
-    return f0, A, B
 
 
 def vertical_model(v: Vehicle, x: np.ndarray, u_r: float):
@@ -231,15 +246,95 @@ def _shift_plan(U, status, warm):
 
 
 @njit(cache=True)
-def _plane_plan(f0, A, B, x0, speed_index, angle_index, speed_ref, angle_ref, horizon, dt,
-                speed_weight, input_weight, t_max, warm):
-    """Model to plan in one compiled call: the QP, :func:`auvpf.qp.box_qp` warm-started from
-    ``warm``, and the next warm start. Returns ``(U, status, iterations)``."""
-    H, f = _plane_qp(f0, A, B, x0, speed_index, angle_index, speed_ref, angle_ref, horizon, dt,
-                     speed_weight, input_weight)
-    bound = np.full(2 * horizon, t_max)
-    U, status, iterations = box_qp(H, f, -bound, bound, BOX_QP_MAX_ITER, BOX_QP_TOL, warm)
-    return U, _shift_plan(U, status, warm), iterations
+def plane_workspace_size(horizon):
+    """Floats of scratch of one plane's plan (:func:`horizontal_plan_into`,
+    :func:`vertical_plan_into`; 4 states at most, 2 inputs, 2 outputs); they also need
+    ``2 + 4 N`` int64."""
+    m = 2 * horizon
+    return 28 + m * m + 5 * m + 4 + tracking_qp_size(4, 2, 2, horizon) + box_qp_size(m)
+
+
+@njit(cache=True)
+def _plane_solve_into(f0, A, B, x0, angle_index, speed_ref, angle_ref, horizon, dt,
+                      speed_weight, input_weight, yaw, yaw_input_weight, t_max, warm, U, ws,
+                      iws):
+    """The QP of one plane's affine model (``yaw``: eco's ``rho_d sum (T1 - T2)^2`` added to
+    its Hessian, :func:`auvpf.turns.eco_horizontal_plan`), solved from ``warm`` into ``U``,
+    the next warm start written; the scratch ``ws`` and ``iws`` replace the fresh arrays of
+    :func:`_plane_qp` and :func:`auvpf.qp.box_qp` (the same operations in the same order).
+    Returns ``(status, iterations)``."""
+    m = 2 * horizon
+    off = 0
+    H = ws[off:off + m * m].reshape((m, m))
+    off += m * m
+    f = ws[off:off + m]
+    off += m
+    weights = ws[off:off + 2]
+    refs = ws[off + 2:off + 4]
+    off += 4
+    lower = ws[off:off + m]
+    upper = ws[off + m:off + 2 * m]
+    off += 2 * m
+    size_tq = tracking_qp_size(4, 2, 2, horizon)
+    ws_tq = ws[off:off + size_tq]
+    off += size_tq
+    ws_box = ws[off:off + box_qp_size(m)]
+    outputs = iws[0:2]
+    iws_box = iws[2:2 + 2 * m]
+    outputs[0], outputs[1] = 0, angle_index
+    weights[0], weights[1] = speed_weight, 1.0
+    refs[0], refs[1] = speed_ref, angle_ref
+    _tracking_qp_into(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight, H, f,
+                      ws_tq)
+    if yaw:
+        w = 2.0 * yaw_input_weight
+        for j in range(horizon):
+            a = 2 * j
+            H[a, a] += w
+            H[a + 1, a + 1] += w
+            H[a, a + 1] -= w
+            H[a + 1, a] -= w
+    for i in range(m):
+        upper[i] = t_max
+        lower[i] = -t_max
+    status, iterations = _box_qp_into(H, f, lower, upper, BOX_QP_MAX_ITER, BOX_QP_TOL, warm, U,
+                                      ws_box, iws_box)
+    return _shift_plan(U, status, warm), iterations
+
+
+@njit(cache=True)
+def horizontal_plan_into(hp, x0, theta, speed_ref, angle_ref, horizon, dt, speed_weight,
+                         input_weight, yaw, yaw_input_weight, t_max, warm, U, ws, iws):
+    """:func:`horizontal_plan` (``yaw`` False) or :func:`auvpf.turns.eco_horizontal_plan`
+    (``yaw`` True) into ``U`` (2N,), with the scratch ``ws`` (:func:`plane_workspace_size`
+    floats) and ``iws`` (``2 + 4 N`` int64) instead of ~50 fresh arrays: the same numbers.
+    Returns ``(status, iterations)``."""
+    f0 = ws[0:4]
+    A = ws[4:20].reshape((4, 4))
+    B = ws[20:28].reshape((4, 2))
+    _horizontal_model_into(hp, x0, theta, f0, A, B)
+    return _plane_solve_into(f0, A, B, x0, 3, speed_ref, angle_ref, horizon, dt, speed_weight,
+                             input_weight, yaw, yaw_input_weight, t_max, warm, U, ws[28:], iws)
+
+
+@njit(cache=True)
+def vertical_plan_into(vp, x0, u_r, speed_ref, angle_ref, horizon, dt, speed_weight,
+                       input_weight, t_max, warm, U, ws, iws):
+    """:func:`vertical_plan` into ``U`` (2N,), with the scratch of
+    :func:`horizontal_plan_into`. Returns ``(status, iterations)``."""
+    f0 = ws[0:3]
+    A = ws[4:13].reshape((3, 3))
+    B = ws[20:26].reshape((3, 2))
+    _vertical_model_into(vp, x0, u_r, f0, A, B)
+    return _plane_solve_into(f0, A, B, x0, 2, speed_ref, angle_ref, horizon, dt, speed_weight,
+                             input_weight, False, 0.0, t_max, warm, U, ws[28:], iws)
+
+
+@njit(cache=True)
+def _scratch(horizon):
+    """``(U, ws, iws)``: a fresh plan and scratch for one plane's ``*_plan_into``."""
+    return (np.empty(2 * horizon), np.empty(plane_workspace_size(horizon)),
+            np.empty(2 + 4 * horizon, dtype=np.int64))
 
 
 @njit(cache=True)
@@ -249,9 +344,11 @@ def horizontal_plan(hp, x0, theta, speed_ref, angle_ref, horizon, dt, speed_weig
 
     Returns ``(U, status, iterations)``: the plan ``[T1(0), T2(0), ..., T2(N-1)]`` (N).
     """
-    f0, A, B = _horizontal_model(hp, x0, theta)
-    return _plane_plan(f0, A, B, x0, 0, 3, speed_ref, angle_ref, horizon, dt, speed_weight,
-                       input_weight, t_max, warm)
+    U, ws, iws = _scratch(horizon)
+    status, iterations = horizontal_plan_into(hp, x0, theta, speed_ref, angle_ref, horizon, dt,
+                                              speed_weight, input_weight, False, 0.0, t_max,
+                                              warm, U, ws, iws)
+    return U, status, iterations
 
 
 @njit(cache=True)
@@ -261,9 +358,10 @@ def vertical_plan(vp, x0, u_r, speed_ref, angle_ref, horizon, dt, speed_weight, 
 
     Returns ``(U, status, iterations)``: the plan ``[T3(0), T4(0), ..., T4(N-1)]`` (N).
     """
-    f0, A, B = _vertical_model(vp, x0, u_r)
-    return _plane_plan(f0, A, B, x0, 0, 2, speed_ref, angle_ref, horizon, dt, speed_weight,
-                       input_weight, t_max, warm)
+    U, ws, iws = _scratch(horizon)
+    status, iterations = vertical_plan_into(vp, x0, u_r, speed_ref, angle_ref, horizon, dt,
+                                            speed_weight, input_weight, t_max, warm, U, ws, iws)
+    return U, status, iterations
 
 
 # ---------------------------------------------------------------------- the controllers

@@ -78,16 +78,55 @@ def _dot(x, y):
 
 
 @njit(cache=True)
+def _mm_into(A, B, C):
+    """``C = A @ B`` in place, by the loops of :func:`_mm` (the same sums in the same order)."""
+    n, k = A.shape
+    m = B.shape[1]
+    C[:, :] = 0.0
+    for i in range(n):
+        for p in range(k):
+            a = A[i, p]
+            if a != 0.0:
+                for j in range(m):
+                    C[i, j] += a * B[p, j]
+
+
+@njit(cache=True)
+def _mv_into(A, x, y):
+    """``y = A @ x`` in place, by the loop of :func:`_mv`."""
+    n, k = A.shape
+    for i in range(n):
+        acc = 0.0
+        for p in range(k):
+            acc += A[i, p] * x[p]
+        y[i] = acc
+
+
+@njit(cache=True)
+def _discretise_into(A, dt, Ad, Ad2, Ad3, Ad4, phi, psi):
+    """:func:`_discretise` into given ``(n, n)`` arrays (``Ad .. Ad4`` are scratch)."""
+    n = A.shape[0]
+    for i in range(n):
+        for j in range(n):
+            Ad[i, j] = A[i, j] * dt
+    _mm_into(Ad, Ad, Ad2)
+    _mm_into(Ad2, Ad, Ad3)
+    _mm_into(Ad3, Ad, Ad4)
+    for i in range(n):
+        for j in range(n):
+            e = 1.0 if i == j else 0.0
+            phi[i, j] = e + Ad[i, j] + Ad2[i, j] / 2.0 + Ad3[i, j] / 6.0 + Ad4[i, j] / 24.0
+            psi[i, j] = dt * (e + Ad[i, j] / 2.0 + Ad2[i, j] / 6.0 + Ad3[i, j] / 24.0)
+
+
+@njit(cache=True)
 def _discretise(A: np.ndarray, dt: float):
     """``Phi = exp(A dt)`` and ``Psi = int_0^dt exp(A s) ds`` by 4th-order Taylor series."""
     n = A.shape[0]
-    Ad = A * dt
-    Ad2 = _mm(Ad, Ad)
-    Ad3 = _mm(Ad2, Ad)
-    eye = np.eye(n)
-    phi = eye + Ad + Ad2 / 2.0 + Ad3 / 6.0 + _mm(Ad3, Ad) / 24.0
-    psi = dt * (eye + Ad / 2.0 + Ad2 / 6.0 + Ad3 / 24.0)
-    return phi, psi
+    scratch = np.empty((6, n, n))
+    _discretise_into(A, dt, scratch[0], scratch[1], scratch[2], scratch[3], scratch[4],
+                     scratch[5])
+    return scratch[4].copy(), scratch[5].copy()
 
 
 def condense(phi: np.ndarray, gamma: np.ndarray, drift: np.ndarray, x0: np.ndarray,
@@ -128,29 +167,63 @@ def _condense(phi, gamma, drift, x0, outputs, horizon):
 
 
 @njit(cache=True)
-def tracking_qp(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight):
-    """Condensed QP ``min 0.5 U'HU + f'U`` of a tracking cost (eqs. 10-11).
+def tracking_qp_size(nx, nu, ny, horizon):
+    """Floats of scratch that :func:`_tracking_qp_into` needs (``nx`` states, ``nu`` inputs,
+    ``ny`` outputs, horizon ``N``)."""
+    return 6 * nx * nx + 3 * nx * nu + 5 * nx + horizon * ny * (nu + 1) + nu * nu
 
-    Cost ``sum_{k=1}^{N} sum_i weights[i] (x(k)[outputs[i]] - refs[i])^2 + rho |U|^2`` for the
-    affine model ``x_dot = f0 + A (x - x0) + B u`` discretised with ``dt``; equal to
-    ``H = 2 (S' Q S + rho I)``, ``f = 2 S' Q (y_free - ref)`` with ``S, y_free`` from
-    :func:`condense`, but assembled from the ``N`` Markov blocks ``P_i = C Phi^i Gamma``
-    without forming ``S``: block ``(j, j + d)`` of ``S' Q S`` is
-    ``sum_{i=d}^{N-1-j} P_i' Q P_{i-d}``, a running sum over ``j`` (O(N^2) small blocks
-    instead of O(N^3) products; ``tests/test_mpc.py`` compares both).
-    """
-    phi, psi = _discretise(A, dt)
-    gamma = _mm(psi, B)
-    drift = _mv(psi, f0 - _mv(A, x0))
-    nx, nu = gamma.shape
+
+@njit(cache=True)
+def _tracking_qp_into(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight, H, f,
+                      ws):
+    """:func:`tracking_qp` into ``H`` ``(N nu, N nu)`` and ``f`` ``(N nu,)``, with the
+    scratch ``ws`` (:func:`tracking_qp_size` floats) instead of fresh arrays: the same
+    operations in the same order, so the same numbers."""
+    nx, nu = B.shape
     ny = outputs.shape[0]
     N = horizon
-    P = np.empty((N, ny, nu))  # Markov blocks C Phi^i Gamma
-    e = np.empty((N, ny))  # free-response error y_free(k+1) - ref
-    p = gamma.copy()
-    p_next = np.empty_like(p)
-    x = x0.copy()
-    x_next = np.empty_like(x)
+    off = 0
+    Ad = ws[off:off + nx * nx].reshape((nx, nx))
+    off += nx * nx
+    Ad2 = ws[off:off + nx * nx].reshape((nx, nx))
+    off += nx * nx
+    Ad3 = ws[off:off + nx * nx].reshape((nx, nx))
+    off += nx * nx
+    Ad4 = ws[off:off + nx * nx].reshape((nx, nx))
+    off += nx * nx
+    phi = ws[off:off + nx * nx].reshape((nx, nx))
+    off += nx * nx
+    psi = ws[off:off + nx * nx].reshape((nx, nx))
+    off += nx * nx
+    gamma = ws[off:off + nx * nu].reshape((nx, nu))
+    off += nx * nu
+    p = ws[off:off + nx * nu].reshape((nx, nu))
+    off += nx * nu
+    p_next = ws[off:off + nx * nu].reshape((nx, nu))
+    off += nx * nu
+    Ax0 = ws[off:off + nx]
+    off += nx
+    rhs = ws[off:off + nx]
+    off += nx
+    drift = ws[off:off + nx]
+    off += nx
+    x = ws[off:off + nx]
+    off += nx
+    x_next = ws[off:off + nx]
+    off += nx
+    P = ws[off:off + N * ny * nu].reshape((N, ny, nu))  # Markov blocks C Phi^i Gamma
+    off += N * ny * nu
+    e = ws[off:off + N * ny].reshape((N, ny))  # free-response error y_free(k+1) - ref
+    off += N * ny
+    blk = ws[off:off + nu * nu].reshape((nu, nu))
+    _discretise_into(A, dt, Ad, Ad2, Ad3, Ad4, phi, psi)
+    _mm_into(psi, B, gamma)
+    _mv_into(A, x0, Ax0)
+    for r in range(nx):
+        rhs[r] = f0[r] - Ax0[r]
+    _mv_into(psi, rhs, drift)
+    p[:, :] = gamma
+    x[:] = x0
     for k in range(N):
         for i in range(ny):
             for c in range(nu):
@@ -170,9 +243,9 @@ def tracking_qp(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight)
         for i in range(ny):
             e[k, i] = x[outputs[i]] - refs[i]
     m = N * nu
-    H = np.zeros((m, m))
+    H[:, :] = 0.0
     for d in range(N):
-        blk = np.zeros((nu, nu))
+        blk[:, :] = 0.0
         for j in range(N - 1 - d, -1, -1):
             i_hi = N - 1 - j  # new term i = N-1-j of the running sum
             for a in range(nu):
@@ -188,7 +261,7 @@ def tracking_qp(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight)
                     H[(j + d) * nu + b, j * nu + a] = 2.0 * blk[a, b]
     for a in range(m):
         H[a, a] += 2.0 * input_weight
-    f = np.zeros(m)
+    f[:] = 0.0
     for j in range(N):
         for a in range(nu):
             acc = 0.0
@@ -196,59 +269,83 @@ def tracking_qp(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight)
                 for o in range(ny):
                     acc += P[k - j, o, a] * weights[o] * e[k, o]
             f[j * nu + a] = 2.0 * acc
+
+
+@njit(cache=True)
+def tracking_qp(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight):
+    """Condensed QP ``min 0.5 U'HU + f'U`` of a tracking cost (eqs. 10-11).
+
+    Cost ``sum_{k=1}^{N} sum_i weights[i] (x(k)[outputs[i]] - refs[i])^2 + rho |U|^2`` for the
+    affine model ``x_dot = f0 + A (x - x0) + B u`` discretised with ``dt``; equal to
+    ``H = 2 (S' Q S + rho I)``, ``f = 2 S' Q (y_free - ref)`` with ``S, y_free`` from
+    :func:`condense`, but assembled from the ``N`` Markov blocks ``P_i = C Phi^i Gamma``
+    without forming ``S``: block ``(j, j + d)`` of ``S' Q S`` is
+    ``sum_{i=d}^{N-1-j} P_i' Q P_{i-d}``, a running sum over ``j`` (O(N^2) small blocks
+    instead of O(N^3) products; ``tests/test_mpc.py`` compares both).
+    """
+    nx, nu = B.shape
+    m = horizon * nu
+    H = np.empty((m, m))
+    f = np.empty(m)
+    ws = np.empty(tracking_qp_size(nx, nu, outputs.shape[0], horizon))
+    _tracking_qp_into(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight, H, f, ws)
     return H, f
 
 
 @njit(cache=True)
-def box_qp(H, f, lower, upper, max_iter, tol, x_init):
-    """Projected-Newton solver of ``min 0.5 x'Hx + f'x`` s.t. ``lower <= x <= upper``.
+def box_qp_size(n):
+    """Floats of scratch that :func:`_box_qp_into` needs for ``n`` variables (and ``2 n``
+    integers)."""
+    return 2 * n * n + 8 * n
 
-    The small hand-written kernel of the hot path (Bertsekas' projected Newton method, as in
-    Tassa et al.'s ``boxQP``): at each iteration the variables at a bound whose gradient points
-    out of the box are clamped, a Newton step is taken on the free ones (Cholesky of the free
-    block of H) and an Armijo search along the projected path keeps the iterate in the box.
-    For these 20-variable, strictly convex problems it converges in 1-5 iterations; called
-    from compiled code it takes about a tenth of DAQP's time including DAQP's Python call
-    (``make bench``). ``tests/test_mpc.py`` checks it against DAQP on random and MPC problems.
 
-    ``x_init`` (projected into the box) is the starting point; the MPCs pass their previous
-    plan shifted by one step, which usually has the optimal active set already.
-
-    Returns
-    -------
-    x : numpy.ndarray
-    status : int
-        1 converged, 0 iteration limit, -1 not positive definite / non-finite.
-    iterations : int
-    """
+@njit(cache=True)
+def _box_qp_into(H, f, lower, upper, max_iter, tol, x_init, x, ws, iws):
+    """:func:`box_qp` with the solution written into ``x`` ``(n,)`` and the scratch ``ws``
+    (:func:`box_qp_size` floats) and ``iws`` (``2 n`` int64) instead of fresh arrays: the
+    same operations in the same order. Returns ``(status, iterations)``."""
     n = f.shape[0]
-    x = np.zeros(n)
     for i in range(n):
         xi = x_init[i] if math.isfinite(x_init[i]) else 0.0
         x[i] = min(max(xi, lower[i]), upper[i])
-    Hx = _mv(H, x)
-    grad = Hx + f
+    off = 0
+    Hx = ws[off:off + n]
+    off += n
+    grad = ws[off:off + n]
+    off += n
+    Hf = ws[off:off + n * n].reshape((n, n))
+    off += n * n
+    L = ws[off:off + n * n].reshape((n, n))
+    off += n * n
+    gf = ws[off:off + n]
+    off += n
+    y = ws[off:off + n]
+    off += n
+    d = ws[off:off + n]
+    off += n
+    dx = ws[off:off + n]
+    off += n
+    xc = ws[off:off + n]
+    off += n
+    Hxc = ws[off:off + n]
+    free = iws[0:n]
+    idx = iws[n:2 * n]
+    _mv_into(H, x, Hx)
+    for i in range(n):
+        grad[i] = Hx[i] + f[i]
     value = 0.5 * _dot(x, Hx) + _dot(f, x)
-    free = np.ones(n, dtype=np.bool_)
-    idx = np.empty(n, dtype=np.int64)
-    Hf = np.empty((n, n))
-    gf = np.empty(n)
-    L = np.zeros((n, n))
-    y = np.empty(n)
-    d = np.empty(n)
-    dx = np.zeros(n)
-    xc = np.empty(n)
-    Hxc = np.empty(n)
+    L[:, :] = 0.0
+    dx[:] = 0.0
     for it in range(max_iter):
         nfree = 0
         for i in range(n):
             at_lo = x[i] <= lower[i] and grad[i] > 0.0
             at_hi = x[i] >= upper[i] and grad[i] < 0.0
-            free[i] = not (at_lo or at_hi)
+            free[i] = 0 if (at_lo or at_hi) else 1
             if free[i]:
                 nfree += 1
         if nfree == 0:
-            return x, 1, it
+            return 1, it
         k = 0
         gnorm = 0.0
         for i in range(n):
@@ -257,7 +354,7 @@ def box_qp(H, f, lower, upper, max_iter, tol, x_init):
                 gnorm += grad[i] * grad[i]
                 k += 1
         if gnorm < tol * tol:
-            return x, 1, it
+            return 1, it
         for a in range(nfree):
             gf[a] = grad[idx[a]]
             for b in range(nfree):
@@ -268,7 +365,7 @@ def box_qp(H, f, lower, upper, max_iter, tol, x_init):
             for c in range(a):
                 acc -= L[a, c] * L[a, c]
             if not acc > 0.0:
-                return x, -1, it
+                return -1, it
             L[a, a] = math.sqrt(acc)
             for b in range(a + 1, nfree):
                 acc2 = Hf[b, a]
@@ -306,15 +403,44 @@ def box_qp(H, f, lower, upper, max_iter, tol, x_init):
                 break
             step *= 0.5
         if not accepted:
-            return x, 1, it
+            return 1, it
         improvement = value - vc
         x[:] = xc
         value = vc
         for i in range(n):
             grad[i] = Hxc[i] + f[i]
         if improvement <= 1e-14 * (1.0 + abs(value)):
-            return x, 1, it + 1
-    return x, 0, max_iter
+            return 1, it + 1
+    return 0, max_iter
+
+
+@njit(cache=True)
+def box_qp(H, f, lower, upper, max_iter, tol, x_init):
+    """Projected-Newton solver of ``min 0.5 x'Hx + f'x`` s.t. ``lower <= x <= upper``.
+
+    The small hand-written kernel of the hot path (Bertsekas' projected Newton method, as in
+    Tassa et al.'s ``boxQP``): at each iteration the variables at a bound whose gradient points
+    out of the box are clamped, a Newton step is taken on the free ones (Cholesky of the free
+    block of H) and an Armijo search along the projected path keeps the iterate in the box.
+    For these 20-variable, strictly convex problems it converges in 1-5 iterations; called
+    from compiled code it takes about a tenth of DAQP's time including DAQP's Python call
+    (``make bench``). ``tests/test_mpc.py`` checks it against DAQP on random and MPC problems.
+
+    ``x_init`` (projected into the box) is the starting point; the MPCs pass their previous
+    plan shifted by one step, which usually has the optimal active set already.
+
+    Returns
+    -------
+    x : numpy.ndarray
+    status : int
+        1 converged, 0 iteration limit, -1 not positive definite / non-finite.
+    iterations : int
+    """
+    n = f.shape[0]
+    x = np.empty(n)
+    status, iterations = _box_qp_into(H, f, lower, upper, max_iter, tol, x_init, x,
+                                      np.empty(box_qp_size(n)), np.empty(2 * n, dtype=np.int64))
+    return x, status, iterations
 
 
 def solve_box_qp(H: np.ndarray, f: np.ndarray, lower: np.ndarray, upper: np.ndarray,

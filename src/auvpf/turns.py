@@ -87,12 +87,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
 from numba import njit
 
 from .fossen import ssa
-from .mpc import _horizontal_model, _plane_qp, _shift_plan
-from .qp import BOX_QP_MAX_ITER, BOX_QP_TOL, box_qp
+from .mpc import _scratch, horizontal_plan_into
 
 #: Course change (rad) below which two legs are taken as one straight line (no corner).
 STRAIGHT_COURSE_CHANGE = 1e-6
@@ -311,19 +309,11 @@ def eco_horizontal_plan(hp, x0, theta, speed_ref, angle_ref, horizon, dt, speed_
     added to each input block of the Hessian; solved and warm-started the same way. Returns
     ``(U, status, iterations)``.
     """
-    f0, A, B = _horizontal_model(hp, x0, theta)
-    H, f = _plane_qp(f0, A, B, x0, 0, 3, speed_ref, angle_ref, horizon, dt, speed_weight,
-                     input_weight)
-    w = 2.0 * yaw_input_weight
-    for j in range(horizon):
-        a = 2 * j
-        H[a, a] += w
-        H[a + 1, a + 1] += w
-        H[a, a + 1] -= w
-        H[a + 1, a] -= w
-    bound = np.full(2 * horizon, t_max)
-    U, status, iterations = box_qp(H, f, -bound, bound, BOX_QP_MAX_ITER, BOX_QP_TOL, warm)
-    return U, _shift_plan(U, status, warm), iterations
+    U, ws, iws = _scratch(horizon)
+    status, iterations = horizontal_plan_into(hp, x0, theta, speed_ref, angle_ref, horizon, dt,
+                                              speed_weight, input_weight, True,
+                                              yaw_input_weight, t_max, warm, U, ws, iws)
+    return U, status, iterations
 
 
 @njit(cache=True)
