@@ -56,6 +56,8 @@ from .guidance import (
 )
 from .inputs import InputError, describe
 from .mpc import (
+    HORIZONTAL_DTYPE,
+    VERTICAL_DTYPE,
     HorizontalMPC,
     MPCSettings,
     VerticalMPC,
@@ -66,6 +68,7 @@ from .mpc import (
 from .records import record
 from .setpoints import (
     PITCH_LIMIT,
+    STEADY_STATE_DTYPE,
     SteadySetpoints,
     _optimal_setpoints,
     _optimal_surge_setpoint,
@@ -303,6 +306,46 @@ MEMORY_DTYPE = np.dtype([
     ("eco_closest", np.float64),  # closest 3D distance to the corner since the latch (m)
     ("eco_aborted", np.bool_),  # the early turn missed its corner: guide to it on leg 1
 ])
+
+
+
+def _union_dtype(*dtypes: np.dtype) -> np.dtype:
+    """The fields of ``dtypes`` in order, each name once (a repeated name must have the same
+    type: in these records it is the same vehicle constant)."""
+    fields: dict[str, np.dtype] = {}
+    for dtype in dtypes:
+        for name in dtype.names:
+            kind = dtype.fields[name][0]
+            if fields.setdefault(name, kind) != kind:
+                raise TypeError(f"record field {name!r}: {fields[name]} and {kind}")
+    return np.dtype(list(fields.items()))
+
+
+#: The controller's one record at the compiled boundary: the eq. 9 parameters
+#: (:data:`auvpf.setpoints.STEADY_STATE_DTYPE`), both planes' model parameters
+#: (:data:`auvpf.mpc.HORIZONTAL_DTYPE`, :data:`auvpf.mpc.VERTICAL_DTYPE`), the settings
+#: (:data:`CONFIG_DTYPE`) and the memory (:data:`MEMORY_DTYPE`). The kernels read fields by
+#: name, so this record stands for each of the five; numba types a structured array on every
+#: call through its slow path (~0.4 us each), so one record instead of five saves ~1.5 us of
+#: every control step.
+KERNEL_DTYPE = _union_dtype(STEADY_STATE_DTYPE, HORIZONTAL_DTYPE, VERTICAL_DTYPE, CONFIG_DTYPE,
+                            MEMORY_DTYPE)
+
+
+def _kernel_record(*records: np.ndarray) -> np.ndarray | None:
+    """A :data:`KERNEL_DTYPE` record holding the fields of ``records`` (the memory zero), or
+    None if two records disagree on a shared field (then the five are passed apart)."""
+    out = np.zeros(1, dtype=KERNEL_DTYPE)
+    seen: dict[str, object] = {}
+    for rec in records:
+        for name in rec.dtype.names:
+            value = rec[0][name]
+            if name in seen and not (seen[name] == value):
+                return None
+            seen[name] = value
+            out[0][name] = value
+    return out
+
 
 #: Method codes of the compiled step (one per controller class, :attr:`_method`).
 METHOD_PROPOSED, METHOD_LOS, METHOD_ECO = 0, 1, 2
@@ -641,6 +684,15 @@ def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_n
     return thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks
 
 
+@njit(cache=True)
+def _control_step_kernel(method, k, warm_h, warm_v, state, current_ned, seg_start, seg_end,
+                         seg_next):
+    """:func:`_control_step` with the one :data:`KERNEL_DTYPE` record ``k`` as the steady-state,
+    plane, settings and memory records (the same kernel, one record to type per call)."""
+    return _control_step(method, k, k, k, k, k, warm_h, warm_v, state, current_ned, seg_start,
+                         seg_end, seg_next)
+
+
 class PathFollowingController:
     """Two-stage controller (Fig. 1): stage-1 setpoints, stage-2 tracking MPCs.
 
@@ -675,6 +727,10 @@ class PathFollowingController:
         self.vertical_mpc = VerticalMPC(vehicle, m)
         self._steady_params = steady_state_params(vehicle)
         self._config = kernel_config(st, vehicle)
+        self._kernel_hp = self.horizontal_mpc.params
+        self._kernel_vp = self.vertical_mpc.params
+        self._kernel = _kernel_record(self._steady_params, self._kernel_hp, self._kernel_vp,
+                                      self._config, np.zeros(1, dtype=MEMORY_DTYPE))
         self.reset()
 
     @property
@@ -684,7 +740,13 @@ class PathFollowingController:
 
     def reset(self) -> None:
         """Forget the previous thrusts, setpoints, warm starts and counters (new run)."""
-        self._memory = np.zeros(1, dtype=MEMORY_DTYPE)
+        if self._kernel is None:
+            self._memory = np.zeros(1, dtype=MEMORY_DTYPE)
+        else:  # the memory lives in the kernel record
+            fields = self._kernel[0]
+            for name in MEMORY_DTYPE.names:
+                fields[name] = 0
+            self._memory = self._kernel
         self.horizontal_mpc.reset()
         self.vertical_mpc.reset()
         self.solver_fallbacks = 0
@@ -741,10 +803,16 @@ class PathFollowingController:
         hmpc, vmpc = self.horizontal_mpc, self.vertical_mpc
         if type(hmpc) is not HorizontalMPC or type(vmpc) is not VerticalMPC:
             return self._step_composed(state, current_ned, segment.start, segment.end, after)
-        thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _control_step(
-            self._method, self._steady_params, hmpc.params, vmpc.params, self._config,
-            self._memory, hmpc.warm_start, vmpc.warm_start, state, current_ned, segment.start,
-            segment.end, after)
+        k = self._kernel
+        if k is not None and hmpc.params is self._kernel_hp and vmpc.params is self._kernel_vp:
+            thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _control_step_kernel(
+                self._method, k, hmpc.warm_start, vmpc.warm_start, state, current_ned,
+                segment.start, segment.end, after)
+        else:  # no kernel record, or MPC parameters replaced since: the five records apart
+            thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _control_step(
+                self._method, self._steady_params, hmpc.params, vmpc.params, self._config,
+                self._memory, hmpc.warm_start, vmpc.warm_start, state, current_ned,
+                segment.start, segment.end, after)
         if fallbacks:
             self.solver_fallbacks += fallbacks
         if not feasible:
