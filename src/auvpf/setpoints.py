@@ -85,8 +85,14 @@ def steady_state_params(v: Vehicle) -> np.ndarray:
 
 @njit(cache=True)
 def _steady_state_thrusts(sp, u_r, w_r, theta):
+    return _steady_state_thrusts_sc(sp, u_r, w_r, math.sin(theta), math.cos(theta))
+
+
+@njit(cache=True)
+def _steady_state_thrusts_sc(sp, u_r, w_r, sth, cth):
+    """:func:`_steady_state_thrusts` from ``sin(theta), cos(theta)`` (a search at one pitch
+    computes them once)."""
     p = sp
-    sth, cth = math.sin(theta), math.cos(theta)
     surge = p.X_u * u_r + p.W_minus_B * sth
     heave = p.Z_w * w_r - p.W_minus_B * cth
     pitch = p.restoring_z * sth + p.restoring_x * cth + p.m11_minus_m33 * u_r * w_r
@@ -132,8 +138,14 @@ def steady_state_power(v: Vehicle, u_r, w_r, theta):
 
 @njit(cache=True)
 def _speed_towards_waypoint(v_uw, current_speed, psi_cd):
-    v_a = current_speed * math.cos(psi_cd)
-    v_p = current_speed * math.sin(psi_cd)
+    return _speed_towards_waypoint_ap(v_uw, current_speed * math.cos(psi_cd),
+                                      current_speed * math.sin(psi_cd))
+
+
+@njit(cache=True)
+def _speed_towards_waypoint_ap(v_uw, v_a, v_p):
+    """Eq. 8 from the current's components ``V_c^a, V_c^p`` (m/s; one search computes them
+    once)."""
     radicand = v_uw * v_uw - v_p * v_p
     if radicand < 0.0:
         return math.nan
@@ -251,14 +263,22 @@ def _eq9_objective(sp, v_uw, theta, slope, current_speed, psi_cd):
     Feasible: eq. 8 defined, ``U_h > 0`` (9c), every steady thrust within ``+-T_max``, and
     ``u_r`` below the directional-stability bound (:data:`STABLE_SPEED_FRACTION`).
     """
-    u_h = _speed_towards_waypoint(v_uw, current_speed, psi_cd)
+    return _eq9_objective_ap(sp, v_uw, theta, slope, current_speed * math.cos(psi_cd),
+                             current_speed * math.sin(psi_cd))
+
+
+@njit(cache=True)
+def _eq9_objective_ap(sp, v_uw, theta, slope, v_a, v_p):
+    """:func:`_eq9_objective` from the current's components ``V_c^a, V_c^p`` (m/s), computed
+    once per search; ``sin(theta), cos(theta)`` once per point (the same numbers)."""
+    u_h = _speed_towards_waypoint_ap(v_uw, v_a, v_p)
     if not (u_h > 1e-6):  # also catches NaN
         return math.inf, 0.0, 0.0, u_h
     z_dot = slope * u_h
     sth, cth = math.sin(theta), math.cos(theta)
     u_r = cth * v_uw - sth * z_dot
     w_r = sth * v_uw + cth * z_dot
-    t1, t2, t3, t4 = _steady_state_thrusts(sp, u_r, w_r, theta)
+    t1, t2, t3, t4 = _steady_state_thrusts_sc(sp, u_r, w_r, sth, cth)
     if not _within_limits(sp, t1, t2, t3, t4) or u_r > sp.u_stable:
         return math.inf, u_r, w_r, u_h
     return _energy(sp, _total_power(sp, t1, t2, t3, t4), u_h, 1.0), u_r, w_r, u_h
@@ -279,11 +299,12 @@ def _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi, theta_limit,
     (All arguments are positional: numba dispatches calls with omitted defaults through its
     slow path.)
     """
+    v_a, v_p = current_speed * math.cos(psi_cd), current_speed * math.sin(psi_cd)
     best_v, best_th, best_c = v_hi, 0.0, math.inf
     if math.isfinite(start_v) and math.isfinite(start_theta):
         best_v = min(max(start_v, v_lo + 1e-9), v_hi)
         best_th = min(max(start_theta, -theta_limit), theta_limit)
-        best_c = _eq9_objective(sp, best_v, best_th, slope, current_speed, psi_cd)[0]
+        best_c = _eq9_objective_ap(sp, best_v, best_th, slope, v_a, v_p)[0]
         dv, dth = 0.002, 0.004
     if not math.isfinite(best_c):
         best_i = 0
@@ -297,7 +318,7 @@ def _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi, theta_limit,
                 vv = v_lo + (v_hi - v_lo) * s * s
             for j in range(grid_theta):
                 th = -theta_limit + 2.0 * theta_limit * j / (grid_theta - 1.0)
-                c = _eq9_objective(sp, vv, th, slope, current_speed, psi_cd)[0]
+                c = _eq9_objective_ap(sp, vv, th, slope, v_a, v_p)[0]
                 if c < best_c:
                     best_v, best_th, best_c, best_i = vv, th, c, i
         if not math.isfinite(best_c):
@@ -318,7 +339,7 @@ def _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi, theta_limit,
                 if a == 0 and b == 0:
                     continue
                 th = min(max(ct + b * dth, -theta_limit), theta_limit)
-                c = _eq9_objective(sp, vv, th, slope, current_speed, psi_cd)[0]
+                c = _eq9_objective_ap(sp, vv, th, slope, v_a, v_p)[0]
                 if c < best_c:
                     best_v, best_th, best_c = vv, th, c
                     moved = True
@@ -417,19 +438,37 @@ def _eq13_objective(sp, u_r, w_r, theta, current_speed, psi_cd):
     The benchmark is left as the paper has it: no directional-stability bound (it would
     change two Table I cells, where LOS flies faster than 0.52 m/s against the current).
     """
-    if not _within_limits(sp, *_steady_state_thrusts(sp, u_r, w_r, theta)):
+    return _eq13_objective_sc(sp, u_r, w_r, math.sin(theta), math.cos(theta),
+                              current_speed * math.cos(psi_cd), current_speed * math.sin(psi_cd))
+
+
+@njit(cache=True)
+def _eq13_objective_sc(sp, u_r, w_r, sth, cth, v_a, v_p):
+    """:func:`_eq13_objective` from ``sin(theta), cos(theta)`` and the current's components
+    ``V_c^a, V_c^p``, which are the same at every point of one search (computed once there;
+    otherwise the operations of :func:`_energy_estimate`, in its order)."""
+    t1, t2, t3, t4 = _steady_state_thrusts_sc(sp, u_r, w_r, sth, cth)
+    if not _within_limits(sp, t1, t2, t3, t4):
         return math.inf
-    e = _energy_estimate(sp, u_r, w_r, theta, current_speed, psi_cd, 1.0)
+    v_uw = cth * u_r + sth * w_r
+    u_h = _speed_towards_waypoint_ap(v_uw, v_a, v_p)
+    if math.isnan(u_h):
+        return math.inf
+    if u_h <= 0.0:
+        return math.inf
+    e = _energy(sp, _total_power(sp, t1, t2, t3, t4), u_h, 1.0)
     return math.inf if math.isnan(e) else e
 
 
 @njit(cache=True)
 def _surge_search(sp, w_r, theta, current_speed, psi_cd, u_hi, grid, iterations):
     """Grid over ``(0, u_hi]``, then golden-section search in the best point's bracket."""
+    sth, cth = math.sin(theta), math.cos(theta)
+    v_a, v_p = current_speed * math.cos(psi_cd), current_speed * math.sin(psi_cd)
     best_u, best_c, best_k = u_hi, math.inf, 0
     for k in range(grid):
         u = u_hi * (k + 1.0) / grid
-        c = _eq13_objective(sp, u, w_r, theta, current_speed, psi_cd)
+        c = _eq13_objective_sc(sp, u, w_r, sth, cth, v_a, v_p)
         if c < best_c:
             best_u, best_c, best_k = u, c, k
     if not math.isfinite(best_c):
@@ -438,17 +477,17 @@ def _surge_search(sp, w_r, theta, current_speed, psi_cd, u_hi, grid, iterations)
     hi = u_hi * (min(best_k + 1, grid - 1) + 1.0) / grid
     g = (math.sqrt(5.0) - 1.0) / 2.0
     a, b = hi - g * (hi - lo), lo + g * (hi - lo)
-    ca = _eq13_objective(sp, a, w_r, theta, current_speed, psi_cd)
-    cb = _eq13_objective(sp, b, w_r, theta, current_speed, psi_cd)
+    ca = _eq13_objective_sc(sp, a, w_r, sth, cth, v_a, v_p)
+    cb = _eq13_objective_sc(sp, b, w_r, sth, cth, v_a, v_p)
     for _ in range(iterations):
         if ca < cb:
             hi, b, cb = b, a, ca
             a = hi - g * (hi - lo)
-            ca = _eq13_objective(sp, a, w_r, theta, current_speed, psi_cd)
+            ca = _eq13_objective_sc(sp, a, w_r, sth, cth, v_a, v_p)
         else:
             lo, a, ca = a, b, cb
             b = lo + g * (hi - lo)
-            cb = _eq13_objective(sp, b, w_r, theta, current_speed, psi_cd)
+            cb = _eq13_objective_sc(sp, b, w_r, sth, cth, v_a, v_p)
     if ca < best_c:
         best_u, best_c = a, ca
     if cb < best_c:
