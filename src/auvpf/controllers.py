@@ -90,6 +90,7 @@ from .vehicle import Vehicle
 #: The float64 dtype of native arrays (an identity test is ~0.1 us cheaper per step than ``==``;
 #: any other float64 dtype object takes the full check, with the same result).
 _FLOAT64 = np.dtype(np.float64)
+_SHAPE_STATE, _SHAPE_CURRENT = (12,), (3,)
 
 
 def _real_vector(value, size: int, source: str, field: str, what: str) -> np.ndarray:
@@ -159,20 +160,6 @@ class ControlOutput:
 
 
 _new_object = object.__new__
-
-
-def _control_output(thrusts, u_r, w_r, theta, psi, feasible) -> ControlOutput:
-    """``ControlOutput(thrusts, Setpoints(u_r, w_r, theta, psi, feasible))`` without the
-    frozen dataclasses' ``__init__`` (one ``object.__setattr__`` per field, about half the
-    Python-level cost of a control step): the same objects, equal and immutable as before."""
-    setpoints = _new_object(Setpoints)
-    fields = setpoints.__dict__
-    fields["u_r"], fields["w_r"], fields["theta"], fields["psi"] = u_r, w_r, theta, psi
-    fields["feasible"] = feasible
-    out = _new_object(ControlOutput)
-    fields = out.__dict__
-    fields["thrusts"], fields["setpoints"] = thrusts, setpoints
-    return out
 
 
 @dataclass(frozen=True)
@@ -790,10 +777,15 @@ class PathFollowingController:
             :class:`Segment`. NaN values are allowed (a missing measurement: the controller
             falls back and counts it in :attr:`solver_fallbacks`).
         """
-        state = _real_vector(state, 12, "step", "state", "a state of 12 numbers [x, y, z, "
-                             "phi, theta, psi, u_r, v_r, w_r, p, q, r]")
-        current_ned = _real_vector(current_ned, 3, "step", "current_ned",
-                                   "a current estimate [V_c^x, V_c^y, V_c^z] (m/s) of 3 numbers")
+        # _real_vector's own fast path, inline: the closed loop passes float64 vectors
+        if type(state) is not np.ndarray or state.dtype is not _FLOAT64 \
+                or state.shape != _SHAPE_STATE:
+            state = _real_vector(state, 12, "step", "state", "a state of 12 numbers [x, y, z, "
+                                 "phi, theta, psi, u_r, v_r, w_r, p, q, r]")
+        if type(current_ned) is not np.ndarray or current_ned.dtype is not _FLOAT64 \
+                or current_ned.shape != _SHAPE_CURRENT:
+            current_ned = _real_vector(current_ned, 3, "step", "current_ned", "a current "
+                                       "estimate [V_c^x, V_c^y, V_c^z] (m/s) of 3 numbers")
         if not isinstance(segment, Segment):
             raise InputError("step", "segment", f"expected a Segment(start, end), got "
                                                 f"{describe(segment)}")
@@ -817,7 +809,17 @@ class PathFollowingController:
             self.solver_fallbacks += fallbacks
         if not feasible:
             self.infeasible_setpoints += 1
-        return _control_output(thrusts, u_s, w_s, th_s, psi_s, feasible)
+        # ControlOutput(thrusts, Setpoints(...)) without the frozen dataclasses' __init__
+        # (an object.__setattr__ per field, about half of this method's own cost): the same
+        # objects, equal and immutable as before
+        setpoints = _new_object(Setpoints)
+        fields = setpoints.__dict__
+        fields["u_r"], fields["w_r"], fields["theta"], fields["psi"] = u_s, w_s, th_s, psi_s
+        fields["feasible"] = feasible
+        out = _new_object(ControlOutput)
+        fields = out.__dict__
+        fields["thrusts"], fields["setpoints"] = thrusts, setpoints
+        return out
 
     def _output(self, thrusts, setpoints: Setpoints, fallbacks: int) -> ControlOutput:
         self.solver_fallbacks += fallbacks
