@@ -32,9 +32,10 @@ from auvpf.vehicle import default_vehicle
 
 V = default_vehicle()
 METHODS = ("proposed", "los", "eco")
-#: Fresh arrays per step allowed: the argument arrays numba wraps, one scratch, the thrusts
-#: and their saturation, LOS's rotation matrix. Before the scratch there were 116-118.
-MAX_ALLOCATIONS_PER_STEP = 16
+#: Fresh arrays per step allowed: the argument arrays numba wraps (five), the scratch (two),
+#: the thrusts, LOS's rotation and ground velocity: 9 (proposed, eco) or 11 (LOS). Before the
+#: scratch there were 116-118.
+MAX_ALLOCATIONS_PER_STEP = 12
 
 
 def _states(n: int = 40) -> list[np.ndarray]:

@@ -138,6 +138,14 @@ class Segment:
                                                   f"got {describe(point.tolist())}")
             point.setflags(write=False)
             object.__setattr__(self, name, point)
+        # the three points as the compiled step takes them: one (3, 3) array, rows start,
+        # end and next_end (NaN: none), so that a step passes one array for the segment
+        points = np.full((3, 3), np.nan)
+        points[0], points[1] = self.start, self.end
+        if self.next_end is not None:
+            points[2] = self.next_end
+        points.setflags(write=False)
+        object.__setattr__(self, "_points", points)
 
 
 @dataclass(frozen=True)
@@ -666,18 +674,20 @@ def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_n
     else:
         fallbacks += 1
         warm_v[:] = 0.0
-    thrusts = sat(thrusts, cfg[0].T_max)
+    t_max = cfg[0].T_max
+    for i in range(4):  # fossen.sat, in place
+        thrusts[i] = min(max(thrusts[i], -t_max), t_max)
     m.T1, m.T2, m.T3, m.T4 = thrusts[0], thrusts[1], thrusts[2], thrusts[3]
     return thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks
 
 
 @njit(cache=True)
-def _control_step_kernel(method, k, warm_h, warm_v, state, current_ned, seg_start, seg_end,
-                         seg_next):
+def _control_step_kernel(method, k, warm_h, warm_v, state, current_ned, points):
     """:func:`_control_step` with the one :data:`KERNEL_DTYPE` record ``k`` as the steady-state,
-    plane, settings and memory records (the same kernel, one record to type per call)."""
-    return _control_step(method, k, k, k, k, k, warm_h, warm_v, state, current_ned, seg_start,
-                         seg_end, seg_next)
+    plane, settings and memory records and the segment's ``(3, 3)`` points (rows start, end,
+    next end): the same kernel, fewer arguments to type and wrap per call."""
+    return _control_step(method, k, k, k, k, k, warm_h, warm_v, state, current_ned, points[0],
+                         points[1], points[2])
 
 
 class PathFollowingController:
@@ -789,18 +799,17 @@ class PathFollowingController:
         if not isinstance(segment, Segment):
             raise InputError("step", "segment", f"expected a Segment(start, end), got "
                                                 f"{describe(segment)}")
-        after = segment.next_end
-        if after is None:
-            after = _NO_NEXT_END
         hmpc, vmpc = self.horizontal_mpc, self.vertical_mpc
         if type(hmpc) is not HorizontalMPC or type(vmpc) is not VerticalMPC:
-            return self._step_composed(state, current_ned, segment.start, segment.end, after)
+            return self._step_composed(state, current_ned, segment.start, segment.end,
+                                       _next_end(segment))
         k = self._kernel
         if k is not None and hmpc.params is self._kernel_hp and vmpc.params is self._kernel_vp:
             thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _control_step_kernel(
                 self._method, k, hmpc.warm_start, vmpc.warm_start, state, current_ned,
-                segment.start, segment.end, after)
+                segment._points)
         else:  # no kernel record, or MPC parameters replaced since: the five records apart
+            after = _next_end(segment)
             thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _control_step(
                 self._method, self._steady_params, hmpc.params, vmpc.params, self._config,
                 self._memory, hmpc.warm_start, vmpc.warm_start, state, current_ned,
