@@ -4,8 +4,10 @@ The compiled kernels take their parameters as a one-element NumPy structured arr
 *record*) with named fields, so that a field has one name from Python to the kernel and no
 positional offset crosses the boundary. A kernel reads ``params[0].X_u``. A record is used
 rather than a ``NamedTuple`` because numba dispatches a call with a structured array about
-0.6 us faster than one with an 11-field NamedTuple (measured: 0.38 vs 0.96 us per call), and
-the controller step passes four of them every 0.1 s.
+0.6 us faster than one with an 11-field NamedTuple (measured: 0.38 vs 0.96 us per call). A
+record still costs about 0.4 us more per call than a plain float array (numba types it through
+its Python-level path, whatever its size), so the controller step passes one record holding
+all five of its records' fields (:data:`auvpf.controllers.KERNEL_DTYPE`), not five.
 """
 
 from __future__ import annotations
