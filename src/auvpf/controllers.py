@@ -55,10 +55,20 @@ from .guidance import (
     vertical_path_angle,
 )
 from .inputs import InputError, describe
-from .mpc import HorizontalMPC, MPCSettings, VerticalMPC, horizontal_plan, vertical_plan
+from .mpc import (
+    HORIZONTAL_DTYPE,
+    VERTICAL_DTYPE,
+    HorizontalMPC,
+    MPCSettings,
+    VerticalMPC,
+    horizontal_plan_into,
+    plane_workspace_size,
+    vertical_plan_into,
+)
 from .records import record
 from .setpoints import (
     PITCH_LIMIT,
+    STEADY_STATE_DTYPE,
     SteadySetpoints,
     _optimal_setpoints,
     _optimal_surge_setpoint,
@@ -68,7 +78,6 @@ from .setpoints import (
 from .turns import (
     TurnSettings,
     committed_change,
-    eco_horizontal_plan,
     landing_rate,
     mean_ramp_reference,
     optimal_turn_rate,
@@ -78,6 +87,11 @@ from .turns import (
 )
 from .vehicle import Vehicle
 
+#: The float64 dtype of native arrays (an identity test is ~0.1 us cheaper per step than ``==``;
+#: any other float64 dtype object takes the full check, with the same result).
+_FLOAT64 = np.dtype(np.float64)
+_SHAPE_STATE, _SHAPE_CURRENT = (12,), (3,)
+
 
 def _real_vector(value, size: int, source: str, field: str, what: str) -> np.ndarray:
     """``value`` as a float array of shape ``(size,)``: a shape and type check, no loop.
@@ -86,7 +100,7 @@ def _real_vector(value, size: int, source: str, field: str, what: str) -> np.nda
     checked (NaN stands for a missing measurement). A float64 array of the right shape (what
     the closed loop passes every step) is returned as it is, at once.
     """
-    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,):
+    if type(value) is np.ndarray and value.dtype is _FLOAT64 and value.shape == (size,):
         return value
     try:
         array = np.asarray(value)
@@ -124,6 +138,14 @@ class Segment:
                                                   f"got {describe(point.tolist())}")
             point.setflags(write=False)
             object.__setattr__(self, name, point)
+        # the three points as the compiled step takes them: one (3, 3) array, rows start,
+        # end and next_end (NaN: none), so that a step passes one array for the segment
+        points = np.full((3, 3), np.nan)
+        points[0], points[1] = self.start, self.end
+        if self.next_end is not None:
+            points[2] = self.next_end
+        points.setflags(write=False)
+        object.__setattr__(self, "_points", points)
 
 
 @dataclass(frozen=True)
@@ -143,6 +165,9 @@ class ControlOutput:
 
     thrusts: np.ndarray
     setpoints: Setpoints
+
+
+_new_object = object.__new__
 
 
 @dataclass(frozen=True)
@@ -276,6 +301,46 @@ MEMORY_DTYPE = np.dtype([
     ("eco_closest", np.float64),  # closest 3D distance to the corner since the latch (m)
     ("eco_aborted", np.bool_),  # the early turn missed its corner: guide to it on leg 1
 ])
+
+
+
+def _union_dtype(*dtypes: np.dtype) -> np.dtype:
+    """The fields of ``dtypes`` in order, each name once (a repeated name must have the same
+    type: in these records it is the same vehicle constant)."""
+    fields: dict[str, np.dtype] = {}
+    for dtype in dtypes:
+        for name in dtype.names:
+            kind = dtype.fields[name][0]
+            if fields.setdefault(name, kind) != kind:
+                raise TypeError(f"record field {name!r}: {fields[name]} and {kind}")
+    return np.dtype(list(fields.items()))
+
+
+#: The controller's one record at the compiled boundary: the eq. 9 parameters
+#: (:data:`auvpf.setpoints.STEADY_STATE_DTYPE`), both planes' model parameters
+#: (:data:`auvpf.mpc.HORIZONTAL_DTYPE`, :data:`auvpf.mpc.VERTICAL_DTYPE`), the settings
+#: (:data:`CONFIG_DTYPE`) and the memory (:data:`MEMORY_DTYPE`). The kernels read fields by
+#: name, so this record stands for each of the five; numba types a structured array on every
+#: call through its slow path (~0.4 us each), so one record instead of five saves ~1.5 us of
+#: every control step.
+KERNEL_DTYPE = _union_dtype(STEADY_STATE_DTYPE, HORIZONTAL_DTYPE, VERTICAL_DTYPE, CONFIG_DTYPE,
+                            MEMORY_DTYPE)
+
+
+def _kernel_record(*records: np.ndarray) -> np.ndarray | None:
+    """A :data:`KERNEL_DTYPE` record holding the fields of ``records`` (the memory zero), or
+    None if two records disagree on a shared field (then the five are passed apart)."""
+    out = np.zeros(1, dtype=KERNEL_DTYPE)
+    seen: dict[str, object] = {}
+    for rec in records:
+        for name in rec.dtype.names:
+            value = rec[0][name]
+            if name in seen and not (seen[name] == value):
+                return None
+            seen[name] = value
+            out[0][name] = value
+    return out
+
 
 #: Method codes of the compiled step (one per controller class, :attr:`_method`).
 METHOD_PROPOSED, METHOD_LOS, METHOD_ECO = 0, 1, 2
@@ -570,37 +635,59 @@ def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_n
                                                          current_ned, seg_start, seg_end,
                                                          seg_next)
     m = mem[0]
-    thrusts = np.array([m.T1, m.T2, m.T3, m.T4])
+    c = cfg[0]
+    horizon = c.horizon
+    thrusts = np.empty(4)
+    thrusts[0], thrusts[1], thrusts[2], thrusts[3] = m.T1, m.T2, m.T3, m.T4
+    # one scratch for both planes, in turn (each plan's first thrusts are read at once)
+    ws = np.empty(plane_workspace_size(horizon) + 2 * horizon + 7)
+    iws = np.empty(2 + 4 * horizon, dtype=np.int64)
+    U = ws[0:2 * horizon]
+    xh = ws[2 * horizon:2 * horizon + 4]
+    xv = ws[2 * horizon + 4:2 * horizon + 7]
+    ws_plane = ws[2 * horizon + 7:]
     psi = state[5]
     psi_ref = psi + ssa(psi_s - psi)
-    xh = np.array([state[6], state[7], state[11], psi])
+    xh[0], xh[1], xh[2], xh[3] = state[6], state[7], state[11], psi
     if method == METHOD_ECO:
-        if cfg[0].turn_feedforward:
-            psi_ref = mean_ramp_reference(psi_ref, m.eco_yaw_rate, cfg[0].horizon, cfg[0].dt)
-        U, status, _it = eco_horizontal_plan(hp, xh, state[4], u_s, psi_ref, cfg[0].horizon,
-                                             cfg[0].dt, cfg[0].surge_weight,
-                                             cfg[0].input_weight, cfg[0].yaw_input_weight,
-                                             cfg[0].T_max, warm_h)
+        if c.turn_feedforward:
+            psi_ref = mean_ramp_reference(psi_ref, m.eco_yaw_rate, horizon, c.dt)
+        status, _it = horizontal_plan_into(hp, xh, state[4], u_s, psi_ref, horizon, c.dt,
+                                           c.surge_weight, c.input_weight, True,
+                                           c.yaw_input_weight, c.T_max, warm_h, U, ws_plane,
+                                           iws)
     else:
-        U, status, _it = horizontal_plan(hp, xh, state[4], u_s, psi_ref, cfg[0].horizon,
-                                         cfg[0].dt, cfg[0].surge_weight, cfg[0].input_weight,
-                                         cfg[0].T_max, warm_h)
+        status, _it = horizontal_plan_into(hp, xh, state[4], u_s, psi_ref, horizon, c.dt,
+                                           c.surge_weight, c.input_weight, False, 0.0,
+                                           c.T_max, warm_h, U, ws_plane, iws)
     if status >= 1:
         thrusts[0], thrusts[1] = U[0], U[1]
     else:
         fallbacks += 1
         warm_h[:] = 0.0
-    xv = np.array([state[8], state[10], state[4]])
-    U, status, _it = vertical_plan(vp, xv, state[6], w_s, th_s, cfg[0].horizon, cfg[0].dt,
-                                   cfg[0].heave_weight, cfg[0].input_weight, cfg[0].T_max, warm_v)
+    xv[0], xv[1], xv[2] = state[8], state[10], state[4]
+    status, _it = vertical_plan_into(vp, xv, state[6], w_s, th_s, horizon, c.dt,
+                                     c.heave_weight, c.input_weight, c.T_max, warm_v, U,
+                                     ws_plane, iws)
     if status >= 1:
         thrusts[2], thrusts[3] = U[0], U[1]
     else:
         fallbacks += 1
         warm_v[:] = 0.0
-    thrusts = sat(thrusts, cfg[0].T_max)
+    t_max = cfg[0].T_max
+    for i in range(4):  # fossen.sat, in place
+        thrusts[i] = min(max(thrusts[i], -t_max), t_max)
     m.T1, m.T2, m.T3, m.T4 = thrusts[0], thrusts[1], thrusts[2], thrusts[3]
     return thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks
+
+
+@njit(cache=True)
+def _control_step_kernel(method, k, warm_h, warm_v, state, current_ned, points):
+    """:func:`_control_step` with the one :data:`KERNEL_DTYPE` record ``k`` as the steady-state,
+    plane, settings and memory records and the segment's ``(3, 3)`` points (rows start, end,
+    next end): the same kernel, fewer arguments to type and wrap per call."""
+    return _control_step(method, k, k, k, k, k, warm_h, warm_v, state, current_ned, points[0],
+                         points[1], points[2])
 
 
 class PathFollowingController:
@@ -637,6 +724,10 @@ class PathFollowingController:
         self.vertical_mpc = VerticalMPC(vehicle, m)
         self._steady_params = steady_state_params(vehicle)
         self._config = kernel_config(st, vehicle)
+        self._kernel_hp = self.horizontal_mpc.params
+        self._kernel_vp = self.vertical_mpc.params
+        self._kernel = _kernel_record(self._steady_params, self._kernel_hp, self._kernel_vp,
+                                      self._config, np.zeros(1, dtype=MEMORY_DTYPE))
         self.reset()
 
     @property
@@ -646,7 +737,13 @@ class PathFollowingController:
 
     def reset(self) -> None:
         """Forget the previous thrusts, setpoints, warm starts and counters (new run)."""
-        self._memory = np.zeros(1, dtype=MEMORY_DTYPE)
+        if self._kernel is None:
+            self._memory = np.zeros(1, dtype=MEMORY_DTYPE)
+        else:  # the memory lives in the kernel record
+            fields = self._kernel[0]
+            for name in MEMORY_DTYPE.names:
+                fields[name] = 0
+            self._memory = self._kernel
         self.horizontal_mpc.reset()
         self.vertical_mpc.reset()
         self.solver_fallbacks = 0
@@ -690,23 +787,48 @@ class PathFollowingController:
             :class:`Segment`. NaN values are allowed (a missing measurement: the controller
             falls back and counts it in :attr:`solver_fallbacks`).
         """
-        state = _real_vector(state, 12, "step", "state", "a state of 12 numbers [x, y, z, "
-                             "phi, theta, psi, u_r, v_r, w_r, p, q, r]")
-        current_ned = _real_vector(current_ned, 3, "step", "current_ned",
-                                   "a current estimate [V_c^x, V_c^y, V_c^z] (m/s) of 3 numbers")
+        # _real_vector's own fast path, inline: the closed loop passes float64 vectors
+        if type(state) is not np.ndarray or state.dtype is not _FLOAT64 \
+                or state.shape != _SHAPE_STATE:
+            state = _real_vector(state, 12, "step", "state", "a state of 12 numbers [x, y, z, "
+                                 "phi, theta, psi, u_r, v_r, w_r, p, q, r]")
+        if type(current_ned) is not np.ndarray or current_ned.dtype is not _FLOAT64 \
+                or current_ned.shape != _SHAPE_CURRENT:
+            current_ned = _real_vector(current_ned, 3, "step", "current_ned", "a current "
+                                       "estimate [V_c^x, V_c^y, V_c^z] (m/s) of 3 numbers")
         if not isinstance(segment, Segment):
             raise InputError("step", "segment", f"expected a Segment(start, end), got "
                                                 f"{describe(segment)}")
-        start, end, after = segment.start, segment.end, _next_end(segment)
-        if type(self.horizontal_mpc) is not HorizontalMPC \
-                or type(self.vertical_mpc) is not VerticalMPC:
-            return self._step_composed(state, current_ned, start, end, after)
-        thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _control_step(
-            self._method, self._steady_params, self.horizontal_mpc.params,
-            self.vertical_mpc.params, self._config, self._memory,
-            self.horizontal_mpc.warm_start, self.vertical_mpc.warm_start, state, current_ned,
-            start, end, after)
-        return self._output(thrusts, Setpoints(u_s, w_s, th_s, psi_s, feasible), fallbacks)
+        hmpc, vmpc = self.horizontal_mpc, self.vertical_mpc
+        if type(hmpc) is not HorizontalMPC or type(vmpc) is not VerticalMPC:
+            return self._step_composed(state, current_ned, segment.start, segment.end,
+                                       _next_end(segment))
+        k = self._kernel
+        if k is not None and hmpc.params is self._kernel_hp and vmpc.params is self._kernel_vp:
+            thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _control_step_kernel(
+                self._method, k, hmpc.warm_start, vmpc.warm_start, state, current_ned,
+                segment._points)
+        else:  # no kernel record, or MPC parameters replaced since: the five records apart
+            after = _next_end(segment)
+            thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _control_step(
+                self._method, self._steady_params, hmpc.params, vmpc.params, self._config,
+                self._memory, hmpc.warm_start, vmpc.warm_start, state, current_ned,
+                segment.start, segment.end, after)
+        if fallbacks:
+            self.solver_fallbacks += fallbacks
+        if not feasible:
+            self.infeasible_setpoints += 1
+        # ControlOutput(thrusts, Setpoints(...)) without the frozen dataclasses' __init__
+        # (an object.__setattr__ per field, about half of this method's own cost): the same
+        # objects, equal and immutable as before
+        setpoints = _new_object(Setpoints)
+        fields = setpoints.__dict__
+        fields["u_r"], fields["w_r"], fields["theta"], fields["psi"] = u_s, w_s, th_s, psi_s
+        fields["feasible"] = feasible
+        out = _new_object(ControlOutput)
+        fields = out.__dict__
+        fields["thrusts"], fields["setpoints"] = thrusts, setpoints
+        return out
 
     def _output(self, thrusts, setpoints: Setpoints, fallbacks: int) -> ControlOutput:
         self.solver_fallbacks += fallbacks
