@@ -14,7 +14,7 @@ import pytest
 #: What building the parser must not import (each costs from 0.1 s to several seconds).
 HEAVY = ("numpy", "scipy", "numba", "pandas", "xarray", "matplotlib", "pyarrow", "netCDF4",
          "auvpf.controllers", "auvpf.simulation", "auvpf.studies.spec", "auvpf.bench.suite",
-         "auvpf.experiments", "auvpf.plots")
+         "auvpf.experiments", "auvpf.plots", "auvpf.planning")
 
 
 def _modules_after(argv: list[str]) -> tuple[int, list[str]]:
@@ -31,7 +31,8 @@ def _modules_after(argv: list[str]) -> tuple[int, list[str]]:
 
 
 @pytest.mark.parametrize("argv", [["--help"], ["run", "--help"], ["table1", "--help"],
-                                  ["sweep", "--help"], ["bench", "--help"], ["--version"]])
+                                  ["plan", "--help"], ["sweep", "--help"], ["bench", "--help"],
+                                  ["--version"]])
 def test_help_imports_no_numerical_machinery(argv):
     assert _modules_after(argv) == (0, [])
 

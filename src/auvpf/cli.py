@@ -443,8 +443,6 @@ PLAN_OUTPUTS = ("plan.json", "departures.csv", "schedule.csv", "departures.png",
 
 def _add_plan_parser(sub) -> None:
     """The ``plan`` subcommand's arguments."""
-    from .controllers import METHODS
-
     plan = sub.add_parser(
         "plan", help="plan the departure and the speed along the path through a forecast",
         description="Find the departure time and the relative-speed schedule along the path "
@@ -478,7 +476,7 @@ def cmd_plan(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
 
     from . import planning
     from .currents import FIELD_MARGIN_M, check_covers, check_plausible, load_current_field
-    from .io import OutputSet
+    from .io import OutputSet, prepare_output
     from .vehicle import default_vehicle, load_vehicle
 
     vehicle = default_vehicle() if args.vehicle is None else \
