@@ -55,6 +55,7 @@ from .guidance import (
     vertical_path_angle,
 )
 from .inputs import InputError, describe
+from .methods import METHOD_LABELS, METHODS, method_label  # noqa: F401 (re-exported)
 from .mpc import (
     HORIZONTAL_DTYPE,
     VERTICAL_DTYPE,
@@ -863,7 +864,7 @@ class EnergyOptimalController(PathFollowingController):
     """The paper's proposed energy-optimal 3D path-following controller (Sec. III)."""
 
     name = "proposed"
-    label = "Proposed"
+    label = METHOD_LABELS[name]
     _method = METHOD_PROPOSED
 
     def steady_setpoints(self, state, current_ned, segment):
@@ -881,7 +882,7 @@ class LOSController(PathFollowingController):
     """The paper's benchmark: conventional 3D LOS-based control (Sec. IV-A, eqs. 12-13)."""
 
     name = "los"
-    label = "LOS"
+    label = METHOD_LABELS[name]
     _method = METHOD_LOS
 
     def steady_setpoints(self, state, current_ned, segment):
@@ -906,7 +907,7 @@ class EcoController(EnergyOptimalController):
     """
 
     name = "eco"
-    label = "Eco"
+    label = METHOD_LABELS[name]
     _method = METHOD_ECO
 
     def yaw_setpoint(self, state, current_ned, segment, relative_speed):
@@ -936,14 +937,6 @@ def _next_end(segment: Segment) -> np.ndarray:
 #: The methods by name: the one registry (``--method``, figures, tables).
 CONTROLLERS: dict[str, type[PathFollowingController]] = {
     cls.name: cls for cls in (EnergyOptimalController, LOSController, EcoController)}
-#: Method names, in registry order.
-METHODS: tuple[str, ...] = tuple(CONTROLLERS)
-
-
-def method_label(method: str) -> str:
-    """Display label of a method name (``"proposed"`` -> ``"Proposed"``); others unchanged."""
-    cls = CONTROLLERS.get(str(method))
-    return cls.label if cls is not None else str(method)
 
 
 def make_controller(method: str, vehicle: Vehicle,
