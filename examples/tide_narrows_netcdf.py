@@ -2,8 +2,8 @@
 
 The tide runs along the channel (north), in phase everywhere, ``v = -0.02 + a(x) cos(2 pi t
 / T_M2)`` m/s, with the amplitude ``a = 0.40`` m/s in the narrows (the middle third of the
-4 km path, 1333-2667 m) and ``0.15`` m/s elsewhere: the same volume flux through a section a
-little under three times narrower. The flood peaks at ``t = 0``. The file is CMEMS-like
+4 km path, 1333-2667 m) and ``0.20`` m/s elsewhere: the same volume flux through a section
+half as wide. The flood peaks at ``t = 0``. The file is CMEMS-like
 (uo/vo, CF names, ``seconds since`` times), sampled every 50 m along the channel and every
 10 min over three M2 periods from 2024-05-01T00:00:00Z. Plan and fly through it::
 
@@ -27,7 +27,7 @@ from auvpf.planning import M2_PERIOD_S
 HERE = os.path.dirname(os.path.abspath(__file__))
 START = "2024-05-01T00:00:00"
 #: Along-channel amplitude of the M2 tide (m/s) outside and inside the narrows.
-AMPLITUDE_MPS = (0.15, 0.40)
+AMPLITUDE_MPS = (0.20, 0.40)
 #: Ebb-going residual (m/s, north).
 MEAN_MPS = -0.02
 

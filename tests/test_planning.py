@@ -318,10 +318,10 @@ def _example(name: str):
 
 
 def test_through_the_narrows_example_the_plan_beats_myopic_eq9():
-    """examples/tide_narrows_netcdf.py: 0.40 m/s in the middle third, 0.15 m/s outside; with
-    no hotel load the plan times the narrows for the flood and myopic eq. 9 cannot (the
-    default grid gives 0.72x at the best departure; this coarse grid and short window must
-    still give at most 0.85x)."""
+    """examples/tide_narrows_netcdf.py: 0.40 m/s in the middle third, 0.20 m/s outside; with
+    no hotel load the plan rides one flood through the whole path, while myopic eq. 9 idles
+    in the flood and meets the ebb (the default grid gives 0.81x at the best departure; this
+    coarse grid and a short window around it must still give at most 0.85x)."""
     from auvpf.planning import M2_PERIOD_S
 
     example = _example("tide_narrows_netcdf")
@@ -330,7 +330,7 @@ def test_through_the_narrows_example_the_plan_beats_myopic_eq9():
     v = field.velocity(np.array([2000.0, 0.0, 5.0]), 0.0)[0]
     assert v == pytest.approx(-0.02 + 0.40, abs=1e-6)
     assert field.velocity(np.array([500.0, 0.0, 5.0]), M2_PERIOD_S / 2)[0] == pytest.approx(
-        -0.02 - 0.15, abs=1e-3)
-    plan = plan_transit(default_vehicle(), mission, field, (34800.0, 35600.0),
+        -0.02 - 0.20, abs=1e-3)
+    plan = plan_transit(default_vehicle(), mission, field, (35600.0, 36400.0),
                         grid=PlanGrid(100.0, 120.0, 0.01), horizon_s=8.0 * 3600.0)
     assert plan.predicted_total_energy_J <= 0.85 * plan.predicted_myopic_total_energy_J
