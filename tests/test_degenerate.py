@@ -219,7 +219,9 @@ def test_diverging_plant_stops_with_an_error_and_a_written_log(tmp_path, capsys)
 
     summary = json.loads((out / "summary.json").read_text())
     assert summary["termination"] == "diverged" and summary["completed"] is False
-    assert (out / "trajectory.csv").read_text().count("\n") == summary["steps"] + 1
+    # the header, the control steps and the (finite) state at which the run was stopped
+    assert summary["trajectory_rows"] in (summary["steps"], summary["steps"] + 1)
+    assert (out / "trajectory.csv").read_text().count("\n") == summary["trajectory_rows"] + 1
 
 
 @pytest.mark.parametrize("kwargs, field", [

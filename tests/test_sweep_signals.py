@@ -188,3 +188,25 @@ def test_table1_pool_shares_the_mechanism(tmp_path, sig, code, word):
     while any(_alive(w) for w in seen) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not any(_alive(w) for w in seen), "a worker outlived table1"
+
+
+def test_a_signal_taken_by_another_thread_is_still_deferred():
+    """A signal sent to the process may be delivered to a thread that does not block it; the
+    block still defers it to its end."""
+    import threading
+
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait, daemon=True)  # unblocked: takes the signal
+    other.start()
+    try:
+        with workers.signal_handlers():
+            reached = False
+            with pytest.raises(KeyboardInterrupt):
+                with workers.signals_blocked():
+                    os.kill(os.getpid(), signal.SIGINT)
+                    time.sleep(0.05)
+                    reached = True
+            assert reached
+    finally:
+        stop.set()
+        other.join()

@@ -51,6 +51,8 @@ class _State:
 
     owner_pid = os.getpid()
     received: int | None = None
+    #: Inside :func:`signals_blocked`: a stop signal is recorded, and raised when it ends.
+    deferring: bool = False
 
 
 def on_signal(signum: int, frame) -> None:
@@ -66,6 +68,8 @@ def on_signal(signum: int, frame) -> None:
     if _State.received is not None:
         return  # already stopping: let the clean-up finish
     _State.received = signum
+    if _State.deferring:
+        return  # raised when the block ends (signals_blocked)
     raise _exception(signum)
 
 
@@ -111,15 +115,28 @@ def signal_handlers() -> Iterator[None]:
 @contextlib.contextmanager
 def signals_blocked() -> Iterator[None]:
     """Block SIGINT and SIGTERM in this thread (while workers are forked); a signal that
-    arrived meanwhile is handled when they are unblocked."""
-    if not hasattr(signal, "pthread_sigmask"):
-        yield
-        return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    arrived meanwhile is raised when the block ends.
+
+    The mask is what a forked worker inherits, so it cannot die of a signal before
+    :func:`init_worker` ran. In this process the mask alone is not enough: the kernel gives a
+    signal sent to the process to any thread that does not block it (a pool's management
+    thread, Dask's), and Python then runs :func:`on_signal` in the main thread at once. So
+    :func:`on_signal` only records a signal inside the block, and the block raises it on its
+    way out (unless the block already raised something else).
+    """
+    outer, before = _State.deferring, _State.received
+    _State.deferring = True
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS) \
+        if hasattr(signal, "pthread_sigmask") else None
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        if old is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)  # a pending signal runs here
+        _State.deferring = outer
+    if not outer and before is None and _State.received is not None \
+            and os.getpid() == _State.owner_pid:
+        raise _exception(_State.received)
 
 
 # ---------------------------------------------------------------------- in a worker
