@@ -396,12 +396,8 @@ def _current_argument(args: argparse.Namespace, mission, vehicle, max_time: floa
         field = load_current_for_mission(path, mission.waypoints, mission.acceptance_radius_m,
                                          duration, origin=origin, start_time=args.start_time)
     except InputError as exc:
-        if exc.field != "origin":
+        if exc.field != "origin" or origin is None:  # no origin: the message says how
             raise
-        if origin is None:  # a gridded field, and nothing says where the mission is
-            raise InputError(exc.source, exc.field,
-                             f"{exc.message}: pass --origin LAT,LON, or give the mission file "
-                             f"an origin: [LAT, LON]") from None
         # the origin is fine in itself but not on this grid: say where it came from
         raise InputError(exc.source, f"origin ({named} {origin[0]:g},{origin[1]:g})",
                          exc.message) from None
@@ -472,10 +468,8 @@ def _add_plan_parser(sub) -> None:
 
 def cmd_plan(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
     """``auvpf plan``: the departure and the relative-speed schedule of least energy."""
-    import numpy as np
-
     from . import planning
-    from .currents import FIELD_MARGIN_M, check_covers, check_plausible, load_current_field
+    from .currents import load_current_for_mission
     from .io import OutputSet, prepare_output
     from .vehicle import default_vehicle, load_vehicle
 
@@ -484,12 +478,9 @@ def cmd_plan(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
     mission = _load_mission(args.mission)
     path = check_path_text(args.current_field, "--current-field")
     origin, _ = _origin_argument(args, mission)
-    wps = mission.waypoints
-    bbox = np.array([wps.min(axis=0), wps.max(axis=0)])
-    margin = FIELD_MARGIN_M + mission.acceptance_radius_m
-    field = load_current_field(path, origin=origin, bbox_ned_m=bbox, margin_m=margin)
-    check_covers(field, bbox, None, margin)
-    check_plausible(field)
+    # the mission's box over the whole forecast: the plan chooses when to leave
+    field = load_current_for_mission(path, mission.waypoints, mission.acceptance_radius_m,
+                                     None, origin=origin)
     epoch = planning.field_epoch(field)
     if args.depart_between is None:
         lo, hi = planning.forecast_span(field)

@@ -843,21 +843,30 @@ class PathFollowingController:
         u_s, w_s, th_s, psi_s, feasible, fallbacks = _stage1(
             self._method, self._steady_params, self._config, self._memory, state, current_ned,
             start, end, after)
+        thrusts, failed = self._track(state, u_s, w_s, th_s, psi_s)
+        return self._output(thrusts, Setpoints(u_s, w_s, th_s, psi_s, feasible),
+                            fallbacks + failed)
+
+    def _track(self, state, u_s, w_s, th_s, psi_s) -> tuple[np.ndarray, int]:
+        """Stage 2 through the ``horizontal_mpc`` / ``vertical_mpc`` objects, in Python: the
+        saturated thrusts (N, also kept in the memory) and the number of planes whose solve
+        failed (each keeps its previous thrusts)."""
         m = self._memory[0]
         thrusts = np.array([m["T1"], m["T2"], m["T3"], m["T4"]])
         u_r, v_r, w_r, _p, q, r = state[6:12]
         theta, psi = state[4], state[5]
+        failed = 0
         try:
             thrusts[0:2] = self.horizontal_mpc.solve(u_r, v_r, r, psi, theta, u_s, psi_s)
         except FloatingPointError:
-            fallbacks += 1
+            failed += 1
         try:
             thrusts[2:4] = self.vertical_mpc.solve(u_r, w_r, q, theta, w_s, th_s)
         except FloatingPointError:
-            fallbacks += 1
+            failed += 1
         thrusts = sat(thrusts, self.vehicle.T_max)
         m["T1"], m["T2"], m["T3"], m["T4"] = thrusts
-        return self._output(thrusts, Setpoints(u_s, w_s, th_s, psi_s, feasible), fallbacks)
+        return thrusts, failed
 
 
 class EnergyOptimalController(PathFollowingController):

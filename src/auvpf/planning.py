@@ -84,7 +84,6 @@ from .controllers import (
     _yaw_setpoint,
 )
 from .currents.grid import grid_current
-from .fossen import sat
 from .inputs import InputError, describe
 from .setpoints import MIN_HORIZONTAL_DISTANCE, PITCH_LIMIT, _eq9_objective, steady_state_params
 
@@ -959,19 +958,8 @@ class ScheduledController(EnergyOptimalController):
         m["has_setpoints"] = True
         m["u_r_s"], m["w_r_s"], m["theta_s"], m["psi_s"] = u_s, w_s, th_s, psi_s
         m["setpoints_feasible"] = feasible
-        thrusts = np.array([m["T1"], m["T2"], m["T3"], m["T4"]])
-        u_r, v_r, w_r, _p, q, r = state[6:12]
-        theta, psi = state[4], state[5]
-        try:
-            thrusts[0:2] = self.horizontal_mpc.solve(u_r, v_r, r, psi, theta, u_s, psi_s)
-        except FloatingPointError:
-            fallbacks += 1
-        try:
-            thrusts[2:4] = self.vertical_mpc.solve(u_r, w_r, q, theta, w_s, th_s)
-        except FloatingPointError:
-            fallbacks += 1
-        thrusts = sat(thrusts, self.vehicle.T_max)
-        m["T1"], m["T2"], m["T3"], m["T4"] = thrusts
+        thrusts, failed = self._track(state, u_s, w_s, th_s, psi_s)
+        fallbacks += failed
         return self._output(thrusts, Setpoints(float(u_s), float(w_s), float(th_s),
                                                float(psi_s), bool(feasible)), fallbacks)
 

@@ -55,8 +55,8 @@ from .grid import (
 FIELD_MARGIN_M = 10.0
 
 
-def load_current_for_mission(path, waypoints, acceptance_radius_m: float, duration_s: float,
-                             *, origin=None, start_time=None):
+def load_current_for_mission(path, waypoints, acceptance_radius_m: float,
+                             duration_s: float | None, *, origin=None, start_time=None):
     """Load a current-field file for one mission, as ``auvpf run`` and ``auvpf sweep`` do.
 
     A gridded file is read only in the mission's box (the waypoints' bounding box widened by
@@ -72,8 +72,8 @@ def load_current_for_mission(path, waypoints, acceptance_radius_m: float, durati
         The mission's waypoints (m, NED).
     acceptance_radius_m : float
         The mission's acceptance radius (m).
-    duration_s : float
-        The run's time limit (s).
+    duration_s : float or None
+        The run's time limit (s); None: the whole time axis.
     origin : (float, float) or None
         Latitude and longitude (deg) of the mission frame's origin.
     start_time : str, datetime or None

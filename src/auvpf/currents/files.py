@@ -179,7 +179,7 @@ def field_files(path) -> list[str]:
 def _grid_arguments(grid: dict, source: str) -> dict:
     if grid["origin"] is None:
         raise InputError(source, "origin", "a gridded current needs the latitude and "
-                                           "longitude of the mission frame's origin: give "
+                                           "longitude of the mission frame's origin: pass "
                                            "--origin LAT,LON, 'origin: [lat, lon]' in the "
                                            "mission file, or origin_deg in a netcdf spec")
     return dict(grid)
