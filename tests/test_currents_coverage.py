@@ -10,9 +10,9 @@ import pytest
 
 from auvpf import cli
 from auvpf.currents import ConstantCurrent, load_current_for_mission, write_sample_netcdf
+from auvpf.headway import EXPECTED_TIME_EXTRA_S, EXPECTED_TIME_FACTOR, expected_mission_time
 from auvpf.inputs import InputError
 from auvpf.missions import make_mission
-from auvpf.planning import EXPECTED_TIME_EXTRA_S, EXPECTED_TIME_FACTOR, expected_mission_time
 from auvpf.setpoints import optimal_setpoints
 from auvpf.simulation import default_max_time
 from auvpf.vehicle import default_vehicle

@@ -5,6 +5,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,9 +16,9 @@ import pytest
 from auvpf import cli
 from auvpf.controllers import ControllerSettings, make_controller
 from auvpf.currents import ConstantCurrent
+from auvpf.headway import MAX_CROSS_FRACTION, check_headway, headway_limit
 from auvpf.inputs import InputError
 from auvpf.missions import get_mission
-from auvpf.planning import MAX_CROSS_FRACTION, check_headway, headway_limit
 from auvpf.setpoints import STABLE_SPEED_FRACTION
 from auvpf.simulation import HEADWAY_MIN_M, HEADWAY_WINDOW_S, SimulationSettings, simulate
 from auvpf.vehicle import default_vehicle
@@ -71,6 +75,64 @@ def test_the_cli_refuses_before_the_dive(tmp_path, capsys):
     assert rc == 2 and not out.exists() and err.count("\n") == 1
     assert err.startswith("error: --current: leg 1 (WP0 -> WP1): the current 0.45 m/s"), err
     assert "--allow-infeasible" in err
+
+
+#: What runs in a fresh interpreter: ``auvpf run`` refusing a mission before the dive, then
+#: which of the package's modules were imported and which compiled kernels were loaded.
+_REFUSE_AND_LOOK = """
+import json, sys
+from auvpf.cli import main
+code = main(sys.argv[1:])
+from numba.core.registry import CPUDispatcher
+loaded = sorted(f"{name}.{attr}" for name, module in list(sys.modules.items())
+                if name.startswith("auvpf") for attr, obj in vars(module).items()
+                if isinstance(obj, CPUDispatcher) and obj.overloads)
+print(json.dumps({"code": code, "modules": sorted(m for m in sys.modules
+                                                  if m.startswith("auvpf")),
+                  "loaded": loaded}))
+"""
+
+
+@pytest.mark.parametrize("mission, current, leg", [
+    ("lawnmower", "0,0.45", "leg 1 (WP0 -> WP1)"),
+    ("lawnmower", "0.45,0", "leg 2 (WP1 -> WP2)"),
+    ("inspection", "0,0.45", "leg 1 (WP0 -> WP1)"),
+    ("inspection", "0.45,0", "leg 2 (WP1 -> WP2)"),
+])
+def test_the_refusal_comes_before_the_controllers_and_any_compiled_kernel(tmp_path, mission,
+                                                                          current, leg):
+    # the check runs on light imports: nothing compiled is loaded, and the controllers, the
+    # simulation and the plots (numba kernels by the hundred, matplotlib) are never imported
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(Path(cli.__file__).resolve().parents[1]), os.environ.get("PYTHONPATH", "")])}
+    done = subprocess.run(
+        [sys.executable, "-c", _REFUSE_AND_LOOK, "run", "--mission", mission, "--method",
+         "proposed", "--current", current, "--out", str(out)],
+        capture_output=True, text=True, env=env, timeout=120)
+    report = json.loads(done.stdout.splitlines()[-1])
+    assert report["code"] == 2 and not out.exists(), done.stderr
+    assert done.stderr.count("\n") == 1
+    assert done.stderr.startswith(f"error: --current: {leg}: the current 0.45 m/s")
+    assert done.stderr.rstrip().endswith("--allow-infeasible flies it anyway")
+    assert report["loaded"] == []
+    heavy = {"auvpf.controllers", "auvpf.simulation", "auvpf.mpc", "auvpf.planning",
+             "auvpf.plots", "auvpf.metrics"}
+    assert heavy.isdisjoint(report["modules"]), report["modules"]
+    assert "auvpf.headway" in report["modules"]
+
+
+def test_the_program_refuses_and_writes_nothing(tmp_path):
+    out = tmp_path / "out"
+    done = subprocess.run(
+        [sys.executable, "-m", "auvpf", "run", "--mission", "lawnmower", "--method", "los",
+         "--current", "0,0.45", "--out", str(out)],
+        capture_output=True, text=True, timeout=120,
+        env={**os.environ, "PYTHONPATH": os.pathsep.join(
+            [str(Path(cli.__file__).resolve().parents[1]), os.environ.get("PYTHONPATH", "")])})
+    assert done.returncode == 2 and done.stdout == "" and not out.exists()
+    assert done.stderr.startswith("error: --current: leg 1 (WP0 -> WP1): "), done.stderr
+    assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
 
 
 @pytest.mark.slow

@@ -206,12 +206,12 @@ def parse_max_time(text: str | None, source: str = "--max-time") -> float | None
 def check_time_limit(mission, max_time: float | None, source: str = "--mission") -> None:
     """Reject a run whose time limit (``--max-time`` or the default) is too long to log.
 
-    The default limit is :func:`auvpf.simulation.default_max_time` (the path at 0.05 m/s plus
+    The default limit is :func:`auvpf.missions.default_max_time` (the path at 0.05 m/s plus
     600 s); above :data:`MAX_SIMULATED_TIME_S` the user has to pass ``--max-time``.
     """
     if max_time is not None:
         return
-    from .simulation import default_max_time
+    from .missions import default_max_time
 
     limit = default_max_time(mission)
     if not limit <= MAX_SIMULATED_TIME_S:
@@ -330,11 +330,12 @@ def _note_replaced(stream: TextIO, out_dir: Path, replaced: Sequence[str]) -> No
 
 # ---------------------------------------------------------------------- commands
 def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
-    """``auvpf run``: one mission, one method; summary.json, trajectory.csv and the figures."""
-    from .controllers import ControllerSettings, make_controller
-    from .io import OutputSet, prepare_output
-    from .metrics import current_field_record, summarize
-    from .simulation import SimulationSettings, simulate
+    """``auvpf run``: one mission, one method; summary.json, trajectory.csv and the figures.
+
+    Everything is validated first, the pre-dive headway check (:mod:`auvpf.headway`) last,
+    with light imports only: no compiled kernel runs and the controllers, the simulation and
+    the plots are imported after it, so a refused mission ends within about a second.
+    """
     from .vehicle import default_vehicle, resolve_vehicle
 
     # validate everything first; nothing is created before this block is through
@@ -353,10 +354,15 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     suite = _sensors_argument(args)
     current, start_s = _run_current(args, mission, vehicle, max_time, schedule)
     if not args.allow_infeasible:  # before the dive: a leg it cannot make headway along
-        from .planning import check_headway
+        from .headway import check_headway
 
         check_headway(vehicle, mission.waypoints, current,
                       source=args.current_field or ("--current" if args.current else "current"))
+    from .controllers import ControllerSettings, make_controller
+    from .io import OutputSet, prepare_output
+    from .metrics import current_field_record, summarize
+    from .simulation import SimulationSettings, simulate
+
     chosen = list(output_names(formats))  # the trajectory files, in the run's usual order
     names = [n for n in RUN_OUTPUTS if n != "trajectory.csv" or n in chosen] + \
         [n for n in chosen if n not in RUN_OUTPUTS]
@@ -434,7 +440,7 @@ def _current_argument(args: argparse.Namespace, mission, vehicle, max_time: floa
     """The run's current: ``--current`` (constant) or ``--current-field`` (checked to cover
     the mission's box and time limit), not both."""
     from .currents import ConstantCurrent, load_current_for_mission, parse_current
-    from .simulation import default_max_time
+    from .missions import default_max_time
 
     if args.current_field is None:
         for option, value in (("--origin", args.origin), ("--start-time", args.start_time)):
@@ -449,7 +455,7 @@ def _current_argument(args: argparse.Namespace, mission, vehicle, max_time: floa
         raise InputError("--current", "", "give either --current or --current-field, not both")
     path = check_path_text(args.current_field, "--current-field")
     origin, named = _origin_argument(args, mission)
-    from .planning import expected_mission_time
+    from .headway import expected_mission_time
 
     duration = default_max_time(mission) if max_time is None else max_time
     try:  # the file must cover the mission's expected length, not the whole time limit
@@ -546,7 +552,9 @@ def cmd_plan(args: argparse.Namespace, stdout: TextIO, stderr: TextIO) -> int:
                                      None, origin=origin)
     epoch = planning.field_epoch(field)
     if args.depart_between is None:
-        lo, hi = planning.forecast_span(field)
+        from .headway import forecast_span
+
+        lo, hi = forecast_span(field)
         window = (max(0.0, lo), min(planning.M2_PERIOD_S, hi))
     else:
         window = planning.parse_window(args.depart_between, epoch)
@@ -586,11 +594,10 @@ def _schedule_argument(args: argparse.Namespace, mission):
 def _run_current(args: argparse.Namespace, mission, vehicle, max_time, schedule):
     """The run's current and its start in the field's clock (s, None if not given in s):
     the plan's departure, or ``--start-time`` in seconds (the field read from then on)."""
-    from .planning import parse_seconds, shift_time
-    from .simulation import default_max_time
-
     start_s = None if schedule is None else float(schedule.plan["departure_s"])
     if start_s is None and args.start_time is not None:
+        from .planning import parse_seconds
+
         start_s = parse_seconds(args.start_time)
     if start_s is None:
         return _current_argument(args, mission, vehicle, max_time), None
@@ -598,6 +605,9 @@ def _run_current(args: argparse.Namespace, mission, vehicle, max_time, schedule)
         if schedule is None:
             raise InputError("--start-time", "", "only used with --current-field")
         return _current_argument(args, mission, vehicle, max_time), start_s
+    from .missions import default_max_time
+    from .planning import shift_time
+
     duration = default_max_time(mission) if max_time is None else max_time
     unshifted = argparse.Namespace(**{**vars(args), "start_time": None})
     field = _current_argument(unshifted, mission, vehicle, max(start_s, 0.0) + duration)

@@ -157,6 +157,11 @@ def _advance_target(position, waypoints, target, radius, advance_when_passed):
     return target, reached, missed
 
 
+def default_max_time(mission: Mission) -> float:
+    """Default time limit of a run (s): the path at 0.05 m/s plus 600 s."""
+    return mission.path_length / 0.05 + 600.0
+
+
 def mission_from_mapping(data, source: str = "mission") -> Mission:
     """Build and validate a :class:`Mission` from ``{waypoints: [[x, y, z], ...], ...}``.
 

@@ -60,7 +60,7 @@ from .currents.grid import GriddedCurrent, grid_current_into
 from .currents.mapped import MappedGridCurrent, mapped_current_into
 from .fossen import Rzyx, rk4
 from .inputs import InputError, as_finite_float
-from .missions import Mission, advance_target
+from .missions import Mission, advance_target, default_max_time  # default_max_time: re-exported
 from .runlog import (
     CURRENT_COLUMNS,
     LOG_COLUMNS,
@@ -375,11 +375,6 @@ def initial_state(mission: Mission) -> np.ndarray:
     x[0:3] = mission.waypoints[0]
     x[5] = mission.initial_heading()
     return x
-
-
-def default_max_time(mission: Mission) -> float:
-    """Default time limit (s): the path at 0.05 m/s plus 600 s."""
-    return mission.path_length / 0.05 + 600.0
 
 
 def check_time_limit(max_time_s: float, dt: float, source: str = "max_time_s") -> int:

@@ -1019,11 +1019,17 @@ def _name_from_path(path: Path | str) -> str:
 
 # ---------------------------------------------------------------------- kinetics (eq. 1b)
 def rigid_body_mass_matrix(v: Vehicle) -> np.ndarray:
-    """Rigid-body mass matrix ``M_RB`` about the body origin (Fossen eq. 3.44), 6x6."""
+    """Rigid-body mass matrix ``M_RB`` about the body origin (Fossen eq. 3.44), 6x6.
+
+    ``S(r_g)`` is taken from :func:`auvpf.fossen.Smtrx`'s Python body (the same numbers): the
+    vehicle is validated with it before anything compiled has to be loaded (``auvpf run``
+    refuses an infeasible mission within about a second).
+    """
+    S = Smtrx.py_func(np.asarray(v.r_g, dtype=float))
     M = np.zeros((6, 6))
     M[0:3, 0:3] = v.m * np.eye(3)
-    M[0:3, 3:6] = -v.m * Smtrx(v.r_g)
-    M[3:6, 0:3] = v.m * Smtrx(v.r_g)
+    M[0:3, 3:6] = -v.m * S
+    M[3:6, 0:3] = v.m * S
     M[3:6, 3:6] = np.diag([v.I_x, v.I_y, v.I_z])
     return M
 
