@@ -11,7 +11,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
+import yaml
 
 from auvpf import cli
 from auvpf.controllers import ControllerSettings, make_controller
@@ -20,7 +22,13 @@ from auvpf.headway import MAX_CROSS_FRACTION, check_headway, headway_limit
 from auvpf.inputs import InputError
 from auvpf.missions import get_mission
 from auvpf.setpoints import STABLE_SPEED_FRACTION
-from auvpf.simulation import HEADWAY_MIN_M, HEADWAY_WINDOW_S, SimulationSettings, simulate
+from auvpf.simulation import (
+    FULL_THRUST_FRACTION,
+    HEADWAY_MIN_M,
+    HEADWAY_WINDOW_S,
+    SimulationSettings,
+    simulate,
+)
 from auvpf.vehicle import default_vehicle
 
 VEHICLE = default_vehicle()
@@ -154,11 +162,87 @@ def test_a_run_without_headway_ends_after_the_window():
             best, best_t = di, ti
     assert HEADWAY_WINDOW_S <= t[-1] + result.dt - best_t <= HEADWAY_WINDOW_S + 2 * result.dt
     assert t[-1] < 600.0  # not the hour of the time limit
-    # off by default (Table I, sweeps, studies): the same run goes on to the time limit
+    # with both watches off the same run goes on to the time limit
     controller.reset()
     longer = simulate(VEHICLE, LAWNMOWER, controller, ConstantCurrent(0.0, 0.45),
-                      settings=SimulationSettings(max_time_s=400.0))
+                      settings=SimulationSettings(max_time_s=400.0), saturated_window_s=None)
     assert longer.termination == "timeout"
+
+
+def _stalled_at_full_thrust(result) -> np.ndarray:
+    """Seconds at full thrust on T1 and T2 since the last headway, after each logged step,
+    recomputed from the log: headway is coming HEADWAY_MIN_M closer to the target than ever
+    on this leg (a new target counts as headway)."""
+    log, wps = result.log, result.mission.waypoints
+    full = FULL_THRUST_FRACTION * VEHICLE.T_max
+    stalled = np.zeros(len(log))
+    best, target, count = math.inf, -1, 0
+    for k, row in enumerate(log):
+        if row["target"] != target:
+            best, target = math.inf, row["target"]
+        d = math.dist((row["x"], row["y"], row["z"]), wps[target])
+        if d < best - HEADWAY_MIN_M:
+            best, count = d, 0
+        if abs(row["T1"]) >= full and abs(row["T2"]) >= full:
+            count += 1
+        stalled[k] = count * result.dt
+    return stalled
+
+
+CROSS = ConstantCurrent(0.0, 0.5)  # across the lawnmower's long legs, below 2 T_max / X_u
+
+
+def test_saturated_without_headway_ends_the_run_by_default():
+    # the Python API's default (and so sweeps, studies and Table I): no run spends more than
+    # HEADWAY_WINDOW_S at full thrust on both horizontal thrusters without making headway
+    controller = make_controller("los", VEHICLE, ControllerSettings().for_mission(LAWNMOWER))
+    result = simulate(VEHICLE, LAWNMOWER, controller, CROSS,
+                      settings=SimulationSettings(max_time_s=400.0))
+    assert result.termination == "cannot_make_headway" and not result.completed
+    assert math.isnan(result.travel_time_s)
+    stalled = _stalled_at_full_thrust(result)
+    assert stalled.max() == pytest.approx(HEADWAY_WINDOW_S) == stalled[-1]
+    assert len(result.log) * result.dt < 400.0 - 100.0  # well before the time limit
+    # switched off, the same run spins on at full thrust to the time limit
+    controller.reset()
+    longer = simulate(VEHICLE, LAWNMOWER, controller, CROSS,
+                      settings=SimulationSettings(max_time_s=400.0), saturated_window_s=None)
+    assert longer.termination == "timeout"
+    assert _stalled_at_full_thrust(longer).max() > 2 * HEADWAY_WINDOW_S
+    # up to the end of the short run the two runs are the same: the watch only reads
+    n = len(result.log)
+    assert result.log.tobytes() == longer.log[:n].tobytes()
+
+
+def test_the_saturation_watch_leaves_a_normal_run_alone():
+    inspection = get_mission("inspection")
+    current = ConstantCurrent(0.0841, -0.1718)  # the strongest of the paper's currents
+    runs = []
+    for window in (HEADWAY_WINDOW_S, None):
+        controller = make_controller("los", VEHICLE, ControllerSettings().for_mission(inspection))
+        runs.append(simulate(VEHICLE, inspection, controller, current,
+                             saturated_window_s=window))
+    watched, free = runs
+    assert watched.completed and watched.termination == "completed"
+    assert watched.log.tobytes() == free.log.tobytes()
+    assert watched.travel_time_s == free.travel_time_s
+
+
+def test_a_sweep_records_the_run_that_cannot_make_headway(tmp_path, capsys):
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(yaml.safe_dump({"missions": ["lawnmower"], "methods": ["los"],
+                                    "currents": [[0.0, 0.5]], "max_time_s": 400}))
+    out = tmp_path / "out"
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--jobs", "1"]) == 0
+    capsys.readouterr()
+    row = pq.read_table(out / "results.parquet").to_pylist()[0]
+    assert row["termination"] == "cannot_make_headway" and row["completed"] is False
+    assert row["travel_time_s"] is None and row["waypoints_reached"] == 0
+    # the same run as through the API: ended by the watch, far from the 4000 steps of 400 s
+    controller = make_controller("los", VEHICLE, ControllerSettings().for_mission(LAWNMOWER))
+    api = simulate(VEHICLE, LAWNMOWER, controller, CROSS,
+                   settings=SimulationSettings(max_time_s=400.0))
+    assert row["steps"] == len(api.log) < 3000
 
 
 @pytest.mark.slow

@@ -24,9 +24,11 @@ Outcomes (:attr:`SimulationResult.termination`):
 * ``navigation_diverged``: the navigation filter's estimate became non-finite or its
   covariance stopped being positive definite (:mod:`auvpf.navigation`); the run stops rather
   than fly on a wrong estimate;
-* ``cannot_make_headway``: for ``simulate``'s ``headway_window_s`` (``auvpf run``:
-  :data:`HEADWAY_WINDOW_S`) the vehicle came no closer than :data:`HEADWAY_MIN_M` to its
-  target waypoint (the current is at or beyond what it can stem);
+* ``cannot_make_headway``: the vehicle spent :data:`HEADWAY_WINDOW_S` at full thrust on every
+  horizontal thruster without coming :data:`HEADWAY_MIN_M` closer to its target waypoint (the
+  current is beyond what it can stem; ``simulate``'s ``saturated_window_s``, on by default,
+  so in sweeps, studies and Table I too), or, with ``headway_window_s`` (``auvpf run``), it
+  came no closer for that long whatever its thrust;
 * ``uncontrollable``: a thruster fault (:class:`Fault`) left a layout that cannot follow the
   path.
 
@@ -105,10 +107,15 @@ NAVIGATION_DTYPE = np.dtype([(c, np.float64) for c in NAVIGATION_COLUMNS])
 
 #: A run that comes no closer than this (m) to its target waypoint ...
 HEADWAY_MIN_M = 0.1
-#: ... for this long (s) ends ``cannot_make_headway`` in ``auvpf run`` (a current at the
-#: vehicle's limit: it spins or drifts with both horizontal thrusters saturated instead of
-#: flying to the time limit at full power); see :func:`simulate`'s ``headway_window_s``.
+#: ... for this long (s) at full thrust on every horizontal thruster ends
+#: ``cannot_make_headway`` (a current beyond the vehicle: it spins or drifts with the
+#: thrusters saturated instead of flying to the time limit at full power); in ``auvpf run``
+#: also for this long at any thrust. See :func:`simulate`'s ``saturated_window_s`` and
+#: ``headway_window_s``.
 HEADWAY_WINDOW_S = 60.0
+#: A thruster is at full thrust when it delivers at least this fraction of its bound (the
+#: MPCs' solutions reach a bound to within their tolerance).
+FULL_THRUST_FRACTION = 0.99
 
 
 @dataclass(frozen=True)
@@ -402,7 +409,8 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
              settings: SimulationSettings | None = None,
              navigation: Navigation | None = None,
              faults: tuple[Fault, ...] | list[Fault] = (),
-             headway_window_s: float | None = None) -> SimulationResult:
+             headway_window_s: float | None = None,
+             saturated_window_s: float | None = HEADWAY_WINDOW_S) -> SimulationResult:
     """Run a mission in closed loop.
 
     Parameters
@@ -420,9 +428,16 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
     settings : SimulationSettings or None
     headway_window_s : float or None
         End the run ``cannot_make_headway`` when the vehicle has come no closer than
-        :data:`HEADWAY_MIN_M` to its target for this long (s); ``auvpf run`` passes
-        :data:`HEADWAY_WINDOW_S`. None (the default: Table I, sweeps and studies): no such
-        end, the time limit decides. (Not a setting, so that the settings' records and the
+        :data:`HEADWAY_MIN_M` to its target for this long (s), whatever its thrust;
+        ``auvpf run`` passes :data:`HEADWAY_WINDOW_S`. None (the default): no such end.
+    saturated_window_s : float or None
+        End the run ``cannot_make_headway`` when the vehicle has spent this long (s, the
+        control steps counted) with every working horizontal thruster at full thrust
+        (:data:`FULL_THRUST_FRACTION` of its bound, either sign) since it last came
+        :data:`HEADWAY_MIN_M` closer to its target (or took a new one). Default
+        :data:`HEADWAY_WINDOW_S`, for every caller (Table I, sweeps, studies); None: the time
+        limit decides. Neither window changes a run it does not end: the watch only reads the
+        state and the delivered thrusts. (Not settings, so that the settings' records and the
         sweeps' hashes stay as they were.)
     navigation : Navigation, FilteredNavigation or None
         What the controller is told of the state: ``navigation.measure(t, x)`` returns the
@@ -500,11 +515,11 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
     carried = [0, 0]  # fallbacks and infeasible setpoints of controllers replaced by a fault
     closest = math.inf  # the closest approach (m) to the target, and when it last improved
     closest_t = 0.0
-    headway_window = None if headway_window_s is None else as_finite_float(
-        headway_window_s, "simulate", "headway_window_s")
-    if headway_window is not None and headway_window <= 0.0:
-        raise InputError("simulate", "headway_window_s",
-                         f"expected a number of seconds > 0, got {headway_window:g}")
+    headway_window = _window(headway_window_s, "headway_window_s")
+    saturated_window = _window(saturated_window_s, "saturated_window_s")
+    watch = headway_window is not None or saturated_window is not None
+    horizontal = _horizontal_bounds(plant)
+    stalled = 0  # control steps at full horizontal thrust since the last headway
     while n < max_steps:
         if pending and t >= pending[0].at_s:
             fault = pending.pop(0)
@@ -513,6 +528,7 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
             except InputError:
                 termination = "uncontrollable"
                 break
+            horizontal = _horizontal_bounds(plant)
             carried[0] += controller.carried[0]
             carried[1] += controller.carried[1]
         if filtered:  # the vehicle's own estimate decides the waypoint switching
@@ -540,11 +556,13 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
             target = new_target
             segment = _segment(wps, target)
             closest = math.inf
-        if headway_window is not None:
+        if watch:
             to_target = math.dist(x[0:3], wps[target])
             if to_target < closest - HEADWAY_MIN_M:
-                closest, closest_t = to_target, t
-            elif t - closest_t > headway_window:
+                closest, closest_t, stalled = to_target, t, 0
+            elif (headway_window is not None and t - closest_t > headway_window) or \
+                    (saturated_window is not None
+                     and stalled * dt >= saturated_window - 1e-9):
                 termination = "cannot_make_headway"
                 break
         if not filtered:
@@ -567,6 +585,8 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
             told = estimate.velocity(x[0:3], t)
         out = controller.step(measured, told, segment)
         delivered = plant.saturate(out.thrusts)
+        if saturated_window is not None and _at_full_thrust(delivered, horizontal):
+            stalled += 1
         sp = out.setpoints
         times[n] = t
         states[n] = x
@@ -615,6 +635,37 @@ def simulate(vehicle: Vehicle, mission: Mission, controller: PathFollowingContro
         settings=settings,
         controller_settings=controller.settings, max_time_s=float(max_time),
         controller_vehicle=getattr(controller, "vehicle", None), final=final, navigation=nav)
+
+
+def _window(value, name: str) -> float | None:
+    """A watch window of :func:`simulate` (s, > 0), or None."""
+    if value is None:
+        return None
+    window = as_finite_float(value, "simulate", name)
+    if window <= 0.0:
+        raise InputError("simulate", name, f"expected a number of seconds > 0, got {window:g}")
+    return window
+
+
+def _horizontal_bounds(vehicle: Vehicle) -> tuple[tuple[int, float, float], ...]:
+    """``(index, lower, upper)`` (N) of each working thruster that pushes more horizontally
+    than vertically (DROP-Sphere: T1 and T2), for :func:`_at_full_thrust`."""
+    lower, upper = vehicle.thrust_bounds
+    return tuple((i, float(lower[i]), float(upper[i]))
+                 for i, t in enumerate(vehicle.thrusters)
+                 if math.hypot(t.direction[0], t.direction[1]) > abs(t.direction[2])
+                 and (lower[i] < 0.0 or upper[i] > 0.0))
+
+
+def _at_full_thrust(delivered: np.ndarray, horizontal) -> bool:
+    """Whether every thruster of ``horizontal`` (:func:`_horizontal_bounds`) delivers at least
+    :data:`FULL_THRUST_FRACTION` of its upper or its lower bound."""
+    for i, lower, upper in horizontal:
+        thrust = delivered[i]
+        if not ((upper > 0.0 and thrust >= FULL_THRUST_FRACTION * upper)
+                or (lower < 0.0 and thrust <= FULL_THRUST_FRACTION * lower)):
+            return False
+    return bool(horizontal)
 
 
 def _apply_fault(plant: Vehicle, controller, fault: Fault):
