@@ -56,8 +56,7 @@ from numba import njit
 
 from .controllers import ControllerSettings, PathFollowingController, Segment
 from .currents import CurrentField
-from .currents.grid import GriddedCurrent, grid_current_into
-from .currents.mapped import MappedGridCurrent, mapped_current_into
+from .currents.sampler import field_sampler, sample_into
 from .fossen import Rzyx, rk4
 from .inputs import InputError, as_finite_float
 from .missions import Mission, advance_target
@@ -283,11 +282,13 @@ def plant_step(vehicle: Vehicle, x: np.ndarray, thrusts: np.ndarray, current: Cu
     """Integrate eq. 1 over one control period with the thrusts held (RK4 sub-steps).
 
     The thrusts are saturated to ``+-T_max`` here, inside the plant: the commanded and the
-    delivered thrust are kept apart. A field that declares ``is_constant = True`` runs the
-    compiled integrator of eq. 1 (:func:`auvpf.vehicle.plant_derivative`); any other field is
-    asked for its velocity, gradient and time derivative at every RK4 stage, and the plant
+    delivered thrust are kept apart. The field is asked for its compiled form
+    (``current.sampler``, :mod:`auvpf.currents.sampler`), which
+    :func:`integrate_plant_field` samples at every RK4 stage; a constant one is held over the
+    period (eq. 1 as the paper has it, :func:`auvpf.vehicle.plant_derivative`), any other
     adds the current's acceleration along the path
-    (:func:`auvpf.vehicle.plant_derivative_varying`).
+    (:func:`auvpf.vehicle.plant_derivative_varying`). A field without a compiled form (a
+    user's own class) is asked for its velocity, gradient and time derivative in Python.
     """
     return _integrate(vehicle, np.asarray(x, dtype=float), vehicle.saturate(thrusts), current,
                       t, dt, substeps)
@@ -295,16 +296,14 @@ def plant_step(vehicle: Vehicle, x: np.ndarray, thrusts: np.ndarray, current: Cu
 
 def _integrate(vehicle: Vehicle, x: np.ndarray, delivered: np.ndarray, current: CurrentField,
                t: float, dt: float, substeps: int) -> np.ndarray:
-    """:func:`plant_step` with thrusts already saturated (the closed loop saturates once)."""
+    """:func:`plant_step` with thrusts already saturated (the closed loop saturates once).
+
+    The field's sampler is a memo on the field: asked at every step, built once per run
+    (a Gauss-Markov series is extended as the run goes on)."""
     arrays = vehicle.plant_arrays
-    if getattr(current, "is_constant", False):
-        ned = np.asarray(current.velocity(x[0:3], t), dtype=float)
-        return integrate_plant(x, arrays, delivered, ned, dt, substeps)
-    if isinstance(current, GriddedCurrent):
-        return integrate_plant_grid(x, arrays, delivered, current.arrays, float(t), dt, substeps)
-    if isinstance(current, MappedGridCurrent):
-        return integrate_plant_mapped(x, arrays, delivered, current.arrays, float(t), dt,
-                                      substeps)
+    sampler = field_sampler(current, t + dt)
+    if sampler is not None:
+        return integrate_plant_field(x, arrays, delivered, sampler, float(t), dt, substeps)
 
     def f(ts, xs, _args):
         pos = xs[0:3]
@@ -313,6 +312,9 @@ def _integrate(vehicle: Vehicle, x: np.ndarray, delivered: np.ndarray, current: 
             np.asarray(current.gradient(pos, ts), dtype=float),
             np.asarray(current.time_derivative(pos, ts), dtype=float)))
 
+    if getattr(current, "is_constant", False):
+        ned = np.asarray(current.velocity(x[0:3], t), dtype=float)
+        return integrate_plant(x, arrays, delivered, ned, dt, substeps)
     h = dt / substeps
     for i in range(substeps):
         x = rk4.py_func(f, t + i * h, x, h, None)
@@ -320,43 +322,36 @@ def _integrate(vehicle: Vehicle, x: np.ndarray, delivered: np.ndarray, current: 
 
 
 @njit(cache=True)
-def _plant_derivative_grid(t, x, args):
-    """:func:`auvpf.vehicle.plant_derivative_varying` with the current from a grid.
+def _plant_derivative_field(t, x, args):
+    """:func:`auvpf.vehicle.plant_derivative_varying` with the current from a field's
+    compiled form (:func:`auvpf.currents.sampler.sample_into`).
 
-    ``args = (plant record, thrusts, GridArrays, and three scratch arrays)``.
+    ``args = (plant record, thrusts, FieldSampler, V, grad V, dV/dt, and three scratch
+    arrays of the same shapes for the parts of a sum)``.
     """
-    plant, thrusts, grid, v, grad, dvdt = args
-    grid_current_into(grid, x[0:3], t, v, grad, dvdt)
+    plant, thrusts, field_, v, grad, dvdt, pv, pgrad, pdvdt = args
+    sample_into(field_, x[0:3], t, v, grad, dvdt, pv, pgrad, pdvdt)
     return plant_derivative_varying(t, x, (plant, thrusts, v, grad, dvdt))
 
 
 @njit(cache=True)
-def integrate_plant_grid(x, plant, thrusts, grid, t, dt, substeps):
-    """Integrate the plant in a gridded current over ``dt`` (s), ``substeps`` RK4 steps,
-    interpolating the grid at every stage (compiled end to end)."""
-    args = (plant, thrusts, grid, np.empty(3), np.empty((3, 3)), np.empty(3))
+def integrate_plant_field(x, plant, thrusts, field_, t, dt, substeps):
+    """Integrate the plant over ``dt`` (s) in ``substeps`` RK4 steps in the current of a
+    field's compiled form ``field_`` (:class:`~auvpf.currents.sampler.FieldSampler`),
+    compiled end to end.
+
+    A constant field is sampled once, at the start, and held
+    (:func:`auvpf.vehicle.integrate_plant`); any other is sampled at every RK4 stage.
+    """
+    v, grad, dvdt = np.empty(3), np.empty((3, 3)), np.empty(3)
+    pv, pgrad, pdvdt = np.empty(3), np.empty((3, 3)), np.empty(3)
+    if field_.constant:
+        sample_into(field_, x[0:3], t, v, grad, dvdt, pv, pgrad, pdvdt)
+        return integrate_plant(x, plant, thrusts, v, dt, substeps)
+    args = (plant, thrusts, field_, v, grad, dvdt, pv, pgrad, pdvdt)
     h = dt / substeps
     for i in range(substeps):
-        x = rk4(_plant_derivative_grid, t + i * h, x, h, args)
-    return x
-
-
-@njit(cache=True)
-def _plant_derivative_mapped(t, x, args):
-    """:func:`_plant_derivative_grid` with the current from a file's own grid
-    (:func:`auvpf.currents.mapped.mapped_current_into`)."""
-    plant, thrusts, grid, v, grad, dvdt = args
-    mapped_current_into(grid, x[0:3], t, v, grad, dvdt)
-    return plant_derivative_varying(t, x, (plant, thrusts, v, grad, dvdt))
-
-
-@njit(cache=True)
-def integrate_plant_mapped(x, plant, thrusts, grid, t, dt, substeps):
-    """:func:`integrate_plant_grid` for a :class:`~auvpf.currents.mapped.MappedGridArrays`."""
-    args = (plant, thrusts, grid, np.empty(3), np.empty((3, 3)), np.empty(3))
-    h = dt / substeps
-    for i in range(substeps):
-        x = rk4(_plant_derivative_mapped, t + i * h, x, h, args)
+        x = rk4(_plant_derivative_field, t + i * h, x, h, args)
     return x
 
 

@@ -20,6 +20,7 @@ from typing import ClassVar, Protocol, runtime_checkable
 import numpy as np
 
 from ..inputs import InputError, as_finite_float, check_keys, describe, parse_finite_float
+from . import sampler as _sampler
 from ._common import as_positive, as_vector, errors_from, zeros_gradient
 
 
@@ -54,6 +55,9 @@ class CurrentField(Protocol):
         """The field as JSON-able data (``kind`` and parameters) for ``summary.json``."""
         ...
 
+    # Optional: ``sampler(until_s) -> FieldSampler | None``, the field's compiled form
+    # (:mod:`auvpf.currents.sampler`); a field without it is sampled in Python by the plant.
+
 
 # ---------------------------------------------------------------------- constant
 @dataclass(frozen=True)
@@ -71,6 +75,7 @@ class ConstantCurrent:
     vx: float = 0.0
     vy: float = 0.0
     vz: float = 0.0
+    _compiled: list = field(default_factory=list, init=False, repr=False, compare=False)
     kind: ClassVar[str] = "constant"
     #: The same everywhere and always: lets the plant use its compiled integrator.
     is_constant: ClassVar[bool] = True
@@ -96,6 +101,12 @@ class ConstantCurrent:
     def describe(self) -> dict:
         """The field as data (``summary.json``): kind and velocity (m/s, NED)."""
         return {"kind": self.kind, "velocity_mps": [self.vx, self.vy, self.vz]}
+
+    def sampler(self, until_s: float = 0.0) -> _sampler.FieldSampler:
+        """The compiled form (:mod:`auvpf.currents.sampler`): held by the plant."""
+        return _sampler.memo_sampler(self._compiled, until_s, lambda _: _sampler.analytic_sampler(
+            _sampler.KIND_CONSTANT, _sampler.pack_constant((self.vx, self.vy, self.vz)),
+            constant=True))
 
     @property
     def speed(self) -> float:
@@ -173,6 +184,7 @@ class TidalCurrent:
     mean_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
     constituents: tuple[TidalConstituent, ...] = ()
     _harmonics: tuple = field(default=(), init=False, repr=False, compare=False)
+    _compiled: list = field(default_factory=list, init=False, repr=False, compare=False)
     kind: ClassVar[str] = "tidal"
     is_constant: ClassVar[bool] = False
 
@@ -223,6 +235,11 @@ class TidalCurrent:
         return {"kind": self.kind, "mean_mps": list(self.mean_mps),
                 "constituents": [c.describe() for c in self.constituents]}
 
+    def sampler(self, until_s: float = 0.0) -> _sampler.FieldSampler:
+        """The compiled form (:mod:`auvpf.currents.sampler`)."""
+        return _sampler.memo_sampler(self._compiled, until_s, lambda _: _sampler.analytic_sampler(
+            _sampler.KIND_TIDAL, _sampler.pack_tidal(self.mean_mps, *self._arrays())))
+
 
 _CONSTITUENT_KEYS = frozenset({"amplitude_mps", "period_s", "phase_deg"})
 
@@ -269,6 +286,7 @@ class ShearCurrent:
     bottom_mps: tuple[float, float, float]
     depth_m: float
     exponent: float | None = None
+    _compiled: list = field(default_factory=list, init=False, repr=False, compare=False)
     kind: ClassVar[str] = "shear"
     is_constant: ClassVar[bool] = False
 
@@ -324,6 +342,14 @@ class ShearCurrent:
             out["exponent"] = self.exponent
         return out
 
+    def sampler(self, until_s: float = 0.0) -> _sampler.FieldSampler:
+        """The compiled form (:mod:`auvpf.currents.sampler`)."""
+        power = self.profile == "power"
+        return _sampler.memo_sampler(self._compiled, until_s, lambda _: _sampler.analytic_sampler(
+            _sampler.KIND_SHEAR, _sampler.pack_shear(power, self.depth_m,
+                                                     self.exponent if power else 0.0,
+                                                     self.surface_mps, self.bottom_mps)))
+
 
 # ---------------------------------------------------------------------- cylinder
 @dataclass(frozen=True)
@@ -373,6 +399,7 @@ class CylinderFlow:
     free_stream_mps: tuple[float, float]
     center_m: tuple[float, float]
     radius_m: float
+    _compiled: list = field(default_factory=list, init=False, repr=False, compare=False)
     kind: ClassVar[str] = "cylinder"
     is_constant: ClassVar[bool] = False
 
@@ -413,6 +440,12 @@ class CylinderFlow:
     def describe(self) -> dict:
         return {"kind": self.kind, "free_stream_mps": list(self.free_stream_mps),
                 "center_m": list(self.center_m), "radius_m": self.radius_m}
+
+    def sampler(self, until_s: float = 0.0) -> _sampler.FieldSampler:
+        """The compiled form (:mod:`auvpf.currents.sampler`); NaN inside the cylinder."""
+        return _sampler.memo_sampler(self._compiled, until_s, lambda _: _sampler.analytic_sampler(
+            _sampler.KIND_CYLINDER, _sampler.pack_cylinder(self.free_stream_mps, self.center_m,
+                                                           self.radius_m)))
 
 
 # ---------------------------------------------------------------------- Gauss-Markov
@@ -468,6 +501,7 @@ class GaussMarkovCurrent:
     seed: int
     dt_s: float = 1.0
     _blocks: list = field(default_factory=list, init=False, repr=False, compare=False)
+    _compiled: list = field(default_factory=list, init=False, repr=False, compare=False)
     kind: ClassVar[str] = "gauss_markov"
     is_constant: ClassVar[bool] = False
 
@@ -564,6 +598,24 @@ class GaussMarkovCurrent:
                 "sigma_mps": list(self.sigma_mps), "time_constant_s": self.time_constant_s,
                 "seed": self.seed, "dt_s": self.dt_s}
 
+    def sampler(self, until_s: float = 0.0) -> _sampler.FieldSampler:
+        """The compiled form (:mod:`auvpf.currents.sampler`) for times ``t <= until_s`` (s):
+        the series generated that far (the same blocks :meth:`velocity` uses), all of it
+        past :attr:`series_s`."""
+        return _sampler.memo_sampler(self._compiled, until_s, self._build_sampler)
+
+    def _build_sampler(self, until_s: float) -> _sampler.FieldSampler:
+        s = max(float(until_s), 0.0) / self.dt_s if math.isfinite(until_s) else math.inf
+        blocks = GAUSS_MARKOV_MAX_BLOCKS if s >= GAUSS_MARKOV_BLOCK * GAUSS_MARKOV_MAX_BLOCKS \
+            else int(s) // GAUSS_MARKOV_BLOCK + 1
+        parts = [self._block(b)[:-1] for b in range(blocks - 1)]
+        series = np.concatenate([*parts, self._block(blocks - 1)])
+        covered = math.inf if blocks == GAUSS_MARKOV_MAX_BLOCKS \
+            else blocks * GAUSS_MARKOV_BLOCK * self.dt_s
+        return _sampler.analytic_sampler(
+            _sampler.KIND_GAUSS_MARKOV, _sampler.pack_gauss_markov(self.mean_mps, self.dt_s,
+                                                                   series), until_s=covered)
+
 
 # ---------------------------------------------------------------------- sum
 @dataclass(frozen=True)
@@ -579,6 +631,7 @@ class SumCurrent:
     """
 
     fields: tuple
+    _compiled: list = field(default_factory=list, init=False, repr=False, compare=False)
     kind: ClassVar[str] = "sum"
 
     def __post_init__(self):
@@ -611,3 +664,12 @@ class SumCurrent:
 
     def describe(self) -> dict:
         return {"kind": self.kind, "fields": [f.describe() for f in self.fields]}
+
+    def sampler(self, until_s: float = 0.0) -> _sampler.FieldSampler | None:
+        """The compiled form (:mod:`auvpf.currents.sampler`): the parts' samplers joined;
+        None if a part has none (the sum is then sampled in Python)."""
+        return _sampler.memo_sampler(self._compiled, until_s, self._build_sampler)
+
+    def _build_sampler(self, until_s: float) -> _sampler.FieldSampler | None:
+        parts = [_sampler.field_sampler(f, until_s) for f in self.fields]
+        return None if any(p is None for p in parts) else _sampler.sum_sampler(parts)

@@ -38,6 +38,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..inputs import InputError, as_finite_float, describe
+from . import sampler as _sampler
 from ._common import as_positive, as_vector, errors_from
 from .analytic import TidalCurrent
 
@@ -73,6 +74,7 @@ class ChannelTideCurrent:
     reference_width_m: float | None = None
     _tide: TidalCurrent = field(default=None, init=False, repr=False, compare=False)
     _axis: tuple = field(default=(), init=False, repr=False, compare=False)
+    _compiled: list = field(default_factory=list, init=False, repr=False, compare=False)
     kind: ClassVar[str] = "channel_tide"
     is_constant: ClassVar[bool] = False
 
@@ -183,3 +185,13 @@ class ChannelTideCurrent:
                 "reference_width_m": self.reference_width_m, "mean_mps": self.mean_mps,
                 "constituents": [dict(c) for c in self.constituents],
                 "origin_m": list(self.origin_m)}
+
+    def sampler(self, until_s: float = 0.0) -> _sampler.FieldSampler:
+        """The compiled form (:mod:`auvpf.currents.sampler`)."""
+        return _sampler.memo_sampler(self._compiled, until_s, self._build_sampler)
+
+    def _build_sampler(self, until_s: float) -> _sampler.FieldSampler:
+        amp, omega, phase = self._tide._arrays()
+        return _sampler.analytic_sampler(_sampler.KIND_CHANNEL, _sampler.pack_channel(
+            self._axis, self.origin_m, self.reference_width_m, self.mean_mps, self.distance_m,
+            self.width_m, amp[:, 0], omega, phase))

@@ -23,7 +23,7 @@ Interpolation conventions (all documented choices):
 from __future__ import annotations
 
 import datetime as _dt
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import ClassVar, NamedTuple
 
 import numpy as np
@@ -350,6 +350,7 @@ class GriddedCurrent:
     source: str = "grid"
     info: dict | None = None
     convention_360: bool = False
+    _compiled: list = field(default_factory=list, init=False, repr=False, compare=False)
     kind: ClassVar[str] = "netcdf"
     is_constant: ClassVar[bool] = False
 
@@ -367,6 +368,13 @@ class GriddedCurrent:
 
     def time_derivative(self, position: np.ndarray, t: float) -> np.ndarray:
         return grid_current(self.arrays, np.asarray(position, dtype=float), float(t))[2]
+
+    def sampler(self, until_s: float = 0.0):
+        """The compiled form (:mod:`auvpf.currents.sampler`): :func:`grid_current_into` on
+        :attr:`arrays`."""
+        from .sampler import grid_sampler, memo_sampler
+
+        return memo_sampler(self._compiled, until_s, lambda _: grid_sampler(self.arrays))
 
     def check_covers(self, bbox_ned_m, duration_s: float | None, margin_m: float = 0.0,
                      source: str | None = None) -> None:

@@ -33,7 +33,7 @@ the wet ones.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import ClassVar, NamedTuple
 
 import numpy as np
@@ -329,6 +329,7 @@ class MappedGridCurrent:
     axis_offsets: tuple = (0.0, 0.0)
     label: object = None
     node_xy_m: np.ndarray | None = None
+    _compiled: list = field(default_factory=list, init=False, repr=False, compare=False)
     kind: ClassVar[str] = "netcdf"
     is_constant: ClassVar[bool] = False
 
@@ -340,6 +341,13 @@ class MappedGridCurrent:
 
     def time_derivative(self, position: np.ndarray, t: float) -> np.ndarray:
         return mapped_current(self.arrays, np.asarray(position, dtype=float), float(t))[2]
+
+    def sampler(self, until_s: float = 0.0):
+        """The compiled form (:mod:`auvpf.currents.sampler`): :func:`mapped_current_into` on
+        :attr:`arrays`."""
+        from .sampler import mapped_sampler, memo_sampler
+
+        return memo_sampler(self._compiled, until_s, lambda _: mapped_sampler(self.arrays))
 
     def sample(self, positions, times) -> np.ndarray:
         """Velocities ``(P, T, 3)`` (m/s) at every position ``(P, 3)`` and time ``(T,)``."""

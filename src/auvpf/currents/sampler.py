@@ -1,0 +1,453 @@
+"""The compiled form of a current field: one sampler per kind, sums included.
+
+In the style of OceanParcels' fields, a field knows how to sample itself in compiled code:
+``field.sampler(until_s)`` returns a :class:`FieldSampler`, a record of plain arrays that
+:func:`sample_into` (compiled) turns into the current ``V`` (m/s, NED), its Jacobian
+``grad V`` (``J[i, j] = dV_i/dx_j``, 1/s) and its time derivative ``dV/dt`` (m/s^2) at a
+position ``p`` (m, NED, mission frame) and time ``t`` (s), all three in one call, written into
+caller-owned scratch. The plant (:func:`auvpf.simulation.integrate_plant_field`) asks the
+field for its sampler once and calls it at every RK4 stage; it does not look at the field's
+type. A field without ``sampler`` (a user's own class) is sampled in Python instead.
+
+A :class:`FieldSampler` is a sum of parts (a single field is a sum of one):
+
+* analytic parts, each a kind code (``KIND_*``) and a block of ``params``
+  (``params[starts[i]:starts[i + 1]]``, laid out as the kind's ``pack_*`` function says),
+  sampled by that kind's compiled ``*_into`` function through :func:`_analytic_into`;
+* gridded parts: ``grids`` (:class:`~.grid.GridArrays`, sampled by
+  :func:`~.grid.grid_current_into`) and ``mapped`` (:class:`~.mapped.MappedGridArrays`,
+  :func:`~.mapped.mapped_current_into`), the kernels the fields' own methods call.
+
+The parts add (NaN in any part is NaN in the sum, as :class:`~.analytic.SumCurrent` says),
+the first part written directly (a single field's numbers are its kernel's, bit for bit).
+
+Adding a kind: a ``KIND_*`` code, a ``pack_*`` function (the field's parameters as floats),
+a compiled ``*_into(params, o, p, t, v, J, dvdt) -> bool`` (False, and NaN, where the field
+is undefined), one branch in :func:`_analytic_into`, and a ``sampler`` method on the field
+returning :func:`analytic_sampler` of its packed parameters.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import literal_unroll, njit, types
+from numba.extending import overload
+
+from .grid import grid_current_into
+from .mapped import mapped_current_into
+
+#: Kind codes of the analytic parts (the index of their branch in :func:`_analytic_into`).
+KIND_CONSTANT, KIND_TIDAL, KIND_SHEAR, KIND_CYLINDER, KIND_GAUSS_MARKOV, KIND_CHANNEL = range(6)
+
+
+class FieldSampler(NamedTuple):
+    """A current field's compiled form (see the module docstring).
+
+    Attributes
+    ----------
+    constant : bool
+        Every part is the same everywhere and always: the plant holds the current over a
+        control period (eq. 1 as the paper has it).
+    kinds : numpy.ndarray
+        ``(n,)`` int64 kind code (``KIND_*``) of each analytic part.
+    starts : numpy.ndarray
+        ``(n + 1,)`` int64: part ``i``'s parameters are ``params[starts[i]:starts[i + 1]]``.
+    params : numpy.ndarray
+        The analytic parts' parameters, float64 (SI units, as each ``pack_*`` lays them out).
+    grids : tuple of GridArrays
+        Gridded parts in the mission frame.
+    mapped : tuple of MappedGridArrays
+        Gridded parts in a file's own coordinates.
+    until_s : float
+        The sampler holds the field for times ``t < until_s`` (s): a Gauss-Markov series is
+        generated only as far as asked; ``inf`` for every other kind.
+    """
+
+    constant: bool
+    kinds: np.ndarray
+    starts: np.ndarray
+    params: np.ndarray
+    grids: tuple
+    mapped: tuple
+    until_s: float
+
+
+def analytic_sampler(kind: int, params, constant: bool = False,
+                     until_s: float = math.inf) -> FieldSampler:
+    """The sampler of one analytic part: kind code ``kind`` with its packed ``params``."""
+    p = np.ascontiguousarray(params, dtype=np.float64).reshape(-1)
+    return FieldSampler(bool(constant), np.array([kind], dtype=np.int64),
+                        np.array([0, p.size], dtype=np.int64), p, (), (), float(until_s))
+
+
+def grid_sampler(arrays) -> FieldSampler:
+    """The sampler of one gridded part (:class:`~.grid.GridArrays`)."""
+    return FieldSampler(False, np.empty(0, dtype=np.int64), np.zeros(1, dtype=np.int64),
+                        np.empty(0), (arrays,), (), math.inf)
+
+
+def mapped_sampler(arrays) -> FieldSampler:
+    """The sampler of one gridded part in a file's coordinates (:class:`~.mapped.MappedGridArrays`)."""
+    return FieldSampler(False, np.empty(0, dtype=np.int64), np.zeros(1, dtype=np.int64),
+                        np.empty(0), (), (arrays,), math.inf)
+
+
+def sum_sampler(parts) -> FieldSampler:
+    """The sampler of a sum: the parts' analytic blocks, grids and mapped grids, joined."""
+    parts = list(parts)
+    kinds = np.concatenate([s.kinds for s in parts]).astype(np.int64)
+    params = np.concatenate([s.params for s in parts]).astype(np.float64)
+    starts, offset = [0], 0
+    for s in parts:
+        starts.extend(int(offset + e) for e in s.starts[1:])
+        offset += s.params.size
+    return FieldSampler(all(s.constant for s in parts), kinds, np.array(starts, dtype=np.int64),
+                        params, tuple(g for s in parts for g in s.grids),
+                        tuple(g for s in parts for g in s.mapped),
+                        min(s.until_s for s in parts))
+
+
+def field_sampler(field, until_s: float = 0.0) -> FieldSampler | None:
+    """``field.sampler(until_s)``, or None for a field without a compiled form.
+
+    Parameters
+    ----------
+    field : CurrentField
+    until_s : float
+        The latest time (s) the sampler is to hold the field at (a Gauss-Markov series is
+        generated that far).
+    """
+    make = getattr(field, "sampler", None)
+    if not callable(make):
+        return None
+    return make(until_s)
+
+
+def memo_sampler(memo: list, until_s: float, build) -> FieldSampler | None:
+    """The sampler held in ``memo`` (a field's one-element cache) if it holds ``until_s``,
+    else ``build(until_s)``, kept there. The cache is a memo of a pure function of the field,
+    not state."""
+    if memo and (memo[0] is None or until_s < memo[0].until_s):
+        return memo[0]
+    s = build(until_s)
+    memo[:] = [s]
+    return s
+
+
+# ---------------------------------------------------------------------- kinds: packing
+def pack_constant(v) -> list[float]:
+    """``[V_x, V_y, V_z]`` (m/s)."""
+    return [float(c) for c in v]
+
+
+def pack_tidal(mean, amp, omega, phase) -> list[float]:
+    """``[mean (3), k, then per constituent A_x, A_y, A_z, omega, phase]`` (m/s, rad/s, rad)."""
+    out = [*(float(c) for c in mean), float(len(omega))]
+    for a, w, ph in zip(amp, omega, phase, strict=True):
+        out.extend([float(a[0]), float(a[1]), float(a[2]), float(w), float(ph)])
+    return out
+
+
+def pack_shear(power: bool, depth_m: float, exponent: float, surface, bottom) -> list[float]:
+    """``[power (0/1), D (m), exponent, V_s (3), V_b (3)]``."""
+    return [1.0 if power else 0.0, float(depth_m), float(exponent),
+            *(float(c) for c in surface), *(float(c) for c in bottom)]
+
+
+def pack_cylinder(free_stream, center, radius_m) -> list[float]:
+    """``[U_x, U_y (m/s), c_x, c_y, a (m)]``."""
+    return [*(float(c) for c in free_stream), *(float(c) for c in center), float(radius_m)]
+
+
+def pack_gauss_markov(mean, dt_s: float, series: np.ndarray) -> list | np.ndarray:
+    """``[mean (3), dt_s, points, then the deviations (points, 3) row by row]`` (m/s, s)."""
+    head = np.array([*(float(c) for c in mean), float(dt_s), float(len(series))])
+    return np.concatenate([head, np.asarray(series, dtype=np.float64).reshape(-1)])
+
+
+def pack_channel(axis, origin, reference_width_m, mean_mps, distance, width,
+                 amp, omega, phase) -> list[float]:
+    """``[cos chi, sin chi, x_0, y_0, w_ref, U_0, stations, k, distance (stations),
+    width (stations), then per constituent A, omega, phase]`` (m, m/s, rad/s, rad)."""
+    out = [float(axis[0]), float(axis[1]), float(origin[0]), float(origin[1]),
+           float(reference_width_m), float(mean_mps), float(len(distance)), float(len(omega))]
+    out.extend(float(d) for d in distance)
+    out.extend(float(w) for w in width)
+    for a, w, ph in zip(amp, omega, phase, strict=True):
+        out.extend([float(a), float(w), float(ph)])
+    return out
+
+
+# ---------------------------------------------------------------------- kinds: samplers
+@njit(cache=True)
+def _nan(v, J, dvdt):
+    v[:] = np.nan
+    J[:, :] = np.nan
+    dvdt[:] = np.nan
+    return False
+
+
+@njit(cache=True)
+def _constant_into(params, o, p, t, v, J, dvdt):
+    """:class:`~.analytic.ConstantCurrent`: ``V`` everywhere and always."""
+    for i in range(3):
+        v[i] = params[o + i]
+        dvdt[i] = 0.0
+        for j in range(3):
+            J[i, j] = 0.0
+    return True
+
+
+@njit(cache=True)
+def _harmonics(params, o, k, stride, t):
+    """``(sum_k A_k cos(omega_k t + phi_k), -sum_k A_k omega_k sin(...))`` per component
+    for ``k`` constituents of ``stride`` floats (amplitudes first, then omega and phase)."""
+    ncomp = stride - 2
+    val = np.zeros(3)
+    rate = np.zeros(3)
+    for n in range(k):
+        b = o + n * stride
+        arg = params[b + ncomp] * t + params[b + ncomp + 1]
+        c = math.cos(arg)
+        s = -(params[b + ncomp] * math.sin(arg))
+        for i in range(ncomp):
+            val[i] += c * params[b + i]
+            rate[i] += s * params[b + i]
+    return val, rate
+
+
+@njit(cache=True)
+def _tidal_into(params, o, p, t, v, J, dvdt):
+    """:class:`~.analytic.TidalCurrent`: ``mean + sum A cos(omega t + phi)``, uniform."""
+    val, rate = _harmonics(params, o + 4, int(params[o + 3]), 5, t)
+    for i in range(3):
+        v[i] = params[o + i] + val[i]
+        dvdt[i] = rate[i]
+        for j in range(3):
+            J[i, j] = 0.0
+    return True
+
+
+@njit(cache=True)
+def _shear_into(params, o, p, t, v, J, dvdt):
+    """:class:`~.analytic.ShearCurrent`: linear or power profile in depth, steady."""
+    D = params[o + 1]
+    z = p[2]
+    if z <= 0.0:
+        f, df = 1.0, 0.0
+    elif z >= D:
+        f, df = 0.0, 0.0
+    elif params[o] == 0.0:
+        f, df = 1.0 - z / D, -1.0 / D
+    else:
+        e = params[o + 2]
+        h = (D - z) / D
+        f, df = h ** e, -e * h ** (e - 1.0) / D
+    for i in range(3):
+        vs, vb = params[o + 3 + i], params[o + 6 + i]
+        v[i] = vb + (vs - vb) * f
+        J[i, 0] = 0.0
+        J[i, 1] = 0.0
+        J[i, 2] = (vs - vb) * df
+        dvdt[i] = 0.0
+    return True
+
+
+@njit(cache=True)
+def _cylinder_into(params, o, p, t, v, J, dvdt):
+    """:class:`~.analytic.CylinderFlow`: potential flow past a vertical cylinder; NaN inside."""
+    a = params[o + 4]
+    zeta = complex(p[0] - params[o + 2], p[1] - params[o + 3])
+    if not abs(zeta) >= a * (1.0 - 1e-12):
+        return _nan(v, J, dvdt)
+    W = complex(params[o], params[o + 1])
+    conj_v = W.conjugate() - W * (a * a) / (zeta * zeta)  # V_x - i V_y
+    d = 2.0 * W * (a * a) / (zeta * zeta * zeta)  # d(V_x - i V_y)/d zeta
+    v[0], v[1], v[2] = conj_v.real, -conj_v.imag, 0.0
+    J[0, 0], J[0, 1], J[0, 2] = d.real, -d.imag, 0.0
+    J[1, 0], J[1, 1], J[1, 2] = -d.imag, -d.real, 0.0
+    J[2, 0], J[2, 1], J[2, 2] = 0.0, 0.0, 0.0
+    dvdt[:] = 0.0
+    return True
+
+
+#: Time steps per block and the most blocks of a Gauss-Markov series (their home is
+#: :mod:`.analytic`; repeated here as the compiled code's constants, checked by the tests).
+_GM_BLOCK, _GM_MAX_BLOCKS = 4096, 1024
+
+
+@njit(cache=True)
+def _gauss_markov_into(params, o, p, t, v, J, dvdt):
+    """:class:`~.analytic.GaussMarkovCurrent`: linear between the series' grid points."""
+    for i in range(3):
+        for j in range(3):
+            J[i, j] = 0.0
+    if not math.isfinite(t):
+        v[:] = np.nan
+        dvdt[:] = np.nan
+        return False
+    dt_s = params[o + 3]
+    points = int(params[o + 4])
+    series = o + 5
+    s = max(t, 0.0) / dt_s
+    if s >= _GM_BLOCK * _GM_MAX_BLOCKS:  # after the series: its last value held
+        if points != _GM_BLOCK * _GM_MAX_BLOCKS + 1:  # not generated that far
+            v[:] = np.nan
+            dvdt[:] = np.nan
+            return False
+        k, w, held = points - 1, 0.0, True
+    else:
+        k = int(math.floor(s))
+        w, held = s - k, False
+        if k + 1 >= points:  # beyond what the sampler was built for
+            v[:] = np.nan
+            dvdt[:] = np.nan
+            return False
+    for i in range(3):
+        left = params[series + 3 * k + i]
+        right = left if held else params[series + 3 * (k + 1) + i]
+        v[i] = params[o + i] + (1.0 - w) * left + w * right
+        dvdt[i] = 0.0 if t < 0.0 else (right - left) / dt_s
+    return True
+
+
+@njit(cache=True)
+def _channel_into(params, o, p, t, v, J, dvdt):
+    """:class:`~.channel.ChannelTideCurrent`: ``f(s) U(t) d`` along the channel's axis."""
+    c, sn = params[o], params[o + 1]
+    wref = params[o + 4]
+    m = int(params[o + 6])
+    k = int(params[o + 7])
+    d0 = o + 8
+    w0 = d0 + m
+    s = (p[0] - params[o + 2]) * c + (p[1] - params[o + 3]) * sn
+    if s <= params[d0] or s >= params[d0 + m - 1]:
+        width = params[w0] if s <= params[d0] else params[w0 + m - 1]
+        f, df = wref / width, 0.0
+    elif s == s:
+        i = 0
+        while i < m - 2 and s >= params[d0 + i + 1]:
+            i += 1
+        slope = (params[w0 + i + 1] - params[w0 + i]) / (params[d0 + i + 1] - params[d0 + i])
+        width = params[w0 + i] + slope * (s - params[d0 + i])
+        f, df = wref / width, -wref * slope / width ** 2
+    else:
+        return _nan(v, J, dvdt)
+    val, rate = _harmonics(params, w0 + m, k, 3, t)
+    U = params[o + 5] + val[0]
+    dU = rate[0]
+    direction = (c, sn, 0.0)
+    for i in range(3):
+        v[i] = f * U * direction[i]
+        dvdt[i] = f * dU * direction[i]
+        for j in range(3):
+            J[i, j] = df * U * (direction[i] * direction[j])
+    return True
+
+
+@njit(cache=True)
+def _analytic_into(kind, params, o, p, t, v, J, dvdt):
+    """Dispatch part ``kind`` (its parameters from ``params[o]``) to its sampler."""
+    if kind == KIND_CONSTANT:
+        return _constant_into(params, o, p, t, v, J, dvdt)
+    if kind == KIND_TIDAL:
+        return _tidal_into(params, o, p, t, v, J, dvdt)
+    if kind == KIND_SHEAR:
+        return _shear_into(params, o, p, t, v, J, dvdt)
+    if kind == KIND_CYLINDER:
+        return _cylinder_into(params, o, p, t, v, J, dvdt)
+    if kind == KIND_GAUSS_MARKOV:
+        return _gauss_markov_into(params, o, p, t, v, J, dvdt)
+    if kind == KIND_CHANNEL:
+        return _channel_into(params, o, p, t, v, J, dvdt)
+    return _nan(v, J, dvdt)
+
+
+# ---------------------------------------------------------------------- the sum
+@njit(cache=True)
+def _add(v, J, dvdt, pv, pJ, pd):
+    for i in range(3):
+        v[i] += pv[i]
+        dvdt[i] += pd[i]
+        for j in range(3):
+            J[i, j] += pJ[i, j]
+
+
+def _grid_parts(grids, p, t, v, J, dvdt, pv, pJ, pd, first):
+    """Add the parts of ``grids`` (compiled, typed by the tuple: see the overload below);
+    returns ``(ok, first)``."""
+
+
+def _mapped_parts(mapped, p, t, v, J, dvdt, pv, pJ, pd, first):
+    """:func:`_grid_parts` for the mapped grids."""
+
+
+def _parts_overload(kernel):
+    """An implementation of :func:`_grid_parts` that samples each part with ``kernel``;
+    a no-op for an empty tuple (numba cannot iterate one)."""
+
+    def typer(parts, p, t, v, J, dvdt, pv, pJ, pd, first):
+        if not isinstance(parts, types.BaseTuple):
+            return None
+        if len(parts) == 0:
+            return lambda parts, p, t, v, J, dvdt, pv, pJ, pd, first: (True, first)
+
+        def impl(parts, p, t, v, J, dvdt, pv, pJ, pd, first):
+            ok = True
+            for g in literal_unroll(parts):
+                if first:
+                    ok = kernel(g, p, t, v, J, dvdt) and ok
+                    first = False
+                else:
+                    ok = kernel(g, p, t, pv, pJ, pd) and ok
+                    _add(v, J, dvdt, pv, pJ, pd)
+            return ok, first
+
+        return impl
+
+    return typer
+
+
+overload(_grid_parts)(_parts_overload(grid_current_into))
+overload(_mapped_parts)(_parts_overload(mapped_current_into))
+
+
+@njit(cache=True)
+def sample_into(s, p, t, v, J, dvdt, pv, pJ, pd):
+    """``V``, ``grad V`` and ``dV/dt`` of the field ``s`` (:class:`FieldSampler`) at ``p``
+    (m, NED) and ``t`` (s), written into ``v`` (3,), ``J`` (3, 3) and ``dvdt`` (3,).
+
+    ``pv``, ``pJ``, ``pd`` are scratch of the same shapes (a part of a sum). Returns False
+    where some part is undefined (its outputs NaN, and so the sum's)."""
+    ok = True
+    first = True
+    for n in range(s.kinds.shape[0]):
+        o = s.starts[n]
+        if first:
+            ok = _analytic_into(s.kinds[n], s.params, o, p, t, v, J, dvdt) and ok
+            first = False
+        else:
+            ok = _analytic_into(s.kinds[n], s.params, o, p, t, pv, pJ, pd) and ok
+            _add(v, J, dvdt, pv, pJ, pd)
+    ok_g, first = _grid_parts(s.grids, p, t, v, J, dvdt, pv, pJ, pd, first)
+    ok_m, first = _mapped_parts(s.mapped, p, t, v, J, dvdt, pv, pJ, pd, first)
+    ok = ok and ok_g and ok_m
+    if first:  # no part at all: still water
+        v[:] = 0.0
+        J[:, :] = 0.0
+        dvdt[:] = 0.0
+    return ok
+
+
+@njit(cache=True)
+def sample(s, p, t):
+    """``(V (3,) m/s, grad V (3, 3) 1/s, dV/dt (3,) m/s^2)`` of the field ``s`` at ``p`` (m,
+    NED) and ``t`` (s), as new arrays (:func:`sample_into`)."""
+    v = np.empty(3)
+    J = np.empty((3, 3))
+    dvdt = np.empty(3)
+    sample_into(s, p, t, v, J, dvdt, np.empty(3), np.empty((3, 3)), np.empty(3))
+    return v, J, dvdt
