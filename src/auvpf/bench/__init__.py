@@ -25,7 +25,10 @@ What is measured (on the machine it runs on), and the keys of ``bench/results.js
    are replayed, in order, through a fresh controller (after a warm-up on a throw-away one);
    the replayed thrusts are checked against the logged ones (``replay_max_thrust_diff_N``).
 2. ``plant_step_us.constant.{median,p99,max}``: one :func:`~auvpf.simulation.plant_step`
-   over one control period (0.1 s) in the constant current, replayed over the same log.
+   over one control period (0.1 s) in the constant current, replayed over the same log;
+   ``plant_step_us.grid`` the same in that current sampled on a grid (``grid_ratio`` = grid /
+   constant) and ``plant_step_us.grid_tide`` in the sum of that grid and a tide
+   (``grid_tide_ratio`` = grid + tide / grid), the three replayed in turn, three times.
 3. ``table1_wall_s``, ``table1_peak_rss_mb``: ``run_table1(jobs=2)`` in a fresh interpreter
    (``python -c``), so that start-up, imports and numba compilation or cache loading are
    counted. The peak memory is ``getrusage(RUSAGE_CHILDREN).ru_maxrss`` of this process after

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import TextIO
 
 from ..controllers import make_controller
-from ..currents import ConstantCurrent
+from ..currents import ConstantCurrent, SumCurrent
 from ..inputs import InputError, check_path_text
 from ..io import OutputError, nearest_existing_ancestor, write_json_atomic
 from ..metrics import summarize
@@ -37,9 +37,10 @@ from .timing import (
     WAYPOINT_COUNTS,
     grid_like,
     machine_info,
+    tide_like,
     time_closed_loop,
     time_controller_steps,
-    time_plant_steps,
+    time_plant_steps_in_turn,
     time_waypoint_scaling,
 )
 
@@ -155,10 +156,6 @@ def _sweep_throughput(notes: list) -> dict | None:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def _median(row: dict) -> float:
-    return row["median"]
-
-
 # ---------------------------------------------------------------------- the suite
 def run_benchmarks(out_path: Path | str = DEFAULT_OUT, quick: bool = False,
                    progress: ProgressCallback | None = print, samples: int = 50,
@@ -245,15 +242,13 @@ def run_benchmarks(out_path: Path | str = DEFAULT_OUT, quick: bool = False,
         data["controller_step_us_bluerov2_heavy"][method] = time_controller_steps(heavy, run,
                                                                                   current)
     res.checkpoint()
-    say("[bench] plant step, constant and gridded current (in turn) ...")
+    say("[bench] plant step, constant, gridded and gridded + tide current (in turn) ...")
     grid = grid_like(current, mission)
-    steps = {"constant": [], "grid": []}
-    for _ in range(3):
-        for name, field_ in (("constant", current), ("grid", grid)):
-            steps[name].append(time_plant_steps(vehicle, runs["proposed"], field_))
-    data["plant_step_us"] = {name: min(rows, key=_median) for name, rows in steps.items()}
-    data["plant_step_us"]["grid_ratio"] = \
-        data["plant_step_us"]["grid"]["median"] / data["plant_step_us"]["constant"]["median"]
+    plant = time_plant_steps_in_turn(vehicle, runs["proposed"], {
+        "constant": current, "grid": grid, "grid_tide": SumCurrent((grid, tide_like()))})
+    data["plant_step_us"] = plant
+    plant["grid_ratio"] = plant["grid"]["median"] / plant["constant"]["median"]
+    plant["grid_tide_ratio"] = plant["grid_tide"]["median"] / plant["grid"]["median"]
     say("[bench] whole lawnmower run, constant and gridded current ...")
     data["gridded_run"] = time_closed_loop(vehicle, mission, "proposed",
                                            {"constant": current, "grid": grid},
@@ -416,6 +411,12 @@ def format_results_table(results: dict) -> str:
                      f"{_fmt(pg.get('p99')):>10}{_fmt(pg.get('max')):>10}{pg.get('n', 0):>8}")
         lines.append(f"  gridded / constant plant step: "
                      f"{_fmt(results['plant_step_us'].get('grid_ratio'), '.2f')}x")
+    pt = (results.get("plant_step_us") or {}).get("grid_tide") or {}
+    if pt:
+        lines.append(f"  {'plant, gridded + tidal (a sum)':<36}{_fmt(pt.get('median')):>10}"
+                     f"{_fmt(pt.get('p99')):>10}{_fmt(pt.get('max')):>10}{pt.get('n', 0):>8}")
+        lines.append(f"  gridded + tidal / gridded plant step: "
+                     f"{_fmt(results['plant_step_us'].get('grid_tide_ratio'), '.2f')}x")
     gr = results.get("gridded_run") or {}
     if gr:
         lines.append(f"  lawnmower run, proposed: constant {_fmt(gr['constant']['wall_s'], '.2f')}"

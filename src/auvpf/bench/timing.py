@@ -3,6 +3,7 @@
 * :func:`time_controller_steps`: one :meth:`~auvpf.controllers.PathFollowingController.step`
   (stage-1 setpoints and both MPCs), replaying a closed-loop log through a fresh controller;
 * :func:`time_plant_steps`: one :func:`~auvpf.simulation.plant_step` over a control period;
+  :func:`time_plant_steps_in_turn`: the same for several currents, in turn;
 * :func:`time_waypoint_scaling`: :func:`~auvpf.simulation.simulate` plus
   :func:`~auvpf.metrics.summarize` on one straight line split into more and more waypoints;
 * :func:`timing_summary_us`: the statistics reported for each (median, p99, max, mean);
@@ -204,6 +205,31 @@ def time_plant_steps(vehicle: Vehicle, result: SimulationResult,
     summary["dt_s"] = dt
     summary["substeps"] = substeps
     return summary
+
+
+def time_plant_steps_in_turn(vehicle: Vehicle, result: SimulationResult,
+                             currents: dict[str, CurrentField], rounds: int = 3) -> dict:
+    """:func:`time_plant_steps` for each current, in turn, ``rounds`` times (so that machine
+    noise hits each alike); for each current the round with the lowest median.
+
+    Returns
+    -------
+    dict
+        ``{name: time_plant_steps(...)}`` (us).
+    """
+    steps: dict[str, list[dict]] = {name: [] for name in currents}
+    for _ in range(max(1, int(rounds))):
+        for name, current in currents.items():
+            steps[name].append(time_plant_steps(vehicle, result, current))
+    return {name: min(rows, key=lambda row: row["median"]) for name, rows in steps.items()}
+
+
+def tide_like(amplitude_mps: float = 0.05, period_s: float = 44714.0):
+    """A tidal current of one M2-like constituent along north (m/s, s): the tide of the
+    benchmark's sum of a grid and a tide."""
+    from ..currents import TidalCurrent
+
+    return TidalCurrent((0.0, 0.0, 0.0), [((amplitude_mps, 0.0, 0.0), period_s, 0.0)])
 
 
 # ---------------------------------------------------------------------- gridded currents

@@ -90,7 +90,8 @@ def grid_sampler(arrays) -> FieldSampler:
 
 
 def mapped_sampler(arrays) -> FieldSampler:
-    """The sampler of one gridded part in a file's coordinates (:class:`~.mapped.MappedGridArrays`)."""
+    """The sampler of one gridded part in a file's own coordinates
+    (:class:`~.mapped.MappedGridArrays`)."""
     return FieldSampler(False, np.empty(0, dtype=np.int64), np.zeros(1, dtype=np.int64),
                         np.empty(0), (), (arrays,), math.inf)
 
