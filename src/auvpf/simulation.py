@@ -326,10 +326,12 @@ def _plant_derivative_field(t, x, args):
     """:func:`auvpf.vehicle.plant_derivative_varying` with the current from a field's
     compiled form (:func:`auvpf.currents.sampler.sample_into`).
 
-    ``args = (plant record, thrusts, FieldSampler, V, grad V, dV/dt, and three scratch
-    arrays of the same shapes for the parts of a sum)``.
+    ``args = (plant record, thrusts, FieldSampler, scratch)``, ``scratch = (V, grad V,
+    dV/dt`` and three arrays of the same shapes for the parts of a sum). (The scratch in one
+    nested tuple: a flat tuple of nine made every stage some 0.7 us slower.)
     """
-    plant, thrusts, field_, v, grad, dvdt, pv, pgrad, pdvdt = args
+    plant, thrusts, field_, scratch = args
+    v, grad, dvdt, pv, pgrad, pdvdt = scratch
     sample_into(field_, x[0:3], t, v, grad, dvdt, pv, pgrad, pdvdt)
     return plant_derivative_varying(t, x, (plant, thrusts, v, grad, dvdt))
 
@@ -343,12 +345,13 @@ def integrate_plant_field(x, plant, thrusts, field_, t, dt, substeps):
     A constant field is sampled once, at the start, and held
     (:func:`auvpf.vehicle.integrate_plant`); any other is sampled at every RK4 stage.
     """
-    v, grad, dvdt = np.empty(3), np.empty((3, 3)), np.empty(3)
-    pv, pgrad, pdvdt = np.empty(3), np.empty((3, 3)), np.empty(3)
+    scratch = (np.empty(3), np.empty((3, 3)), np.empty(3),
+               np.empty(3), np.empty((3, 3)), np.empty(3))
     if field_.constant:
+        v, grad, dvdt, pv, pgrad, pdvdt = scratch
         sample_into(field_, x[0:3], t, v, grad, dvdt, pv, pgrad, pdvdt)
         return integrate_plant(x, plant, thrusts, v, dt, substeps)
-    args = (plant, thrusts, field_, v, grad, dvdt, pv, pgrad, pdvdt)
+    args = (plant, thrusts, field_, scratch)
     h = dt / substeps
     for i in range(substeps):
         x = rk4(_plant_derivative_field, t + i * h, x, h, args)

@@ -104,9 +104,12 @@ class ConstantCurrent:
 
     def sampler(self, until_s: float = 0.0) -> _sampler.FieldSampler:
         """The compiled form (:mod:`auvpf.currents.sampler`): held by the plant."""
-        return _sampler.memo_sampler(self._compiled, until_s, lambda _: _sampler.analytic_sampler(
+        return _sampler.memo_sampler(self._compiled, until_s, self._build_sampler)
+
+    def _build_sampler(self, until_s: float) -> _sampler.FieldSampler:
+        return _sampler.analytic_sampler(
             _sampler.KIND_CONSTANT, _sampler.pack_constant((self.vx, self.vy, self.vz)),
-            constant=True))
+            constant=True)
 
     @property
     def speed(self) -> float:
@@ -237,8 +240,11 @@ class TidalCurrent:
 
     def sampler(self, until_s: float = 0.0) -> _sampler.FieldSampler:
         """The compiled form (:mod:`auvpf.currents.sampler`)."""
-        return _sampler.memo_sampler(self._compiled, until_s, lambda _: _sampler.analytic_sampler(
-            _sampler.KIND_TIDAL, _sampler.pack_tidal(self.mean_mps, *self._arrays())))
+        return _sampler.memo_sampler(self._compiled, until_s, self._build_sampler)
+
+    def _build_sampler(self, until_s: float) -> _sampler.FieldSampler:
+        return _sampler.analytic_sampler(
+            _sampler.KIND_TIDAL, _sampler.pack_tidal(self.mean_mps, *self._arrays()))
 
 
 _CONSTITUENT_KEYS = frozenset({"amplitude_mps", "period_s", "phase_deg"})
@@ -344,11 +350,14 @@ class ShearCurrent:
 
     def sampler(self, until_s: float = 0.0) -> _sampler.FieldSampler:
         """The compiled form (:mod:`auvpf.currents.sampler`)."""
+        return _sampler.memo_sampler(self._compiled, until_s, self._build_sampler)
+
+    def _build_sampler(self, until_s: float) -> _sampler.FieldSampler:
         power = self.profile == "power"
-        return _sampler.memo_sampler(self._compiled, until_s, lambda _: _sampler.analytic_sampler(
+        return _sampler.analytic_sampler(
             _sampler.KIND_SHEAR, _sampler.pack_shear(power, self.depth_m,
                                                      self.exponent if power else 0.0,
-                                                     self.surface_mps, self.bottom_mps)))
+                                                     self.surface_mps, self.bottom_mps))
 
 
 # ---------------------------------------------------------------------- cylinder
@@ -443,9 +452,12 @@ class CylinderFlow:
 
     def sampler(self, until_s: float = 0.0) -> _sampler.FieldSampler:
         """The compiled form (:mod:`auvpf.currents.sampler`); NaN inside the cylinder."""
-        return _sampler.memo_sampler(self._compiled, until_s, lambda _: _sampler.analytic_sampler(
+        return _sampler.memo_sampler(self._compiled, until_s, self._build_sampler)
+
+    def _build_sampler(self, until_s: float) -> _sampler.FieldSampler:
+        return _sampler.analytic_sampler(
             _sampler.KIND_CYLINDER, _sampler.pack_cylinder(self.free_stream_mps, self.center_m,
-                                                           self.radius_m)))
+                                                           self.radius_m))
 
 
 # ---------------------------------------------------------------------- Gauss-Markov

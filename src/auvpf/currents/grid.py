@@ -372,9 +372,11 @@ class GriddedCurrent:
     def sampler(self, until_s: float = 0.0):
         """The compiled form (:mod:`auvpf.currents.sampler`): :func:`grid_current_into` on
         :attr:`arrays`."""
-        from .sampler import grid_sampler, memo_sampler
+        if not self._compiled:  # a memo (the plant asks at every step); valid at any time
+            from .sampler import grid_sampler
 
-        return memo_sampler(self._compiled, until_s, lambda _: grid_sampler(self.arrays))
+            self._compiled.append(grid_sampler(self.arrays))
+        return self._compiled[0]
 
     def check_covers(self, bbox_ned_m, duration_s: float | None, margin_m: float = 0.0,
                      source: str | None = None) -> None:

@@ -345,9 +345,11 @@ class MappedGridCurrent:
     def sampler(self, until_s: float = 0.0):
         """The compiled form (:mod:`auvpf.currents.sampler`): :func:`mapped_current_into` on
         :attr:`arrays`."""
-        from .sampler import mapped_sampler, memo_sampler
+        if not self._compiled:  # a memo (the plant asks at every step); valid at any time
+            from .sampler import mapped_sampler
 
-        return memo_sampler(self._compiled, until_s, lambda _: mapped_sampler(self.arrays))
+            self._compiled.append(mapped_sampler(self.arrays))
+        return self._compiled[0]
 
     def sample(self, positions, times) -> np.ndarray:
         """Velocities ``(P, T, 3)`` (m/s) at every position ``(P, 3)`` and time ``(T,)``."""

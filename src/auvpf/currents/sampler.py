@@ -33,7 +33,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import literal_unroll, njit, types
+from numba import njit, types
 from numba.extending import overload
 
 from .grid import grid_current_into
@@ -386,9 +386,10 @@ def _mapped_parts(mapped, p, t, v, J, dvdt, pv, pJ, pd, first):
     """:func:`_grid_parts` for the mapped grids."""
 
 
-def _parts_overload(kernel):
-    """An implementation of :func:`_grid_parts` that samples each part with ``kernel``;
-    a no-op for an empty tuple (numba cannot iterate one)."""
+def _parts_overload(stub, kernel):
+    """An implementation of ``stub`` (:func:`_grid_parts`, :func:`_mapped_parts`) that
+    samples each part of the tuple with ``kernel``, the first one, then the rest (a no-op
+    for an empty tuple: numba cannot iterate one, and the parts' types may differ)."""
 
     def typer(parts, p, t, v, J, dvdt, pv, pJ, pd, first):
         if not isinstance(parts, types.BaseTuple):
@@ -397,26 +398,24 @@ def _parts_overload(kernel):
             return lambda parts, p, t, v, J, dvdt, pv, pJ, pd, first: (True, first)
 
         def impl(parts, p, t, v, J, dvdt, pv, pJ, pd, first):
-            ok = True
-            for g in literal_unroll(parts):
-                if first:
-                    ok = kernel(g, p, t, v, J, dvdt) and ok
-                    first = False
-                else:
-                    ok = kernel(g, p, t, pv, pJ, pd) and ok
-                    _add(v, J, dvdt, pv, pJ, pd)
-            return ok, first
+            if first:
+                ok = kernel(parts[0], p, t, v, J, dvdt)
+            else:
+                ok = kernel(parts[0], p, t, pv, pJ, pd)
+                _add(v, J, dvdt, pv, pJ, pd)
+            rest_ok, first = stub(parts[1:], p, t, v, J, dvdt, pv, pJ, pd, False)
+            return ok and rest_ok, first
 
         return impl
 
     return typer
 
 
-overload(_grid_parts)(_parts_overload(grid_current_into))
-overload(_mapped_parts)(_parts_overload(mapped_current_into))
+overload(_grid_parts, inline="always")(_parts_overload(_grid_parts, grid_current_into))
+overload(_mapped_parts, inline="always")(_parts_overload(_mapped_parts, mapped_current_into))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sample_into(s, p, t, v, J, dvdt, pv, pJ, pd):
     """``V``, ``grad V`` and ``dV/dt`` of the field ``s`` (:class:`FieldSampler`) at ``p``
     (m, NED) and ``t`` (s), written into ``v`` (3,), ``J`` (3, 3) and ``dvdt`` (3,).
