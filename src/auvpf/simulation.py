@@ -56,7 +56,7 @@ from numba import njit
 
 from .controllers import ControllerSettings, PathFollowingController, Segment
 from .currents import CurrentField
-from .currents.sampler import field_sampler, sample_into
+from .currents.sampler import as_sampler, field_sampler, sample_into
 from .fossen import Rzyx, rk4
 from .inputs import InputError, as_finite_float
 from .missions import Mission, advance_target
@@ -303,7 +303,8 @@ def _integrate(vehicle: Vehicle, x: np.ndarray, delivered: np.ndarray, current: 
     arrays = vehicle.plant_arrays
     sampler = field_sampler(current, t + dt)
     if sampler is not None:
-        return integrate_plant_field(x, arrays, delivered, sampler, float(t), dt, substeps)
+        return integrate_plant_field(x, arrays, delivered, tuple(sampler), float(t), dt,
+                                     substeps)
 
     def f(ts, xs, _args):
         pos = xs[0:3]
@@ -339,12 +340,13 @@ def _plant_derivative_field(t, x, args):
 @njit(cache=True)
 def integrate_plant_field(x, plant, thrusts, field_, t, dt, substeps):
     """Integrate the plant over ``dt`` (s) in ``substeps`` RK4 steps in the current of a
-    field's compiled form ``field_`` (:class:`~auvpf.currents.sampler.FieldSampler`),
-    compiled end to end.
+    field's compiled form ``field_`` (a :class:`~auvpf.currents.sampler.FieldSampler`, or
+    ``tuple()`` of one, which costs less to pass in), compiled end to end.
 
     A constant field is sampled once, at the start, and held
     (:func:`auvpf.vehicle.integrate_plant`); any other is sampled at every RK4 stage.
     """
+    field_ = as_sampler(field_)
     scratch = (np.empty(3), np.empty((3, 3)), np.empty(3),
                np.empty(3), np.empty((3, 3)), np.empty(3))
     if field_.constant:

@@ -36,8 +36,8 @@ import numpy as np
 from numba import njit, types
 from numba.extending import overload
 
-from .grid import grid_current_into
-from .mapped import mapped_current_into
+from .grid import GridArrays, grid_current_into
+from .mapped import MappedGridArrays, mapped_current_into
 
 #: Kind codes of the analytic parts (the index of their branch in :func:`_analytic_into`).
 KIND_CONSTANT, KIND_TIDAL, KIND_SHEAR, KIND_CYLINDER, KIND_GAUSS_MARKOV, KIND_CHANNEL = range(6)
@@ -57,10 +57,19 @@ class FieldSampler(NamedTuple):
         ``(n + 1,)`` int64: part ``i``'s parameters are ``params[starts[i]:starts[i + 1]]``.
     params : numpy.ndarray
         The analytic parts' parameters, float64 (SI units, as each ``pack_*`` lays them out).
-    grids : tuple of GridArrays
-        Gridded parts in the mission frame.
-    mapped : tuple of MappedGridArrays
-        Gridded parts in a file's own coordinates.
+    grids : tuple of tuples
+        Gridded parts in the mission frame, each a :class:`~.grid.GridArrays` as a plain
+        tuple (``tuple(arrays)``, its fields in order; named again inside the compiled code).
+    mapped : tuple of tuples
+        Gridded parts in a file's own coordinates, each a
+        :class:`~.mapped.MappedGridArrays` as a plain tuple.
+
+    Notes
+    -----
+    numba types a plain tuple in C but a named one in Python, field by field: a call with
+    the record costs ~6.6 us of typing, with ``tuple(sampler)`` and plain grids ~2.3 us (the
+    plant's whole step is ~50 us). So the grids are held as plain tuples and the plant
+    passes ``tuple(sampler)``; :func:`as_sampler` names them again inside.
     until_s : float
         The sampler holds the field for times ``t < until_s`` (s): a Gauss-Markov series is
         generated only as far as asked; ``inf`` for every other kind.
@@ -86,14 +95,14 @@ def analytic_sampler(kind: int, params, constant: bool = False,
 def grid_sampler(arrays) -> FieldSampler:
     """The sampler of one gridded part (:class:`~.grid.GridArrays`)."""
     return FieldSampler(False, np.empty(0, dtype=np.int64), np.zeros(1, dtype=np.int64),
-                        np.empty(0), (arrays,), (), math.inf)
+                        np.empty(0), (tuple(arrays),), (), math.inf)
 
 
 def mapped_sampler(arrays) -> FieldSampler:
     """The sampler of one gridded part in a file's own coordinates
     (:class:`~.mapped.MappedGridArrays`)."""
     return FieldSampler(False, np.empty(0, dtype=np.int64), np.zeros(1, dtype=np.int64),
-                        np.empty(0), (), (arrays,), math.inf)
+                        np.empty(0), (), (tuple(arrays),), math.inf)
 
 
 def sum_sampler(parts) -> FieldSampler:
@@ -386,10 +395,11 @@ def _mapped_parts(mapped, p, t, v, J, dvdt, pv, pJ, pd, first):
     """:func:`_grid_parts` for the mapped grids."""
 
 
-def _parts_overload(stub, kernel):
+def _parts_overload(stub, kernel, record):
     """An implementation of ``stub`` (:func:`_grid_parts`, :func:`_mapped_parts`) that
-    samples each part of the tuple with ``kernel``, the first one, then the rest (a no-op
-    for an empty tuple: numba cannot iterate one, and the parts' types may differ)."""
+    samples each part of the tuple, ``record(*part)``, with ``kernel``: the first one, then
+    the rest (a no-op for an empty tuple: numba cannot iterate one, and the parts' types may
+    differ)."""
 
     def typer(parts, p, t, v, J, dvdt, pv, pJ, pd, first):
         if not isinstance(parts, types.BaseTuple):
@@ -398,10 +408,11 @@ def _parts_overload(stub, kernel):
             return lambda parts, p, t, v, J, dvdt, pv, pJ, pd, first: (True, first)
 
         def impl(parts, p, t, v, J, dvdt, pv, pJ, pd, first):
+            part = record(*parts[0])
             if first:
-                ok = kernel(parts[0], p, t, v, J, dvdt)
+                ok = kernel(part, p, t, v, J, dvdt)
             else:
-                ok = kernel(parts[0], p, t, pv, pJ, pd)
+                ok = kernel(part, p, t, pv, pJ, pd)
                 _add(v, J, dvdt, pv, pJ, pd)
             rest_ok, first = stub(parts[1:], p, t, v, J, dvdt, pv, pJ, pd, False)
             return ok and rest_ok, first
@@ -411,8 +422,16 @@ def _parts_overload(stub, kernel):
     return typer
 
 
-overload(_grid_parts, inline="always")(_parts_overload(_grid_parts, grid_current_into))
-overload(_mapped_parts, inline="always")(_parts_overload(_mapped_parts, mapped_current_into))
+overload(_grid_parts, inline="always")(
+    _parts_overload(_grid_parts, grid_current_into, GridArrays))
+overload(_mapped_parts, inline="always")(
+    _parts_overload(_mapped_parts, mapped_current_into, MappedGridArrays))
+
+
+@njit(cache=True, inline="always")
+def as_sampler(fields):
+    """A :class:`FieldSampler` from its fields in order (``tuple(sampler)``; compiled)."""
+    return FieldSampler(*fields)
 
 
 @njit(cache=True, inline="always")
