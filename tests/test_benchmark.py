@@ -21,7 +21,7 @@ from auvpf.bench.memory import process_tree, pss_kb
 from auvpf.bench.problems import PLANES, PlaneProblem
 from auvpf.cli import main
 from auvpf.controllers import Segment, make_controller
-from auvpf.currents import ConstantCurrent
+from auvpf.currents import ConstantCurrent, SumCurrent
 from auvpf.fossen import rk4
 from auvpf.missions import get_mission
 from auvpf.mpc import HorizontalMPC, VerticalMPC
@@ -182,6 +182,27 @@ def test_controller_and_plant_step_timing_structure():
     plant = timing.time_plant_steps(V, result, current)
     assert (plant["n"], plant["dt_s"], plant["substeps"]) == (50, 0.1, 4)
     assert plant["median"] > 0.0
+
+
+def test_plant_steps_in_turn_time_a_grid_and_its_sum_with_a_tide():
+    current = ConstantCurrent(*suite.BENCH_CURRENT)
+    result = _short_run(3.0)
+    grid = timing.grid_like(current, get_mission("inspection"), spacing_m=10.0)
+    out = timing.time_plant_steps_in_turn(V, result, {
+        "grid": grid, "grid_tide": SumCurrent((grid, timing.tide_like()))}, rounds=2)
+    assert set(out) == {"grid", "grid_tide"}
+    for row in out.values():
+        assert row["n"] == result.steps == 30 and row["median"] > 0.0
+
+
+def test_results_table_shows_the_grid_and_tide_plant_step():
+    row = {"median": 50.0, "p99": 60.0, "max": 70.0, "n": 10}
+    results = {"plant_step_us": {"constant": row, "grid": row,
+                                 "grid_tide": {**row, "median": 55.0}, "grid_ratio": 1.0,
+                                 "grid_tide_ratio": 1.1}}
+    text = suite.format_results_table(results)
+    assert "plant, gridded + tidal (a sum)" in text and "55.0" in text
+    assert "gridded + tidal / gridded plant step: 1.10x" in text
 
 
 def test_waypoint_scaling_structure():

@@ -16,7 +16,10 @@ some of these assumptions (each docstring says which):
 * :mod:`.grid` -- :class:`GriddedCurrent`, its arrays :class:`GridArrays` and the compiled
   kernels :func:`grid_current` and :func:`grid_current_into` (in place);
 * :mod:`.netcdf` -- CF-convention NetCDF reader and a sample writer (need xarray, netCDF4);
-* :mod:`.files` -- YAML specs by ``kind`` and :func:`load_current_field`.
+* :mod:`.files` -- YAML specs by ``kind`` and :func:`load_current_field`;
+* :mod:`.sampler` -- every field's compiled form (``field.sampler(until_s)``, a
+  :class:`FieldSampler`, sums included) and the compiled ``sample(p, t) -> (V, grad V,
+  dV/dt)``: what the plant integrates, whatever the kind (:func:`field_sampler`).
 
 Checks against a mission and a vehicle: :func:`check_origin` (the mission frame can sit
 there), :func:`check_covers` (a grid covers the mission's box and time limit) and
@@ -52,6 +55,7 @@ from .grid import (
     make_grid_arrays,
 )
 from .mapped import MappedGridArrays, MappedGridCurrent
+from .sampler import FieldSampler, field_sampler
 
 #: Margin (m) beyond a mission's waypoints (plus its acceptance radius) that a current field
 #: must cover: room for the vehicle's overshoot at the turns.
@@ -230,6 +234,7 @@ def write_sample_netcdf(*args, **kwargs):
 
 __all__ = [
     "ChannelTideCurrent", "ConstantCurrent", "CurrentField", "CylinderFlow", "FIELD_MARGIN_M",
+    "FieldSampler", "field_sampler",
     "GaussMarkovCurrent", "GridArrays", "GriddedCurrent", "MAX_PLAUSIBLE_CURRENT_MPS",
     "MappedGridArrays", "MappedGridCurrent", "ShearCurrent", "SumCurrent",
     "TangentPlane", "TidalConstituent", "TidalCurrent", "bbox_of", "check_covers", "check_origin",

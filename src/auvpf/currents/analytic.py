@@ -32,8 +32,8 @@ class CurrentField(Protocol):
     are s since the mission start, velocities m/s in NED.
     """
 
-    #: True only for a field that is the same everywhere and always (the plant may then use
-    #: its compiled integrator with the current held).
+    #: True only for a field that is the same everywhere and always (the plant then holds
+    #: the current over a control period).
     is_constant: bool
 
     def velocity(self, position: np.ndarray, t: float) -> np.ndarray:
