@@ -17,9 +17,10 @@ some of these assumptions (each docstring says which):
   kernels :func:`grid_current` and :func:`grid_current_into` (in place);
 * :mod:`.netcdf` -- CF-convention NetCDF reader and a sample writer (need xarray, netCDF4);
 * :mod:`.files` -- YAML specs by ``kind`` and :func:`load_current_field`;
-* :mod:`.sampler` -- every field's compiled form (``field.sampler(until_s)``, a
-  :class:`FieldSampler`, sums included) and the compiled ``sample(p, t) -> (V, grad V,
-  dV/dt)``: what the plant integrates, whatever the kind (:func:`field_sampler`).
+* :mod:`.form` and :mod:`.sampler` -- every field's compiled form
+  (``field.sampler(until_s)``, a :class:`FieldSampler`, sums included) and the compiled
+  ``sample(p, t) -> (V, grad V, dV/dt)``: what the plant integrates, whatever the kind
+  (:func:`field_sampler`).
 
 Checks against a mission and a vehicle: :func:`check_origin` (the mission frame can sit
 there), :func:`check_covers` (a grid covers the mission's box and time limit) and
@@ -45,6 +46,7 @@ from .analytic import (
 )
 from .channel import ChannelTideCurrent
 from .files import field_files, field_from_spec, load_current_field
+from .form import FieldSampler, field_sampler
 from .grid import (
     GridArrays,
     GriddedCurrent,
@@ -55,7 +57,6 @@ from .grid import (
     make_grid_arrays,
 )
 from .mapped import MappedGridArrays, MappedGridCurrent
-from .sampler import FieldSampler, field_sampler
 
 #: Margin (m) beyond a mission's waypoints (plus its acceptance radius) that a current field
 #: must cover: room for the vehicle's overshoot at the turns.

@@ -20,7 +20,7 @@ from typing import ClassVar, Protocol, runtime_checkable
 import numpy as np
 
 from ..inputs import InputError, as_finite_float, check_keys, describe, parse_finite_float
-from . import sampler as _sampler
+from . import form as _form
 from ._common import as_positive, as_vector, errors_from, zeros_gradient
 
 
@@ -102,13 +102,13 @@ class ConstantCurrent:
         """The field as data (``summary.json``): kind and velocity (m/s, NED)."""
         return {"kind": self.kind, "velocity_mps": [self.vx, self.vy, self.vz]}
 
-    def sampler(self, until_s: float = 0.0) -> _sampler.FieldSampler:
+    def sampler(self, until_s: float = 0.0) -> _form.FieldSampler:
         """The compiled form (:mod:`auvpf.currents.sampler`): held by the plant."""
-        return _sampler.memo_sampler(self._compiled, until_s, self._build_sampler)
+        return _form.memo_sampler(self._compiled, until_s, self._build_sampler)
 
-    def _build_sampler(self, until_s: float) -> _sampler.FieldSampler:
-        return _sampler.analytic_sampler(
-            _sampler.KIND_CONSTANT, _sampler.pack_constant((self.vx, self.vy, self.vz)),
+    def _build_sampler(self, until_s: float) -> _form.FieldSampler:
+        return _form.analytic_sampler(
+            _form.KIND_CONSTANT, _form.pack_constant((self.vx, self.vy, self.vz)),
             constant=True)
 
     @property
@@ -238,13 +238,13 @@ class TidalCurrent:
         return {"kind": self.kind, "mean_mps": list(self.mean_mps),
                 "constituents": [c.describe() for c in self.constituents]}
 
-    def sampler(self, until_s: float = 0.0) -> _sampler.FieldSampler:
+    def sampler(self, until_s: float = 0.0) -> _form.FieldSampler:
         """The compiled form (:mod:`auvpf.currents.sampler`)."""
-        return _sampler.memo_sampler(self._compiled, until_s, self._build_sampler)
+        return _form.memo_sampler(self._compiled, until_s, self._build_sampler)
 
-    def _build_sampler(self, until_s: float) -> _sampler.FieldSampler:
-        return _sampler.analytic_sampler(
-            _sampler.KIND_TIDAL, _sampler.pack_tidal(self.mean_mps, *self._arrays()))
+    def _build_sampler(self, until_s: float) -> _form.FieldSampler:
+        return _form.analytic_sampler(
+            _form.KIND_TIDAL, _form.pack_tidal(self.mean_mps, *self._arrays()))
 
 
 _CONSTITUENT_KEYS = frozenset({"amplitude_mps", "period_s", "phase_deg"})
@@ -348,14 +348,14 @@ class ShearCurrent:
             out["exponent"] = self.exponent
         return out
 
-    def sampler(self, until_s: float = 0.0) -> _sampler.FieldSampler:
+    def sampler(self, until_s: float = 0.0) -> _form.FieldSampler:
         """The compiled form (:mod:`auvpf.currents.sampler`)."""
-        return _sampler.memo_sampler(self._compiled, until_s, self._build_sampler)
+        return _form.memo_sampler(self._compiled, until_s, self._build_sampler)
 
-    def _build_sampler(self, until_s: float) -> _sampler.FieldSampler:
+    def _build_sampler(self, until_s: float) -> _form.FieldSampler:
         power = self.profile == "power"
-        return _sampler.analytic_sampler(
-            _sampler.KIND_SHEAR, _sampler.pack_shear(power, self.depth_m,
+        return _form.analytic_sampler(
+            _form.KIND_SHEAR, _form.pack_shear(power, self.depth_m,
                                                      self.exponent if power else 0.0,
                                                      self.surface_mps, self.bottom_mps))
 
@@ -450,13 +450,13 @@ class CylinderFlow:
         return {"kind": self.kind, "free_stream_mps": list(self.free_stream_mps),
                 "center_m": list(self.center_m), "radius_m": self.radius_m}
 
-    def sampler(self, until_s: float = 0.0) -> _sampler.FieldSampler:
+    def sampler(self, until_s: float = 0.0) -> _form.FieldSampler:
         """The compiled form (:mod:`auvpf.currents.sampler`); NaN inside the cylinder."""
-        return _sampler.memo_sampler(self._compiled, until_s, self._build_sampler)
+        return _form.memo_sampler(self._compiled, until_s, self._build_sampler)
 
-    def _build_sampler(self, until_s: float) -> _sampler.FieldSampler:
-        return _sampler.analytic_sampler(
-            _sampler.KIND_CYLINDER, _sampler.pack_cylinder(self.free_stream_mps, self.center_m,
+    def _build_sampler(self, until_s: float) -> _form.FieldSampler:
+        return _form.analytic_sampler(
+            _form.KIND_CYLINDER, _form.pack_cylinder(self.free_stream_mps, self.center_m,
                                                            self.radius_m))
 
 
@@ -610,13 +610,13 @@ class GaussMarkovCurrent:
                 "sigma_mps": list(self.sigma_mps), "time_constant_s": self.time_constant_s,
                 "seed": self.seed, "dt_s": self.dt_s}
 
-    def sampler(self, until_s: float = 0.0) -> _sampler.FieldSampler:
+    def sampler(self, until_s: float = 0.0) -> _form.FieldSampler:
         """The compiled form (:mod:`auvpf.currents.sampler`) for times ``t <= until_s`` (s):
         the series generated that far (the same blocks :meth:`velocity` uses), all of it
         past :attr:`series_s`."""
-        return _sampler.memo_sampler(self._compiled, until_s, self._build_sampler)
+        return _form.memo_sampler(self._compiled, until_s, self._build_sampler)
 
-    def _build_sampler(self, until_s: float) -> _sampler.FieldSampler:
+    def _build_sampler(self, until_s: float) -> _form.FieldSampler:
         s = max(float(until_s), 0.0) / self.dt_s if math.isfinite(until_s) else math.inf
         blocks = GAUSS_MARKOV_MAX_BLOCKS if s >= GAUSS_MARKOV_BLOCK * GAUSS_MARKOV_MAX_BLOCKS \
             else int(s) // GAUSS_MARKOV_BLOCK + 1
@@ -624,8 +624,8 @@ class GaussMarkovCurrent:
         series = np.concatenate([*parts, self._block(blocks - 1)])
         covered = math.inf if blocks == GAUSS_MARKOV_MAX_BLOCKS \
             else blocks * GAUSS_MARKOV_BLOCK * self.dt_s
-        return _sampler.analytic_sampler(
-            _sampler.KIND_GAUSS_MARKOV, _sampler.pack_gauss_markov(self.mean_mps, self.dt_s,
+        return _form.analytic_sampler(
+            _form.KIND_GAUSS_MARKOV, _form.pack_gauss_markov(self.mean_mps, self.dt_s,
                                                                    series), until_s=covered)
 
 
@@ -677,11 +677,11 @@ class SumCurrent:
     def describe(self) -> dict:
         return {"kind": self.kind, "fields": [f.describe() for f in self.fields]}
 
-    def sampler(self, until_s: float = 0.0) -> _sampler.FieldSampler | None:
+    def sampler(self, until_s: float = 0.0) -> _form.FieldSampler | None:
         """The compiled form (:mod:`auvpf.currents.sampler`): the parts' samplers joined;
         None if a part has none (the sum is then sampled in Python)."""
-        return _sampler.memo_sampler(self._compiled, until_s, self._build_sampler)
+        return _form.memo_sampler(self._compiled, until_s, self._build_sampler)
 
-    def _build_sampler(self, until_s: float) -> _sampler.FieldSampler | None:
-        parts = [_sampler.field_sampler(f, until_s) for f in self.fields]
-        return None if any(p is None for p in parts) else _sampler.sum_sampler(parts)
+    def _build_sampler(self, until_s: float) -> _form.FieldSampler | None:
+        parts = [_form.field_sampler(f, until_s) for f in self.fields]
+        return None if any(p is None for p in parts) else _form.sum_sampler(parts)

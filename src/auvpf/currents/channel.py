@@ -38,7 +38,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..inputs import InputError, as_finite_float, describe
-from . import sampler as _sampler
+from . import form as _form
 from ._common import as_positive, as_vector, errors_from
 from .analytic import TidalCurrent
 
@@ -186,12 +186,12 @@ class ChannelTideCurrent:
                 "constituents": [dict(c) for c in self.constituents],
                 "origin_m": list(self.origin_m)}
 
-    def sampler(self, until_s: float = 0.0) -> _sampler.FieldSampler:
+    def sampler(self, until_s: float = 0.0) -> _form.FieldSampler:
         """The compiled form (:mod:`auvpf.currents.sampler`)."""
-        return _sampler.memo_sampler(self._compiled, until_s, self._build_sampler)
+        return _form.memo_sampler(self._compiled, until_s, self._build_sampler)
 
-    def _build_sampler(self, until_s: float) -> _sampler.FieldSampler:
+    def _build_sampler(self, until_s: float) -> _form.FieldSampler:
         amp, omega, phase = self._tide._arrays()
-        return _sampler.analytic_sampler(_sampler.KIND_CHANNEL, _sampler.pack_channel(
+        return _form.analytic_sampler(_form.KIND_CHANNEL, _form.pack_channel(
             self._axis, self.origin_m, self.reference_width_m, self.mean_mps, self.distance_m,
             self.width_m, amp[:, 0], omega, phase))

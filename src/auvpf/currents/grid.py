@@ -31,6 +31,7 @@ from numba import njit
 
 from ..inputs import InputError
 from ._common import as_positive
+from .form import grid_sampler
 from .frame import TangentPlane
 
 
@@ -373,8 +374,6 @@ class GriddedCurrent:
         """The compiled form (:mod:`auvpf.currents.sampler`): :func:`grid_current_into` on
         :attr:`arrays`."""
         if not self._compiled:  # a memo (the plant asks at every step); valid at any time
-            from .sampler import grid_sampler
-
             self._compiled.append(grid_sampler(self.arrays))
         return self._compiled[0]
 

@@ -40,6 +40,7 @@ import numpy as np
 from numba import njit
 
 from ..inputs import InputError
+from .form import mapped_sampler
 from .frame import TangentPlane
 from .grid import _iso, _locate, as_bbox, is_uniform
 
@@ -346,8 +347,6 @@ class MappedGridCurrent:
         """The compiled form (:mod:`auvpf.currents.sampler`): :func:`mapped_current_into` on
         :attr:`arrays`."""
         if not self._compiled:  # a memo (the plant asks at every step); valid at any time
-            from .sampler import mapped_sampler
-
             self._compiled.append(mapped_sampler(self.arrays))
         return self._compiled[0]
 
