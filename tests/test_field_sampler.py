@@ -269,3 +269,11 @@ def test_constant_current_is_held_as_before():
 def test_bench_sum_of_a_grid_and_a_tide_is_compiled():
     s = field_sampler(SumCurrent((GRID, tide_like())))
     assert s is not None and len(s.grids) == 1 and list(s.kinds) == [sampler_module.KIND_TIDAL]
+
+
+def test_gauss_markov_sampler_at_a_non_finite_time_generates_nothing_more():
+    field = GaussMarkovCurrent((0.05, 0.0, 0.0), (0.02, 0.02, 0.0), 60.0, 3, 1.0)
+    s = field.sampler(math.nan)
+    assert len(field._blocks) == 1 and s.until_s == analytic.GAUSS_MARKOV_BLOCK * 1.0
+    x = plant_step(V, np.zeros(12), np.zeros(4), field, math.nan, 0.1, 4)
+    assert np.all(np.isnan(x[0:3]))  # NaN current: the run ends, as on the Python path

@@ -617,7 +617,8 @@ class GaussMarkovCurrent:
         return _form.memo_sampler(self._compiled, until_s, self._build_sampler)
 
     def _build_sampler(self, until_s: float) -> _form.FieldSampler:
-        s = max(float(until_s), 0.0) / self.dt_s if math.isfinite(until_s) else math.inf
+        # a non-finite time samples as NaN anyway: no series is generated for it
+        s = max(float(until_s), 0.0) / self.dt_s if math.isfinite(until_s) else 0.0
         blocks = GAUSS_MARKOV_MAX_BLOCKS if s >= GAUSS_MARKOV_BLOCK * GAUSS_MARKOV_MAX_BLOCKS \
             else int(s) // GAUSS_MARKOV_BLOCK + 1
         parts = [self._block(b)[:-1] for b in range(blocks - 1)]
