@@ -305,6 +305,10 @@ def _integrate(vehicle: Vehicle, x: np.ndarray, delivered: np.ndarray, current: 
     if sampler is not None:
         return integrate_plant_field(x, arrays, delivered, tuple(sampler), float(t), dt,
                                      substeps)
+    # a field without a compiled form: sampled in Python
+    if getattr(current, "is_constant", False):
+        ned = np.asarray(current.velocity(x[0:3], t), dtype=float)
+        return integrate_plant(x, arrays, delivered, ned, dt, substeps)
 
     def f(ts, xs, _args):
         pos = xs[0:3]
@@ -313,9 +317,6 @@ def _integrate(vehicle: Vehicle, x: np.ndarray, delivered: np.ndarray, current: 
             np.asarray(current.gradient(pos, ts), dtype=float),
             np.asarray(current.time_derivative(pos, ts), dtype=float)))
 
-    if getattr(current, "is_constant", False):
-        ned = np.asarray(current.velocity(x[0:3], t), dtype=float)
-        return integrate_plant(x, arrays, delivered, ned, dt, substeps)
     h = dt / substeps
     for i in range(substeps):
         x = rk4.py_func(f, t + i * h, x, h, None)
