@@ -277,3 +277,19 @@ def test_gauss_markov_sampler_at_a_non_finite_time_generates_nothing_more():
     assert len(field._blocks) == 1 and s.until_s == analytic.GAUSS_MARKOV_BLOCK * 1.0
     x = plant_step(V, np.zeros(12), np.zeros(4), field, math.nan, 0.1, 4)
     assert np.all(np.isnan(x[0:3]))  # NaN current: the run ends, as on the Python path
+
+
+@pytest.mark.parametrize("field", [GRID, MAPPED], ids=["grid", "mapped"])
+def test_a_run_in_a_grid_logs_what_the_python_plant_logs(field):
+    """The compiled sampler changes no number of a gridded run (np.array_equal on the log)."""
+    from auvpf.controllers import ControllerSettings, make_controller
+    from auvpf.simulation import SimulationSettings, simulate
+
+    def run(current):
+        ctrl = make_controller("proposed", V, ControllerSettings().for_mission(MISSION))
+        return simulate(V, MISSION, ctrl, current, settings=SimulationSettings(max_time_s=20.0))
+
+    compiled, python = run(field), run(PythonOnly(field))
+    assert compiled.steps == python.steps == 200
+    for name in compiled.log.dtype.names:
+        assert np.array_equal(compiled.log[name], python.log[name]), name
