@@ -147,6 +147,33 @@ def test_first_signal_raises_later_ones_are_recorded():
     assert workers.signalled() is None
 
 
+def test_a_signal_lost_in_a_finalizer_is_not_reported(monkeypatch):
+    """A stop signal whose exception lands in a finalizer (Dask's gc callback, at a Ctrl-C) is
+    not printed as "Exception ignored ..." (the interruption stays one error line), and it is
+    raised again afterwards; any other exception lost in a finalizer is still reported."""
+    reports = []
+    monkeypatch.setattr(sys, "unraisablehook", reports.append)
+
+    class Interrupted:
+        def __del__(self):
+            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(1000):  # the handler runs here, inside the finalizer
+                pass
+
+    class Failing:
+        def __del__(self):
+            raise ValueError("a finalizer's own error")
+
+    with workers.signal_handlers():
+        Interrupted()  # collected at once: its KeyboardInterrupt is lost in __del__
+        assert workers.signalled() == signal.SIGINT
+        Failing()
+        with pytest.raises(KeyboardInterrupt):
+            workers.raise_if_signalled()
+    assert [type(r.exc_value) for r in reports] == [ValueError]
+    assert sys.unraisablehook == reports.append  # restored
+
+
 def test_signals_blocked_defers_the_handler():
     with workers.signal_handlers():
         with pytest.raises(KeyboardInterrupt):

@@ -9,7 +9,9 @@ In the command's process (the parent):
   later ones are recorded only, so that the clean-up runs undisturbed. A handler's exception
   is lost when it lands inside a finalizer or an at-fork callback (Python prints "Exception
   ignored" and goes on), so the loops that wait for workers call :func:`raise_if_signalled`:
-  a signal is never swallowed.
+  a signal is never swallowed. That "Exception ignored" report of the handler's own
+  exception (a traceback of some library's finalizer or gc callback, Dask's among them) is
+  dropped by :func:`_quiet_unraisable`, so the interruption stays one ``error:`` line.
 * :func:`signals_blocked` blocks both signals in the calling thread while a pool forks its
   workers: no handler runs inside the fork machinery, and a signal that arrives meanwhile is
   delivered as soon as the workers exist. Threads started meanwhile (the executor's manager)
@@ -102,14 +104,30 @@ def signal_handlers() -> Iterator[None]:
         return
     previous = {}
     _State.owner_pid, _State.received = os.getpid(), None
+    hook = sys.unraisablehook
     try:
         for signum in STOP_SIGNALS:
             previous[signum] = signal.signal(signum, on_signal)
+        sys.unraisablehook = _quiet_unraisable(hook)
         yield
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
+        sys.unraisablehook = hook
         _State.received = None
+
+
+def _quiet_unraisable(hook):
+    """``sys.unraisablehook`` that drops the report of :func:`on_signal`'s own exception (a
+    :class:`KeyboardInterrupt` or :class:`Terminated` raised while a stop signal was
+    received, lost in a finalizer or a gc callback: it is raised again by
+    :func:`raise_if_signalled`) and passes every other report to ``hook``."""
+    def quiet(unraisable) -> None:
+        if _State.received is not None and isinstance(unraisable.exc_value,
+                                                      (KeyboardInterrupt, Terminated)):
+            return
+        hook(unraisable)
+    return quiet
 
 
 @contextlib.contextmanager
