@@ -342,6 +342,12 @@ def _fmt(value, spec: str = ".1f", none: str = "n/a") -> str:
     return format(value, spec)
 
 
+def _timing_row(label: str, st: dict) -> str:
+    """One row of the timing table: label, median, p99 and max (us), and the count."""
+    return (f"  {label:<36}{_fmt(st.get('median')):>10}{_fmt(st.get('p99')):>10}"
+            f"{_fmt(st.get('max')):>10}{st.get('n', 0):>8}")
+
+
 def _pct(fraction: float | None) -> float | None:
     return None if fraction is None else 100.0 * fraction
 
@@ -389,32 +395,26 @@ def format_results_table(results: dict) -> str:
     steps = results.get("controller_step_us") or {}
     for method in sorted(steps, key=lambda k: (BENCH_METHODS + (k,)).index(k)):
         st = steps[method]
-        lines.append(f"  {method:<36}{_fmt(st.get('median')):>10}{_fmt(st.get('p99')):>10}"
-                     f"{_fmt(st.get('max')):>10}{st.get('n', 0):>8}")
+        lines.append(_timing_row(method, st))
     fs = results.get("filter_step_us") or {}
     for label, st in (("filter step (observe, typical)", fs.get("observe") or {}),
                       ("filter step, compiled kernel", fs.get("kernel") or {}),
                       ("control step with filter, proposed",
                        results.get("control_step_with_filter_us") or {})):
         if st:
-            lines.append(f"  {label:<36}{_fmt(st.get('median')):>10}{_fmt(st.get('p99')):>10}"
-                         f"{_fmt(st.get('max')):>10}{st.get('n', 0):>8}")
+            lines.append(_timing_row(label, st))
     for method, st in (results.get("controller_step_us_bluerov2_heavy") or {}).items():
-        lines.append(f"  {'BlueROV2 Heavy, ' + method:<36}{_fmt(st.get('median')):>10}"
-                     f"{_fmt(st.get('p99')):>10}{_fmt(st.get('max')):>10}{st.get('n', 0):>8}")
+        lines.append(_timing_row(f"BlueROV2 Heavy, {method}", st))
     ps = (results.get("plant_step_us") or {}).get("constant") or {}
-    lines.append(f"  {'plant, one 0.1 s period':<36}{_fmt(ps.get('median')):>10}"
-                 f"{_fmt(ps.get('p99')):>10}{_fmt(ps.get('max')):>10}{ps.get('n', 0):>8}")
+    lines.append(_timing_row("plant, one 0.1 s period", ps))
     pg = (results.get("plant_step_us") or {}).get("grid") or {}
     if pg:
-        lines.append(f"  {'plant, gridded current':<36}{_fmt(pg.get('median')):>10}"
-                     f"{_fmt(pg.get('p99')):>10}{_fmt(pg.get('max')):>10}{pg.get('n', 0):>8}")
+        lines.append(_timing_row("plant, gridded current", pg))
         lines.append(f"  gridded / constant plant step: "
                      f"{_fmt(results['plant_step_us'].get('grid_ratio'), '.2f')}x")
     pt = (results.get("plant_step_us") or {}).get("grid_tide") or {}
     if pt:
-        lines.append(f"  {'plant, gridded + tidal (a sum)':<36}{_fmt(pt.get('median')):>10}"
-                     f"{_fmt(pt.get('p99')):>10}{_fmt(pt.get('max')):>10}{pt.get('n', 0):>8}")
+        lines.append(_timing_row("plant, gridded + tidal (a sum)", pt))
         lines.append(f"  gridded + tidal / gridded plant step: "
                      f"{_fmt(results['plant_step_us'].get('grid_tide_ratio'), '.2f')}x")
     gr = results.get("gridded_run") or {}
