@@ -36,6 +36,15 @@ when the course points 45 deg off the path into a cross-current.)
 ``"measured"`` uses the paper's ``beta`` from the measured velocity over ground. The measured
 law closes a loop through the heading, which made a vehicle that is slow relative to the
 current spin on the spot; the README compares the two in the zero-current cases.
+``"course"`` crabs for the LOS course ``chi_d = gamma_p^h - atan(y_e / Delta_h)`` rather than
+for the path: the heading that makes the velocity over ground point along ``chi_d`` (exact for
+any ratio of current to speed below one), so the vehicle approaches the path at the angle LOS
+asks for. Crabbing for the path turns the heading, not the course, by the LOS angle: with a
+current near the relative speed the approach then slows to a few cm/s (the BlueROV2 Heavy,
+flying 0.08 m/s through a 0.15 m/s current, converged by 0.03 m/s and left a mean 0.69 m 3D
+cross-track error on the inspection legs). Left unset (``None``), ``sideslip`` and
+``crab_time_constant_s`` take the vehicle file's ``guidance:`` values
+(:attr:`auvpf.vehicle.Vehicle.guidance`), else the paper's ``"crab"`` and 10 s.
 """
 
 from __future__ import annotations
@@ -97,7 +106,7 @@ from .turns import (
     trochoid_plan,
     turn_plan,
 )
-from .vehicle import Vehicle
+from .vehicle import SIDESLIP_TERMS, Vehicle
 
 #: The float64 dtype of native arrays (an identity test is ~0.1 us cheaper per step than ``==``;
 #: any other float64 dtype object takes the full check, with the same result).
@@ -182,6 +191,11 @@ class ControlOutput:
 _new_object = object.__new__
 
 
+#: The paper's values of the guidance settings a vehicle file may tune (``guidance:``):
+#: eq. 4's sideslip term and the crab filter.
+GUIDANCE_DEFAULTS: dict[str, object] = {"sideslip": "crab", "crab_time_constant_s": 10.0}
+
+
 @dataclass(frozen=True)
 class ControllerSettings:
     """Settings of both controllers.
@@ -192,13 +206,15 @@ class ControllerSettings:
         LOS lookahead ``Delta_h = Delta_v`` (m); the paper uses 2 m.
     mpc : MPCSettings
         Tracking MPC settings (N = 10, dt = 0.1 s, lambda_h = lambda_v = 50).
-    sideslip : {"crab", "measured"}
-        Sideslip term of eq. 4 (see module docstring).
+    sideslip : {"crab", "measured", "course"} or None
+        Sideslip term of eq. 4 (see module docstring). ``None``: the vehicle's
+        (``Vehicle.guidance``), else ``"crab"``.
     pitch_limit : float
         Pitch range of the proposed method's setpoint search (rad), see
         :func:`auvpf.setpoints.optimal_setpoints`.
-    crab_time_constant_s : float
-        First-order filter on the crab angle (s), ``0`` for none: the heading step at a course
+    crab_time_constant_s : float or None
+        First-order filter on the crab angle (s), ``0`` for none (``None``: the vehicle's, else
+        10 s): the heading step at a course
         transition is then the path's change of direction, and the crab for the new leg builds
         up at a yaw rate the vehicle can afford (the steady crab of a slow vehicle in a
         cross-current reaches 60 deg, which unfiltered made 150-deg full-thrust turns). With no
@@ -243,10 +259,10 @@ class ControllerSettings:
 
     lookahead_m: float = 2.0
     mpc: MPCSettings = field(default_factory=MPCSettings)
-    sideslip: Literal["crab", "measured"] = "crab"
+    sideslip: Literal["crab", "measured", "course"] | None = None
     pitch_limit: float = PITCH_LIMIT
     attack_angle_limit: float = math.radians(30.0)
-    crab_time_constant_s: float = 10.0
+    crab_time_constant_s: float | None = None
     los_pitch_limit: float = math.radians(60.0)
     eco: TurnSettings = field(default_factory=TurnSettings)
     ilos_sigma_h: float = 0.1
@@ -260,6 +276,16 @@ class ControllerSettings:
         """These settings with the mission's LOS lookahead (``Mission.lookahead_m``)."""
         return replace(self, lookahead_m=float(mission.lookahead_m))
 
+    def for_vehicle(self, vehicle: Vehicle) -> ControllerSettings:
+        """These settings with the unset (``None``) guidance fields resolved: the vehicle's
+        ``guidance:`` values (:attr:`auvpf.vehicle.Vehicle.guidance`), else the paper's
+        (:data:`GUIDANCE_DEFAULTS`). A value set here wins over the vehicle's."""
+        tuning = dict(vehicle.guidance)
+        return replace(self, **{
+            name: tuning.get(name, default) if getattr(self, name) is None
+            else getattr(self, name) for name, default in GUIDANCE_DEFAULTS.items()})
+
+
     def identity(self) -> dict:
         """The settings as a sweep's run keys hash them (:mod:`auvpf.studies.spec`).
 
@@ -270,6 +296,9 @@ class ControllerSettings:
         keys.
         """
         out = asdict(self)
+        for key, default in GUIDANCE_DEFAULTS.items():  # unset hashes as the paper's value
+            if out[key] is None:
+                out[key] = default
         for key, default in KEY_NEUTRAL_DEFAULTS.items():
             if out[key] == default:
                 del out[key]
@@ -289,6 +318,7 @@ KEY_NEUTRAL_DEFAULTS: dict[str, float] = {
 CONFIG_DTYPE = np.dtype([
     ("lookahead", "f8"),  # Delta_h = Delta_v (m)
     ("measured_sideslip", "?"),  # the paper's measured beta in eq. 4 (else the filtered crab)
+    ("course_sideslip", "?"),  # the crab for the LOS course (else for the path)
     ("pitch_limit", "f8"),  # eq. 9 pitch range (rad)
     ("attack_angle_limit", "f8"),  # |alpha| bound of eq. 12 (rad)
     ("crab_time_constant", "f8"),  # crab filter (s)
@@ -326,7 +356,8 @@ def kernel_config(settings: ControllerSettings, vehicle: Vehicle) -> np.ndarray:
     m, e = settings.mpc, settings.eco
     return record(
         CONFIG_DTYPE, lookahead=settings.lookahead_m,
-        measured_sideslip=settings.sideslip == "measured", pitch_limit=settings.pitch_limit,
+        measured_sideslip=settings.sideslip == "measured",
+        course_sideslip=settings.sideslip == "course", pitch_limit=settings.pitch_limit,
         attack_angle_limit=settings.attack_angle_limit,
         crab_time_constant=settings.crab_time_constant_s,
         los_pitch_limit=settings.los_pitch_limit, horizon=m.horizon, dt=m.dt,
@@ -490,7 +521,10 @@ def _yaw_setpoint(cfg, mem, state, current_ned, seg_start, seg_end, relative_spe
     if cfg[0].measured_sideslip:
         beta = sideslip_angle(_ground_velocity_body(state, current_ned), state[4])
     else:
-        beta = crab_angle(current_ned, gamma_h, relative_speed)
+        # the crab for the path (eq. 4 as the paper flies it) or for the LOS course
+        course = gamma_h - math.atan(y_e / cfg[0].lookahead) if cfg[0].course_sideslip \
+            else gamma_h
+        beta = crab_angle(current_ned, course, relative_speed)
         tau = cfg[0].crab_time_constant
         if m.has_crab and tau > 0.0:
             gain = min(1.0, cfg[0].dt / tau)
@@ -867,11 +901,17 @@ class PathFollowingController:
             raise InputError(type(self).__name__, "vehicle",
                              f"expected a Vehicle, got {type(vehicle).__name__}")
         self.vehicle = vehicle
-        self.settings = settings or ControllerSettings()
+        self.settings = (settings or ControllerSettings()).for_vehicle(vehicle)
         st, m = self.settings, self.settings.mpc
-        if st.sideslip not in ("crab", "measured"):
+        if st.sideslip not in SIDESLIP_TERMS:
             raise InputError("ControllerSettings", "sideslip",
-                             f"expected 'crab' or 'measured', got {st.sideslip!r}")
+                             f"expected one of {', '.join(map(repr, SIDESLIP_TERMS))}, got "
+                             f"{describe(st.sideslip)}")
+        tau = st.crab_time_constant_s
+        if isinstance(tau, bool) or not isinstance(tau, (int, float)) \
+                or not (math.isfinite(tau) and tau >= 0):
+            raise InputError("ControllerSettings", "crab_time_constant_s",
+                             f"expected a finite number >= 0 (s), got {describe(tau)}")
         for key in ("ilos_sigma_h", "ilos_sigma_v", "alos_gamma_h", "alos_gamma_v",
                     "alos_margin"):
             value = getattr(st, key)

@@ -499,6 +499,10 @@ class Vehicle:
     thrusters: tuple[Thruster, ...] = ()
     #: names of failed thrusters (held at zero thrust)
     failed_thrusters: tuple[str, ...] = ()
+    #: the vehicle's own tuning of eq. 4 (a file's ``guidance:``, :data:`GUIDANCE_KEYS`), as
+    #: ``((key, value), ...)``; the controllers take it where their settings leave the key
+    #: unset (:meth:`auvpf.controllers.ControllerSettings.for_vehicle`)
+    guidance: tuple[tuple[str, object], ...] = ()
 
     def __post_init__(self):
         if not self.thrusters:
@@ -626,7 +630,41 @@ class Vehicle:
 
 
 PARAMETER_NAMES: tuple[str, ...] = tuple(
-    f.name for f in fields(Vehicle) if f.name not in ("name", "thrusters", "failed_thrusters"))
+    f.name for f in fields(Vehicle)
+    if f.name not in ("name", "thrusters", "failed_thrusters", "guidance"))
+
+#: The sideslip terms of eq. 4 a vehicle file's ``guidance: {sideslip: ...}`` may name
+#: (:class:`auvpf.controllers.ControllerSettings`).
+SIDESLIP_TERMS: tuple[str, ...] = ("crab", "measured", "course")
+#: The keys of a vehicle file's ``guidance:`` section.
+GUIDANCE_KEYS = frozenset({"sideslip", "crab_time_constant_s"})
+
+
+def guidance_from_mapping(raw, source: str) -> tuple[tuple[str, object], ...]:
+    """A vehicle file's ``guidance:`` section, validated: ``sideslip`` one of
+    :data:`SIDESLIP_TERMS`, ``crab_time_constant_s`` a finite number >= 0 (s). Returns
+    ``((key, value), ...)`` in :data:`GUIDANCE_KEYS` order."""
+    if not isinstance(raw, Mapping):
+        raise InputError(source, "guidance", f"expected a mapping of "
+                                             f"{', '.join(sorted(GUIDANCE_KEYS))}, got "
+                                             f"{describe(raw)}")
+    check_known_keys(raw, GUIDANCE_KEYS, source, prefix="guidance.")
+    out = []
+    if "sideslip" in raw:
+        term = raw["sideslip"]
+        if not isinstance(term, str) or term not in SIDESLIP_TERMS:
+            raise InputError(source, "guidance.sideslip", f"expected one of "
+                                                          f"{', '.join(SIDESLIP_TERMS)}, got "
+                                                          f"{describe(term)}")
+        out.append(("sideslip", term))
+    if "crab_time_constant_s" in raw:
+        tau = as_finite_float(raw["crab_time_constant_s"], source,
+                              "guidance.crab_time_constant_s")
+        if tau < 0.0:
+            raise InputError(source, "guidance.crab_time_constant_s",
+                             f"expected a time >= 0 s, got {tau!r}")
+        out.append(("crab_time_constant_s", tau))
+    return tuple(out)
 
 
 # ---------------------------------------------------------------------- loading / validation
@@ -843,8 +881,11 @@ def vehicle_from_mapping(mapping: Mapping, source: str = "vehicle",
     if defaults is not None and not isinstance(defaults, Vehicle):
         raise InputError(source, "", f"defaults: expected a Vehicle or None, got "
                                      f"{describe(defaults)}")
-    check_known_keys(mapping, set(PARAMETER_NAMES) | {"name", "thrusters", "failed_thrusters"},
+    check_known_keys(mapping, set(PARAMETER_NAMES) | {"name", "thrusters", "failed_thrusters",
+                                                      "guidance"},
                      source, hints=KEY_HINTS)
+    guidance = guidance_from_mapping(mapping["guidance"], source) if "guidance" in mapping \
+        else (() if defaults is None else defaults.guidance)
     values: dict[str, float] = {} if defaults is None else defaults.as_dict()
     layout, failed = _layout_of(mapping, defaults, source)
     given = set()
@@ -895,13 +936,14 @@ def vehicle_from_mapping(mapping: Mapping, source: str = "vehicle",
     elif defaults is None:
         name = "vehicle"
     elif values == defaults.as_dict() and layout == defaults.thrusters \
-            and failed == defaults.failed_thrusters:
+            and failed == defaults.failed_thrusters and guidance == defaults.guidance:
         name = defaults.name
     elif defaults.name.endswith(MODIFIED_SUFFIX):
         name = defaults.name
     else:
         name = (defaults.name[:MAX_NAME_LENGTH - len(MODIFIED_SUFFIX)] + MODIFIED_SUFFIX)
-    return Vehicle(**values, name=name, thrusters=layout, failed_thrusters=failed)
+    return Vehicle(**values, name=name, thrusters=layout, failed_thrusters=failed,
+                   guidance=guidance)
 
 
 def _layout_of(mapping: Mapping, defaults: Vehicle | None, source: str):
@@ -967,12 +1009,12 @@ def load_vehicle(path: Path | str) -> Vehicle:
 
 
 #: The keys of a vehicle file's top level in the package's layout (``parameters:``).
-FILE_KEYS = frozenset({"name", "parameters", "thrusters", "failed_thrusters"})
+FILE_KEYS = frozenset({"name", "parameters", "thrusters", "failed_thrusters", "guidance"})
 
 
 def _vehicle_from_file_data(data, source: str, defaults: Vehicle | None) -> Vehicle:
     """A vehicle from a parsed file: the flat ``{symbol: value}`` mapping, or the package's
-    layout (``name``, ``parameters``, ``thrusters``, ``failed_thrusters``)."""
+    layout (``name``, ``parameters``, ``thrusters``, ``failed_thrusters``, ``guidance``)."""
     if isinstance(data, Mapping) and "parameters" in data:
         check_known_keys(data, FILE_KEYS, source)
         params = data["parameters"]

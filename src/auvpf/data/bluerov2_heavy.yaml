@@ -52,6 +52,16 @@ parameters:
 # The same T200 bounds and table on each thruster. Positions [Wu] (m, {b}); the horizontal
 # thrusters 85 mm below the centre of gravity. Directions: the vectored frame, each horizontal
 # thruster's axis at 45 deg to x_b with positive thrust forward; vertical thrusters push up.
+# How eq. 4 is flown on this vehicle (ControllerSettings takes these where it leaves them unset).
+# The energy-optimal speed through the water is 0.07-0.1 m/s in the Table I currents (up to
+# 0.15 m/s), so the current is near the speed: crabbing for the path then turns the heading, not
+# the course, by the LOS angle, and after each 60-deg corner of the inspection the Heavy closed on
+# the next leg at about 0.03 m/s (mean 3D cross-track error 0.51-0.69 m, proposed and LOS). The
+# crab for the LOS course, unfiltered, approaches at the LOS angle: 0.21-0.41 m (measured by
+# auvpf on the inspection, the five Table I currents; docs/vehicles.md).
+guidance:
+  sideslip: course             # the crab for the LOS course (auvpf.controllers)
+  crab_time_constant_s: 0.0    # no filter: the course, and so the crab, moves with y_e
 thrusters:
   - name: h_front_starboard
     position_m: [0.156, 0.111, 0.085]
