@@ -649,7 +649,9 @@ def _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_
       a latched turn that gets :data:`TURN_ABORT_DISTANCE` farther from the corner than its
       closest approach, the corner not reached, is abandoned (guidance back on this leg);
     * eq. 4 on the guided leg with its steady crab, ``psi_LOS = chi - atan(y_e / Delta_h) -
-      beta``, then ``psi_s`` moves towards it at most at the rate limit, which is never below
+      beta`` (with ``sideslip="course"``, ``beta`` is the crab for the LOS course
+      ``chi - atan(y_e / Delta_h)`` at the guided leg's speed; the turn plans keep the legs'
+      crabs), then ``psi_s`` moves towards it at most at the rate limit, which is never below
       :func:`auvpf.turns.landing_rate` for the heading change still to come.
 
     Updates the eco fields of ``mem[0]``; the previous setpoint is ``mem[0].psi_s``.
@@ -671,6 +673,7 @@ def _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_
         m.eco_has_corner = False
         m.eco_latched = False
     guide_start = seg_start
+    v_guided = v  # the relative speed on the guided leg
     len1 = math.hypot(seg_end[0] - seg_start[0], seg_end[1] - seg_start[1])
     len2 = math.hypot(seg_next[0] - seg_end[0], seg_next[1] - seg_end[1])
     if _all_finite(seg_next) and len1 > 1e-6 and len2 > 1e-6:
@@ -735,7 +738,7 @@ def _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_
                 m.eco_aborted = True
                 m.eco_turning = False
         if m.eco_latched:
-            guide_start, gamma, beta = seg_end, gamma2, beta2
+            guide_start, gamma, beta, v_guided = seg_end, gamma2, beta2, v2
     else:
         m.eco_has_corner = False
         m.eco_latched = False
@@ -744,6 +747,8 @@ def _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_
         m.eco_rate_limit = rate
         m.eco_turn_sign = 0.0
     y_e = horizontal_cross_track_error(state, guide_start, gamma)
+    if c.course_sideslip:  # the crab for the LOS course on the guided leg (sideslip "course")
+        beta = crab_angle(current_ned, gamma - math.atan(y_e / c.lookahead), v_guided)
     psi_los = los_yaw_setpoint(gamma, y_e, c.lookahead, beta)
     previous = m.psi_s if m.has_setpoints else state[5]
     if c.turn_landing:
