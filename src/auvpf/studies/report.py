@@ -128,6 +128,17 @@ def _uncertainty_lines(spec: SweepSpec) -> list[str]:
             for name, d in ident.items()]
 
 
+def _fault_lines(spec: SweepSpec) -> list[str]:
+    """The line of ``summary.md`` on the spec's thruster faults (none without faults)."""
+    if not spec.faults:
+        return []
+    faults = ", ".join(f"{f.thruster} at {f.at_s:g} s" for f in spec.faults)
+    plural = "s" if len(spec.faults) > 1 else ""
+    return [f"- thruster fault{plural} in every run: {faults} (the allocation "
+            f"re-plans without the failed thruster; a run whose layout left cannot follow the "
+            f"path ends `uncontrollable`, not completed)"]
+
+
 def uncertainty_text(spec: SweepSpec) -> str:
     """What the sweep varied, in one line for the figures' titles."""
     ident = spec.uncertainty.display()
@@ -149,7 +160,8 @@ def summary_markdown(df, spec: SweepSpec) -> str:
              f"- runs: {len(df)} ({len(spec.missions)} mission(s) x {len(spec.methods)} method(s) "
              f"x {len(spec.currents)} current(s) x {spec.samples} sample(s)), seed {spec.seed}",
              f"- completed: {int(df['completed'].sum())} of {len(df)}",
-             f"- vehicle: {spec.vehicle.name}", *hotel_line, *_uncertainty_lines(spec),
+             f"- vehicle: {spec.vehicle.name}", *hotel_line, *_fault_lines(spec),
+             *_uncertainty_lines(spec),
              f"- spec hash: `{spec.spec_hash}`", "",
              "## Cases", "",
              "Median [5 %, 95 %] over the completed runs of each case.", "",

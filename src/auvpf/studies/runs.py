@@ -2,8 +2,11 @@
 
 A run is exactly what ``auvpf run`` does (:func:`auvpf.simulation.simulate`, then
 :func:`auvpf.metrics.summarize`) with the spec's vehicle, mission, method and current, plus
-the run's uncertainty models (:mod:`auvpf.studies.uncertainty`); with no uncertainty the
-numbers are those of ``auvpf run`` to the bit.
+the run's uncertainty models (:mod:`auvpf.studies.uncertainty`) and the spec's thruster
+faults (:attr:`~auvpf.studies.spec.SweepSpec.faults`, every run alike); with no uncertainty
+and no faults the numbers are those of ``auvpf run`` to the bit. A run that a fault leaves
+unable to follow the path is a row with ``termination = "uncontrollable"`` and ``completed``
+false.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("sample", "int64"),
     ("seed", "int64"),
     ("energy_J", "float64"),  # propulsion (the paper's energy)
+    # eq. 3's split by DOF (DROP-Sphere's layout); null for any other thruster layout
     *((f"energy_{d}_J", "float64") for d in DOFS),
     ("hotel_energy_J", "float64"),  # the vehicle's hotel_load_W over the run; 0 without one
     ("total_energy_J", "float64"),  # propulsion + hotel
@@ -110,7 +114,8 @@ def simulate_run(spec: SweepSpec, run: Run):
         navigation = sensor_navigation_for_run(u, mission, spec.seed, run.disturbance_key, dt)
     return simulate(spec.vehicle, mission, controller, truth,
                     current_estimate=None if estimate is truth else estimate,
-                    settings=spec.simulation_settings(), navigation=navigation)
+                    settings=spec.simulation_settings(), navigation=navigation,
+                    faults=spec.faults)
 
 
 def run_row(spec: SweepSpec, run: Run) -> dict:
@@ -121,7 +126,7 @@ def run_row(spec: SweepSpec, run: Run) -> dict:
         "run": run.index, "mission": summary["mission"], "method": run.method,
         "current": case.label, "current_x_mps": case.vx, "current_y_mps": case.vy,
         "sample": run.sample, "seed": spec.seed, "energy_J": summary["energy_J"],
-        **{f"energy_{d}_J": summary["energy_by_dof_J"][d] for d in DOFS},
+        **{f"energy_{d}_J": summary["energy_by_dof_J"].get(d) for d in DOFS},
         "hotel_energy_J": summary["hotel_energy_J"], "total_energy_J": summary["total_energy_J"],
         "travel_time_s": _finite_or_none(summary["travel_time_s"]),
         "cross_track_m": _finite_or_none(summary["cross_track_m"]),

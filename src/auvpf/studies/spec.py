@@ -7,8 +7,9 @@ order*: the order of the rows of ``results.parquet``).
 
 Every run has a *key*: the SHA-256 of the canonical JSON (:func:`canonical_json`) of its full
 specification -- the mission's content (waypoints, acceptance radius, lookahead, name), the
-method, the current, the vehicle's parameters, the uncertainty settings, the sample index, the
-sweep seed and the closed-loop and controller settings. Keys are stable across processes,
+method, the current, the vehicle's parameters, the uncertainty settings, the thruster faults
+(only when the spec has some, so that a spec without them keeps its keys), the sample index,
+the sweep seed and the closed-loop and controller settings. Keys are stable across processes,
 machines and Python hash seeds; a run's random numbers are derived from its key (see
 :func:`auvpf.studies.uncertainty.run_seed_sequence`), never from its worker or its position.
 
@@ -30,6 +31,14 @@ Spec keys (:data:`SPEC_KEYS`)::
       model: {X_u: 0.1, Z_w: 0.2, M_q: 0.2}
       sensors: typical                      # or a sensor file: the filter in the loop
                                             # (not with current_estimate or position)
+    faults:                                 # optional; thrusters that fail during every run
+      - {thruster: h_front_port, at_s: 60}  # a thruster of the vehicle's layout, time (s)
+
+A fault (:class:`auvpf.simulation.Fault`) stops its thruster at the first control step at or
+after ``at_s`` in every run of the sweep; the allocation re-plans without it, and a run whose
+layout left cannot follow the path ends ``termination: uncontrollable`` (not completed). Each
+thruster fails at most once, and not one the vehicle file already lists in
+``failed_thrusters``; ``faults: []`` is the same as no faults.
 
 File names in a spec (missions, vehicle, current fields) are relative to the spec's folder.
 
@@ -58,18 +67,23 @@ from ..inputs import (
     InputError,
     as_finite_float,
     check_keys,
+    check_known_keys,
+    close_key,
     describe,
     load_yaml_text,
+    printable,
     read_input_text,
 )
 from ..missions import BUILTIN_MISSIONS, Mission, get_mission
-from ..simulation import SimulationSettings, default_max_time
+from ..simulation import Fault, SimulationSettings, default_max_time
 from ..vehicle import Vehicle, default_vehicle, load_vehicle
 from .uncertainty import UncertaintySpec, uncertainty_from_mapping
 
 #: Keys of a sweep spec.
 SPEC_KEYS = frozenset({"name", "missions", "methods", "currents", "current_fields", "vehicle",
-                       "samples", "seed", "max_time_s", "uncertainty"})
+                       "samples", "seed", "max_time_s", "uncertainty", "faults"})
+#: Keys of one entry of a spec's ``faults`` list.
+FAULT_KEYS = frozenset({"thruster", "at_s"})
 #: Largest spec file read (bytes).
 MAX_SPEC_FILE_BYTES = 2**20
 #: Most runs one sweep may have.
@@ -338,6 +352,9 @@ class SweepSpec:
     max_time_s : float or None
         Time limit of each run (s); ``None``: :func:`auvpf.simulation.default_max_time`.
     uncertainty : UncertaintySpec
+    faults : tuple of Fault
+        Thrusters that fail during every run (:func:`auvpf.simulation.simulate`), in the
+        spec's order; empty: none.
     name : str
     source : str
         The spec file (or ``""``).
@@ -354,6 +371,7 @@ class SweepSpec:
     seed: int = 0
     max_time_s: float | None = None
     uncertainty: UncertaintySpec = field(default_factory=UncertaintySpec)
+    faults: tuple[Fault, ...] = ()
     name: str = "sweep"
     source: str = ""
     input_files: tuple = field(default=(), compare=False)
@@ -374,9 +392,15 @@ class SweepSpec:
         """Controller settings of a run of ``mission`` (those of ``auvpf run``)."""
         return ControllerSettings().for_mission(mission)
 
+    def fault_identity(self) -> list[dict]:
+        """The faults as the spec gives them, ``[{thruster, at_s}, ...]`` (the run keys and
+        the spec hash hold this when there are faults)."""
+        return [{"thruster": f.thruster, "at_s": f.at_s} for f in self.faults]
+
     def identity(self) -> dict:
-        """Everything that decides the results (the spec hash is of this)."""
-        return {
+        """Everything that decides the results (the spec hash is of this); ``faults`` only
+        when there are some, so that a spec without them keeps its hash."""
+        out = {
             "key_version": KEY_VERSION,
             "missions": [m.identity() for m in self.missions],
             "methods": list(self.methods),
@@ -389,6 +413,9 @@ class SweepSpec:
             "controller_settings": [self.controller_settings(m.mission).identity()
                                     for m in self.missions],
         }
+        if self.faults:
+            out["faults"] = self.fault_identity()
+        return out
 
     @property
     def spec_hash(self) -> str:
@@ -401,6 +428,7 @@ class SweepSpec:
         settings = dataclasses.asdict(self.simulation_settings())
         vehicle = self.vehicle.as_dict()
         uncertainty = self.uncertainty.identity()
+        faults = {"faults": self.fault_identity()} if self.faults else {}
         for i, mission in enumerate(self.missions):
             ident = mission.identity()
             ctrl = self.controller_settings(mission.mission).identity()
@@ -411,7 +439,8 @@ class SweepSpec:
                             "key_version": KEY_VERSION, "mission": ident,
                             "current": current.identity(), "vehicle": vehicle,
                             "uncertainty": uncertainty, "sample": sample, "seed": self.seed,
-                            "simulation_settings": settings, "controller_settings": ctrl}
+                            "simulation_settings": settings, "controller_settings": ctrl,
+                            **faults}
                         d_key = digest(disturbance)
                         key = digest({"disturbance": d_key, "method": method})
                         out.append(Run(index=len(out), mission_index=i, method=method,
@@ -554,6 +583,50 @@ def _load_currents(data, source: str, base: Path, vehicle: Vehicle,
     return tuple(cases)
 
 
+def _load_faults(data, source: str, vehicle: Vehicle) -> tuple[Fault, ...]:
+    """``faults``: a list of ``{thruster: NAME, at_s: T}``, each a thruster of ``vehicle``'s
+    layout that has not failed yet (each once) and a finite time >= 0 (s)."""
+    raw = data.get("faults")
+    if raw is None:
+        return ()
+    if not isinstance(raw, list):
+        raise InputError(source, "faults", f"expected a list of {{thruster: NAME, at_s: T}}, "
+                                           f"got {describe(raw)}")
+    names = [t.name for t in vehicle.thrusters]
+    shown = ", ".join(printable(n) for n in names)
+    out: list[Fault] = []
+    for i, entry in enumerate(raw):
+        key = f"faults[{i}]"
+        if not isinstance(entry, Mapping):
+            raise InputError(source, key, f"expected a mapping {{thruster: NAME, at_s: T}}, "
+                                          f"got {describe(entry)}")
+        check_known_keys(entry, FAULT_KEYS, source, prefix=f"{key}.")
+        for name in ("thruster", "at_s"):
+            if name not in entry:
+                what = f"a thruster of {printable(vehicle.name)} ({shown})" \
+                    if name == "thruster" else "the time of the fault (s), a number >= 0"
+                raise InputError(source, f"{key}.{name}", f"missing; expected {what}")
+        thruster = entry["thruster"]
+        if not isinstance(thruster, str) or thruster not in names:
+            hint = close_key(thruster, set(names)) if isinstance(thruster, str) else None
+            near = f" (did you mean {printable(repr(hint))}?)" if hint else ""
+            raise InputError(source, f"{key}.thruster",
+                             f"{describe(thruster)} is not a thruster of "
+                             f"{printable(vehicle.name)}{near}; its thrusters: {shown}")
+        if thruster in vehicle.failed_thrusters:
+            raise InputError(source, f"{key}.thruster",
+                             f"{printable(repr(thruster))} has failed already (the vehicle's "
+                             f"failed_thrusters)")
+        if any(f.thruster == thruster for f in out):
+            raise InputError(source, f"{key}.thruster", f"{printable(repr(thruster))} fails "
+                                                        f"twice; list each thruster once")
+        at_s = as_finite_float(entry["at_s"], source, f"{key}.at_s") + 0.0
+        if not at_s >= 0.0:
+            raise InputError(source, f"{key}.at_s", f"expected a time >= 0 s, got {at_s!r}")
+        out.append(Fault(thruster, at_s))
+    return tuple(out)
+
+
 def spec_from_mapping(data, source: str = "spec", base_dir: str | os.PathLike | None = None
                       ) -> SweepSpec:
     """Validate a spec mapping (as read from YAML) and build a :class:`SweepSpec`.
@@ -565,7 +638,9 @@ def spec_from_mapping(data, source: str = "spec", base_dir: str | os.PathLike | 
         or vehicle file that does not exist or is invalid, a current that is not two finite
         numbers or is too fast for the vehicle, samples < 1, a seed that is not a whole number
         >= 0, a sigma that is not a finite number >= 0 ... (see
-        :func:`auvpf.studies.uncertainty.uncertainty_from_mapping`).
+        :func:`auvpf.studies.uncertainty.uncertainty_from_mapping`), a fault that is not
+        ``{thruster, at_s}`` with a working thruster of the vehicle (each once) and a finite
+        time >= 0 (s).
     """
     base = Path(base_dir) if base_dir is not None else Path.cwd()
     if not isinstance(data, Mapping):
@@ -615,13 +690,14 @@ def spec_from_mapping(data, source: str = "spec", base_dir: str | os.PathLike | 
     for case in currents:
         files.extend(case.files)
     uncertainty = uncertainty_from_mapping(data.get("uncertainty"), source, base)
+    faults = _load_faults(data, source, vehicle)
     if uncertainty.sensors_file:
         files.append(input_file(uncertainty.sensors_file, base, source, "uncertainty.sensors"))
     unique = {os.path.realpath(f.path): f for f in reversed(files)}  # the first of each
     files = [f for f in files if unique[os.path.realpath(f.path)] is f]
     spec = SweepSpec(missions=missions, methods=methods, currents=currents, vehicle=vehicle,
                      samples=samples, seed=seed, max_time_s=max_time, uncertainty=uncertainty,
-                     name=name, source=source, input_files=tuple(files))
+                     faults=faults, name=name, source=source, input_files=tuple(files))
     if spec.n_runs > MAX_RUNS:
         raise InputError(source, "samples", f"the sweep has {spec.n_runs} runs; the most is "
                                             f"{MAX_RUNS}")
