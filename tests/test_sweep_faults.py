@@ -227,3 +227,19 @@ def test_bluerov2_heavy_without_a_vectored_thruster_completes(tmp_path, capsys):
     assert "- thruster fault in every run: h_front_port at 20 s" in \
         (tmp_path / "faulted" / "summary.md").read_text()
     assert "- completed: 2 of 2" in (tmp_path / "faulted" / "summary.md").read_text()
+
+
+def test_the_spec_hash_covers_the_layout_and_the_guidance(tmp_path):
+    """Two vehicles that differ only in a thruster (or only in ``guidance:``) are two specs;
+    DROP-Sphere's vehicle identity is its parameters alone, as before layouts."""
+    heavy = yaml.safe_load(open(HEAVY_FILE).read())
+    moved = json.loads(json.dumps(heavy))
+    moved["thrusters"][0]["position_m"][0] += 0.01
+    untuned = {k: v for k, v in heavy.items() if k != "guidance"}
+    hashes = []
+    for i, data in enumerate((heavy, moved, untuned)):
+        (tmp_path / f"v{i}.yaml").write_text(yaml.safe_dump(data))
+        hashes.append(load_spec(_spec(tmp_path, f"s{i}.yaml", vehicle=f"v{i}.yaml")).spec_hash)
+    assert len(set(hashes)) == 3
+    drop = load_spec(_spec(tmp_path, "d.yaml"))
+    assert drop.vehicle.identity() == drop.vehicle.as_dict()

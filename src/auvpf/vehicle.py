@@ -622,6 +622,18 @@ class Vehicle:
         """Parameters as a plain ``{symbol: value}`` dict (no name)."""
         return {name: getattr(self, name) for name in PARAMETER_NAMES}
 
+    def identity(self) -> dict:
+        """What decides a run of this vehicle, as a sweep's spec hash and run keys take it:
+        :meth:`as_dict`, plus :meth:`layout_dict` for a layout other than eq. 2's (or with a
+        failed thruster) and ``guidance`` when the file tunes eq. 4. Eq. 2's layout without
+        guidance is :meth:`as_dict` alone, so DROP-Sphere's keys (and draws) keep."""
+        out: dict = dict(self.as_dict())
+        if not self.is_legacy_layout:
+            out["layout"] = self.layout_dict()
+        if self.guidance:
+            out["guidance"] = dict(self.guidance)
+        return out
+
     def layout_dict(self) -> dict:
         """The thruster layout as a vehicle file gives it (``thrusters``,
         ``failed_thrusters``)."""

@@ -405,7 +405,7 @@ class SweepSpec:
             "missions": [m.identity() for m in self.missions],
             "methods": list(self.methods),
             "currents": [c.identity() for c in self.currents],
-            "vehicle": self.vehicle.as_dict(),
+            "vehicle": self.vehicle.identity(),
             "samples": self.samples,
             "seed": self.seed,
             "uncertainty": self.uncertainty.identity(),
@@ -426,7 +426,7 @@ class SweepSpec:
         """The runs in product order: missions x methods x currents x samples."""
         out = []
         settings = dataclasses.asdict(self.simulation_settings())
-        vehicle = self.vehicle.as_dict()
+        vehicle = self.vehicle.identity()
         uncertainty = self.uncertainty.identity()
         faults = {"faults": self.fault_identity()} if self.faults else {}
         for i, mission in enumerate(self.missions):
