@@ -16,7 +16,7 @@ import pytest
 from auvpf import cli
 from auvpf import experiments as ex
 from auvpf.currents import ConstantCurrent
-from auvpf.experiments import pool
+from auvpf.experiments import runs
 from auvpf.inputs import InputError
 from auvpf.io import json_text
 from auvpf.missions import Mission, get_mission
@@ -485,7 +485,7 @@ KERNEL = textwrap.dedent("""
 """)
 PROBE = textwrap.dedent("""
     import sys
-    from auvpf.experiments.pool import _CompileListener
+    from auvpf.experiments.runs import _CompileListener
     from numba.core import event
     sys.path.insert(0, sys.argv[1])
     import probe_kernel
@@ -514,4 +514,4 @@ def test_warm_up_in_process_compiles_nothing_twice():
     ex.warm_up()
     said = []
     assert ex.warm_up(on_compile=lambda: said.append(1)) == 0 and said == []
-    assert pool.WARM_UP_STEPS >= 1
+    assert runs.WARM_UP_STEPS >= 1

@@ -270,7 +270,7 @@ ORPHAN = textwrap.dedent('''
     import threading
     import time
 
-    from auvpf.experiments import pool
+    from auvpf import workers
 
     middle = os.fork()
     if middle == 0:
@@ -279,7 +279,7 @@ ORPHAN = textwrap.dedent('''
             devnull = os.open(os.devnull, os.O_WRONLY)  # let the test read to the end
             os.dup2(devnull, 1)
             os.dup2(devnull, 2)
-            threading.Thread(target=pool._watch_parent, args=(os.getppid(), 0.05),
+            threading.Thread(target=workers.watch_parent, args=(os.getppid(), 0.05),
                              daemon=True).start()
             time.sleep(60)
             os._exit(0)

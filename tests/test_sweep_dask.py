@@ -22,7 +22,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from auvpf import cli
+from auvpf import cli, parallel
 from auvpf.studies import engine as engine_module
 
 pytest.importorskip("distributed")
@@ -113,9 +113,10 @@ def test_losing_the_only_dask_worker_is_one_line(spec, tmp_path, monkeypatch, ca
             return _Future(run_batch(self.spec, batch) if self.calls == 1 else None)
 
     def make_engine(spec_, jobs, dask=None, runs=None):
-        engine = object.__new__(engine_module.DaskEngine)
-        engine.spec, engine.address, engine.cluster, engine.local = spec_, dask, None, False
-        engine.client, engine._spec_future, engine.workers = Client(spec_), None, 1
+        engine = object.__new__(parallel.DaskEngine)
+        engine.task, engine.context, engine.address = run_batch, spec_, dask
+        engine.cluster, engine.local = None, False
+        engine.client, engine._context_future, engine.workers = Client(spec_), None, 1
         return engine
 
     monkeypatch.setattr(engine_module, "make_engine", make_engine)

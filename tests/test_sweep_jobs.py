@@ -18,7 +18,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from auvpf import cli, inputs
+from auvpf import cli, inputs, parallel
 from auvpf.studies import engine as engine_module
 
 EXAMPLES: collections.Counter[str] = collections.Counter()
@@ -137,8 +137,8 @@ def test_one_parse_jobs_and_one_default():
 
 def test_workers_never_exceed_the_runs(spec_file, tmp_path, capsys):
     """--jobs 256 for 4 runs starts 4 workers, not 256 (a real sweep, 4 short runs)."""
-    assert engine_module.worker_count(1000, 24) == 24
-    assert engine_module.worker_count(2, 24) == 2 and engine_module.worker_count(3, 0) == 1
+    assert parallel.worker_count(1000, 24) == 24
+    assert parallel.worker_count(2, 24) == 2 and parallel.worker_count(3, 0) == 1
     assert cli.main(["sweep", str(spec_file), "--out", str(tmp_path / "o"),
                      "--jobs", str(inputs.MAX_JOBS)]) == 0
     out = capsys.readouterr().out

@@ -1,6 +1,5 @@
 """Worker processes of ``table1`` and ``sweep``: how they start, die with their parent, and
-what SIGINT and SIGTERM do -- one mechanism for :mod:`auvpf.experiments.pool` and
-:mod:`auvpf.studies.engine`.
+what SIGINT and SIGTERM do -- the one mechanism of the parallel engine, :mod:`auvpf.parallel`.
 
 In the command's process (the parent):
 

@@ -8,8 +8,9 @@ Data flow, one module per step:
 * :mod:`~auvpf.experiments.cases`: :func:`table1_cases` lists the 20 cases in the paper's
   order (current, then mission, then method); a :class:`Case` holds its
   :class:`~auvpf.missions.Mission` and :class:`~auvpf.currents.ConstantCurrent`;
-* :mod:`~auvpf.experiments.pool`: :func:`run_table1` runs them, in this process or in worker
-  processes, after :func:`warm_up` has compiled the kernels once;
+* :mod:`~auvpf.experiments.runs`: :func:`run_table1` runs them on the package's parallel
+  engine (:mod:`auvpf.parallel`), in this process or in worker processes, after
+  :func:`warm_up` has compiled the kernels once;
 * :mod:`~auvpf.experiments.paper`: :func:`load_paper_table` reads the paper's Table I,
   :func:`compare_with_paper` joins it with our rows on :attr:`Case.key` and
   :func:`savings_summary` computes the energy savings of the proposed method over LOS;
@@ -43,14 +44,6 @@ from .paper import (
     percent_difference,
     savings_summary,
 )
-from .pool import (
-    ProgressCallback,
-    Table1Run,
-    default_jobs,
-    run_case,
-    run_table1,
-    warm_up,
-)
 from .report import (
     TABLE1_CSV_COLUMNS,
     format_comparison_markdown,
@@ -59,6 +52,14 @@ from .report import (
     format_simulated,
     simulated_time_s,
     table1_csv_rows,
+)
+from .runs import (
+    ProgressCallback,
+    Table1Run,
+    default_jobs,
+    run_case,
+    run_table1,
+    warm_up,
 )
 
 __all__ = [

@@ -186,7 +186,7 @@ def compare_with_paper(cases: Sequence[Case], rows: Sequence[Mapping],
     cases : sequence of Case
         The case of each row; rows are matched with the paper's on :attr:`Case.key`.
     rows : sequence of mapping
-        Our rows (:func:`auvpf.experiments.pool.run_case`), one per case:
+        Our rows (:func:`auvpf.experiments.runs.run_case`), one per case:
         ``energy_J``, ``travel_time_s``, ``cross_track_m``, ``completed`` ...
     paper : iterable of mapping or None
         The paper's rows (:func:`load_paper_table`); ``None`` loads the shipped copy.

@@ -2,10 +2,11 @@
 
 Data flow: a spec (:mod:`.spec`) expands to runs keyed by a hash of their full
 specification; each run draws its disturbances from its key (:mod:`.uncertainty`) and is
-simulated into a row (:mod:`.runs`); an engine executes batches of runs (:mod:`.engine`);
-the rows are written as Parquet parts as they arrive and assembled in product order
-(:mod:`.store`); the report summarises them (:mod:`.report`). :mod:`.sweep` ties it together
-and measures throughput; :mod:`.command` is ``auvpf sweep``.
+simulated into a row (:mod:`.runs`); an engine executes batches of runs (:mod:`.engine`, on
+the package's one parallel engine, :mod:`auvpf.parallel`); the rows are written as Parquet
+parts as they arrive and assembled in product order (:mod:`.store`); the report summarises
+them (:mod:`.report`). :mod:`.sweep` ties it together and measures throughput;
+:mod:`.command` is ``auvpf sweep``.
 
 The names below are imported on first use (``auvpf.studies.run_sweep`` imports
 :mod:`.sweep`), so that ``auvpf --help``, which builds the ``sweep`` parser from
@@ -18,7 +19,7 @@ import importlib
 
 #: Where each public name lives (submodule of this package).
 _HOMES = {
-    "engine": ("DaskEngine", "PoolEngine", "SerialEngine", "make_engine"),
+    "engine": ("make_engine",),
     "report": ("case_table", "paired_savings", "saving_table", "write_report"),
     "runs": ("COLUMN_NAMES", "run_batch", "run_row", "simulate_run"),
     "spec": ("Run", "SweepSpec", "canonical_json", "digest", "load_spec", "spec_from_mapping"),

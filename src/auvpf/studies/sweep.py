@@ -17,7 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
-from .engine import batches_of, make_engine
+from ..parallel import batches_of
+from .engine import make_engine
 from .spec import SweepSpec
 from .store import ResultStore
 
@@ -114,7 +115,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, jobs: int = 1, dask: str | N
     progress : callable or None
         ``progress(done_now)`` after each batch (see :class:`SweepProgress`).
     batch_size : int or None
-        Runs per task (:func:`auvpf.studies.engine.batches_of`); results do not depend on it.
+        Runs per task (:func:`auvpf.parallel.batches_of`); results do not depend on it.
     report : bool
         Write ``summary.md`` and the figures.
     engine : object or None
@@ -185,7 +186,6 @@ def throughput(spec: SweepSpec, jobs: tuple[int, ...] = (1, 2), dask: bool = Tru
         1-worker rate) and ``dask_over_pool`` (Dask rate over the pool's with as many
         workers); ``identical_results``.
     """
-    from .engine import DaskEngine, PoolEngine, SerialEngine
     from .runs import warm_up
     from .store import read_results, warm_up_io
 
@@ -200,10 +200,7 @@ def throughput(spec: SweepSpec, jobs: tuple[int, ...] = (1, 2), dask: bool = Tru
     for _ in range(max(1, int(repeats))):
         for kind, n in configs:
             t0 = time.perf_counter()
-            if kind == "dask_local":
-                engine = DaskEngine(spec, "local", n)
-            else:
-                engine = SerialEngine(spec) if n == 1 else PoolEngine(spec, n)
+            engine = make_engine(spec, n, "local" if kind == "dask_local" else None)
             starts[(kind, n)].append(time.perf_counter() - t0)
             with tempfile.TemporaryDirectory(prefix="auvpf-throughput-") as tmp:
                 t0 = time.perf_counter()

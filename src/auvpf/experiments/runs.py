@@ -1,11 +1,12 @@
-"""Running cases: in this process, or in a pool of worker processes.
+"""Running the Table I cases on the package's parallel engine (:mod:`auvpf.parallel`).
 
 :func:`run_table1` first runs :func:`warm_up` in this process, which compiles the numba
-kernels once (or loads them from numba's on-disk cache), and only then starts the workers:
-forked workers inherit the compiled code instead of compiling the same kernels at the same
-time, and no case is slowed by compilation. Each worker ends when its parent process ends,
-whatever ends it (SIGKILL included), and SIGINT and SIGTERM end the whole pool cleanly:
-:mod:`auvpf.workers`, shared with the sweeps' pool.
+kernels once (or loads them from numba's on-disk cache), and only then starts the engine's
+workers: forked workers inherit the compiled code instead of compiling the same kernels at the
+same time, and no case is slowed by compilation. Each case is one batch of the engine (one
+item: its index); the cases, the vehicle and the settings are the context each worker is given
+once. Each worker ends when its parent process ends, whatever ends it (SIGKILL included), and
+SIGINT and SIGTERM end the whole pool cleanly: :mod:`auvpf.workers`, the sweep's mechanism too.
 
 The rows come back in the order of the cases, whatever the number of processes and the order
 in which the cases finish; the numbers do not depend on which process ran a case.
@@ -13,12 +14,8 @@ in which the cases finish; the numbers do not depend on which process ran a case
 
 from __future__ import annotations
 
-import multiprocessing
-import os
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,17 +27,9 @@ from ..inputs import default_jobs
 from ..io import OutputError
 from ..metrics import summarize
 from ..missions import Mission
+from ..parallel import WorkerLost, batches_of, make_engine
 from ..simulation import SimulationResult, SimulationSettings, simulate
 from ..vehicle import Vehicle, default_vehicle
-from ..workers import (
-    broken_pool_signal,
-    init_worker,
-    raise_if_signalled,
-    signals_blocked,
-    stop_pool,
-    watch_parent,
-    worker_failure,
-)
 from .cases import FIGURE_CURRENT, Case, distinct_missions, table1_cases
 
 #: ``progress(done, total, case, row)``, called in the parent after each finished case with
@@ -50,8 +39,6 @@ ProgressCallback = Callable[[int, int, Case, dict], None]
 WARM_UP_WAYPOINTS = ((0.0, 0.0, 0.0), (3.0, 0.0, 0.5), (3.0, 3.0, 1.0))
 #: Control steps of each method in :func:`warm_up`.
 WARM_UP_STEPS = 3
-#: How often (s) the parent looks for a stop signal while it waits for the workers.
-POLL_S = 0.2
 
 
 # ---------------------------------------------------------------------- one case
@@ -84,13 +71,18 @@ def run_case(case: Case, vehicle: Vehicle | None = None,
     return summarize(result), result
 
 
-def _run_case_worker(index: int, case: Case, vehicle: Vehicle | None,
-                     settings: SimulationSettings | None
-                     ) -> tuple[int, dict, SimulationResult | None, float]:
-    """Pool entry point: ``(index, row, result if case.keep_result else None, wall time s)``."""
-    start = time.perf_counter()
-    row, result = run_case(case, vehicle=vehicle, settings=settings)
-    return index, row, (result if case.keep_result else None), time.perf_counter() - start
+def _run_cases(context: tuple[Sequence[Case], Vehicle | None, SimulationSettings | None],
+               indices: list[int]) -> list[tuple[int, dict, SimulationResult | None, float]]:
+    """The engine's task: for each case index, ``(index, row, result if case.keep_result
+    else None, wall time s)``; ``context`` is ``(cases, vehicle, settings)``."""
+    cases, vehicle, settings = context
+    out = []
+    for index in indices:
+        start = time.perf_counter()
+        row, result = run_case(cases[index], vehicle=vehicle, settings=settings)
+        out.append((index, row, result if cases[index].keep_result else None,
+                    time.perf_counter() - start))
+    return out
 
 
 # ---------------------------------------------------------------------- compiling once
@@ -143,18 +135,6 @@ def warm_up(vehicle: Vehicle | None = None,
             summarize(simulate(vehicle, mission, controller, ConstantCurrent(0.01, -0.01),
                                settings=settings))
     return listener.compiled
-
-
-# ---------------------------------------------------------------------- worker processes
-#: The parent watcher of a worker without ``prctl`` (:func:`auvpf.workers.watch_parent`).
-_watch_parent = watch_parent
-
-
-def _pool_context() -> multiprocessing.context.BaseContext:
-    """Fork where it exists (workers inherit the warmed-up kernels), else the default."""
-    if "fork" in multiprocessing.get_all_start_methods():
-        return multiprocessing.get_context("fork")
-    return multiprocessing.get_context()
 
 
 # ---------------------------------------------------------------------- many cases
@@ -217,12 +197,13 @@ def run_table1(jobs: int | None = None, progress: ProgressCallback | None = None
                vehicle: Vehicle | None = None, cases: Sequence[Case] | None = None,
                settings: SimulationSettings | None = None,
                on_compile: Callable[[], None] | None = None) -> Table1Run:
-    """Run the cases of Table I, in parallel processes.
+    """Run the cases of Table I on the parallel engine (:func:`auvpf.parallel.make_engine`).
 
     Parameters
     ----------
     jobs : int or None
-        Worker processes (``None``: :func:`default_jobs`). ``1`` runs in this process.
+        Worker processes (``None``: :func:`auvpf.inputs.default_jobs`), never more than the
+        cases; ``1`` (or a single case) runs in this process.
     progress : callable or None
         ``progress(done, total, case, row)`` after each case finishes (in completion order,
         in this process).
@@ -262,43 +243,24 @@ def run_table1(jobs: int | None = None, progress: ProgressCallback | None = None
     results: dict[Case, SimulationResult] = {}
     if total:
         warm_up(vehicle, on_compile=on_compile)
-
-    def collect(index: int, row: dict, result: SimulationResult | None, wall: float,
-                done: int) -> None:
-        if result is not None:
-            results[cases[index]] = result
-        rows[index] = row
-        walls[index] = wall
-        if progress is not None:
-            progress(done, total, cases[index], row)
-
-    if jobs == 1 or total <= 1:
-        for i, case in enumerate(cases):
-            collect(*_run_case_worker(i, case, vehicle, settings), done=i + 1)
-    else:
-        pool = ProcessPoolExecutor(max_workers=min(jobs, total), mp_context=_pool_context(),
-                                   initializer=init_worker, initargs=(os.getpid(),))
+        engine = make_engine(_run_cases, (cases, vehicle, settings), jobs, items=total)
         failed = True
         try:
-            with signals_blocked():  # the first submit forks the workers
-                pending: set[Future] = {pool.submit(_run_case_worker, i, case, vehicle,
-                                                    settings) for i, case in enumerate(cases)}
             done = 0
-            while pending:
-                finished, pending = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
-                raise_if_signalled()
-                try:
-                    # several may finish together: report them in case order
-                    for fut in sorted(finished, key=lambda f: f.result()[0]):
-                        done += 1
-                        collect(*fut.result(), done=done)
-                except BrokenProcessPool:
-                    raise_if_signalled(broken_pool_signal(pool))
-                    raise OutputError(f"a worker process ended unexpectedly "
-                                      f"({worker_failure(pool)}); nothing written") from None
+            for batch in engine.map(batches_of(range(total), engine.workers, batch_size=1)):
+                for index, row, result, wall in batch:
+                    if result is not None:
+                        results[cases[index]] = result
+                    rows[index] = row
+                    walls[index] = wall
+                    done += 1
+                    if progress is not None:
+                        progress(done, total, cases[index], row)
             failed = False
+        except WorkerLost as exc:
+            raise OutputError(f"{exc}; nothing written") from None
         finally:
-            stop_pool(pool, kill=failed)
+            engine.close(kill=failed)
     ordered_results = {c: results[c] for c in cases if c in results}
     return Table1Run(cases=cases, rows=[r for r in rows if r is not None],
                      results=ordered_results, wall_time_s=walls)
