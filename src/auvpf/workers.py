@@ -207,14 +207,27 @@ def stop_pool(executor, kill: bool) -> None:
     executor.shutdown(wait=True, cancel_futures=True)
 
 
-def worker_failure(executor) -> str:
-    """What ended the pool's workers, in words (for a :class:`BrokenProcessPool`)."""
+def _exit_codes(executor) -> list[int]:
+    """The non-zero exit codes of the pool's ended worker processes (``-N``: signal N)."""
     codes = []
     for process in list((getattr(executor, "_processes", None) or {}).values()):
         code = getattr(process, "exitcode", None)
         if code is not None and code != 0:
-            codes.append(f"killed by signal {-code}" if code < 0 else f"exit code {code}")
-    return ", ".join(dict.fromkeys(codes)) or "ended abruptly"
+            codes.append(code)
+    return codes
+
+
+def _causes(codes: list[int]) -> list[int]:
+    """The exit codes of the workers that broke the pool. Once one worker ended abruptly the
+    pool itself ends the others with SIGTERM; those are not a cause unless they are all."""
+    return [c for c in codes if c != -signal.SIGTERM] or codes
+
+
+def worker_failure(executor) -> str:
+    """What ended the pool's workers, in words (for a :class:`BrokenProcessPool`)."""
+    words = [f"killed by signal {-code}" if code < 0 else f"exit code {code}"
+             for code in _causes(_exit_codes(executor))]
+    return ", ".join(dict.fromkeys(words)) or "ended abruptly"
 
 
 def broken_pool_signal(executor, wait_s: float = 1.0) -> int | None:
@@ -222,15 +235,16 @@ def broken_pool_signal(executor, wait_s: float = 1.0) -> int | None:
 
     A signal sent to the process group (Ctrl-C, ``kill -TERM -PGID``, a batch system) may
     end a worker a moment before the parent handles its own; this waits up to ``wait_s`` for
-    the parent's, and counts a worker ended by SIGTERM or SIGINT as that signal.
+    the parent's, and else counts workers all ended by SIGTERM or SIGINT as that signal. A
+    worker ended otherwise (SIGKILL, the OOM killer, a crash) is no stop signal, even though
+    the pool then ends the other workers with SIGTERM.
     """
     deadline = time.monotonic() + wait_s
     while _State.received is None and time.monotonic() < deadline:
         time.sleep(0.02)
     if _State.received is not None:
         return _State.received
-    for process in list((getattr(executor, "_processes", None) or {}).values()):
-        code = getattr(process, "exitcode", None)
-        if code is not None and -code in STOP_SIGNALS:
-            return -code
+    causes = _causes(_exit_codes(executor))
+    if causes and all(-code in STOP_SIGNALS for code in causes):
+        return -causes[0]
     return None
