@@ -97,7 +97,7 @@ def test_the_one_kernel_record_gives_the_numbers_of_the_five(method):
     assert fast._memory is fast._kernel
     assert fast._memory[0]["has_setpoints"]
     fast.reset()
-    assert not fast._memory[0]["has_setpoints"] and fast._memory[0]["T1"] == 0.0
+    assert not fast._memory[0]["has_setpoints"] and fast._memory[0]["thrusts"][0] == 0.0
     assert fast._kernel[0]["lookahead"] == fast._config[0]["lookahead"]
     t_again, _ = _run(fast, states)
     np.testing.assert_array_equal(t_again, t_fast)

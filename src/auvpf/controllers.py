@@ -379,19 +379,17 @@ def kernel_config(settings: ControllerSettings, vehicle: Vehicle) -> np.ndarray:
 #: The controller's memory between steps: one record, updated in place by the compiled step.
 MEMORY_DTYPE = np.dtype([
     ("has_steady", np.bool_),  # a previous eq. 9 optimum exists (the search's warm start)
-    ("steady_target_x", np.float64), ("steady_target_y", np.float64),
-    ("steady_target_z", np.float64),  # ... for this target waypoint (m)
+    ("steady_target", np.float64, (3,)),  # ... for this target waypoint (m)
     ("steady_v_uw", np.float64), ("steady_theta", np.float64),  # (m/s, rad)
     ("steady_feasible", np.bool_),
     ("has_crab", np.bool_), ("crab", np.float64),  # filtered crab angle (rad)
     ("has_setpoints", np.bool_),  # previous setpoints (the fallback)
     ("u_r_s", np.float64), ("w_r_s", np.float64), ("theta_s", np.float64),
     ("psi_s", np.float64), ("setpoints_feasible", np.bool_),
-    ("T1", np.float64), ("T2", np.float64), ("T3", np.float64), ("T4", np.float64),
+    ("thrusts", np.float64, (4,)),  # the last thrusts T1 .. T4 (N); a failed plane keeps its own
     # eco only: the planned turn
     ("eco_has_corner", np.bool_),  # a corner is planned ...
-    ("eco_corner_x", np.float64), ("eco_corner_y", np.float64),
-    ("eco_corner_z", np.float64),  # ... at this waypoint (m) ...
+    ("eco_corner", np.float64, (3,)),  # ... at this waypoint (m) ...
     ("eco_corner_rate", np.float64),  # ... with this turn rate r_turn (rad/s) ...
     ("eco_corner_sign", np.float64),  # ... this way round (sign of Delta psi) ...
     ("eco_latched", np.bool_),  # ... and its turn has begun (guiding on the next leg)
@@ -405,8 +403,7 @@ MEMORY_DTYPE = np.dtype([
     ("eco_aborted", np.bool_),  # the early turn missed its corner: guide to it on leg 1
     # ilos and alos only: the states of the laws, zeroed when the segment changes
     ("comp_has_segment", np.bool_),  # the states belong to this segment:
-    ("comp_start_x", np.float64), ("comp_start_y", np.float64), ("comp_start_z", np.float64),
-    ("comp_end_x", np.float64), ("comp_end_y", np.float64), ("comp_end_z", np.float64),
+    ("comp_start", np.float64, (3,)), ("comp_end", np.float64, (3,)),  # (m)
     ("ilos_y_int", np.float64), ("ilos_z_int", np.float64),  # ILOS integral states (s)
     ("alos_beta_hat", np.float64), ("alos_alpha_hat", np.float64),  # ALOS estimates (rad)
 ])
@@ -471,6 +468,13 @@ def _current_geometry(position, target, current_ned):
 
 
 @njit(cache=True)
+def _same_point(stored, point) -> bool:
+    """Whether the memory's waypoint ``stored`` (3,) is exactly ``point`` (3,): the plans kept
+    in the memory belong to one waypoint and are redone when the target changes."""
+    return stored[0] == point[0] and stored[1] == point[1] and stored[2] == point[2]
+
+
+@njit(cache=True)
 def _ground_velocity_body(state, current_ned):
     """Velocity over ground in {b}: ``nu_r[0:3] + R(Theta)^T V_c`` (m/s)."""
     R = Rzyx(state[3], state[4], state[5])
@@ -487,12 +491,11 @@ def _steady_proposed(sp, cfg, mem, state, current_ned, seg_end):
     m = mem[0]
     d_xy, d_z, u_c, psi_cd = _current_geometry(state, seg_end, current_ned)
     gv, gt = math.nan, math.nan
-    if m.has_steady and m.steady_feasible and m.steady_target_x == seg_end[0] \
-            and m.steady_target_y == seg_end[1] and m.steady_target_z == seg_end[2]:
+    if m.has_steady and m.steady_feasible and _same_point(m.steady_target, seg_end):
         gv, gt = m.steady_v_uw, m.steady_theta
     res = _optimal_setpoints(sp, d_xy, d_z, u_c, psi_cd, cfg[0].pitch_limit, gv, gt)
     m.has_steady = True
-    m.steady_target_x, m.steady_target_y, m.steady_target_z = seg_end[0], seg_end[1], seg_end[2]
+    m.steady_target[:] = seg_end
     m.steady_v_uw, m.steady_theta = res.v_uw, res.theta
     m.steady_feasible = res.feasible
     return res
@@ -544,13 +547,11 @@ def _compensation_segment(mem, seg_start, seg_end):
     straight line do (Fossen's MSS toolbox keeps them across a switch instead).
     """
     m = mem[0]
-    if not (m.comp_has_segment and m.comp_start_x == seg_start[0]
-            and m.comp_start_y == seg_start[1] and m.comp_start_z == seg_start[2]
-            and m.comp_end_x == seg_end[0] and m.comp_end_y == seg_end[1]
-            and m.comp_end_z == seg_end[2]):
+    if not (m.comp_has_segment and _same_point(m.comp_start, seg_start)
+            and _same_point(m.comp_end, seg_end)):
         m.comp_has_segment = True
-        m.comp_start_x, m.comp_start_y, m.comp_start_z = seg_start[0], seg_start[1], seg_start[2]
-        m.comp_end_x, m.comp_end_y, m.comp_end_z = seg_end[0], seg_end[1], seg_end[2]
+        m.comp_start[:] = seg_start
+        m.comp_end[:] = seg_end
         m.ilos_y_int, m.ilos_z_int = 0.0, 0.0
         m.alos_beta_hat, m.alos_alpha_hat = 0.0, 0.0
 
@@ -665,8 +666,7 @@ def _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_
     p0 = _steady_state_power(p, st.u_r, st.w_r, st.theta) + p.hotel_load
     rate = min(c.turn_rate_scale * optimal_turn_rate(c.turn_thrust_per_rate, p.alpha, p0),
                c.turn_max_rate)
-    if m.eco_has_corner and m.eco_corner_x == seg_start[0] and m.eco_corner_y == seg_start[1] \
-            and m.eco_corner_z == seg_start[2]:
+    if m.eco_has_corner and _same_point(m.eco_corner, seg_start):
         # the target has switched past the planned corner
         if not m.eco_latched:  # the turn had not begun (lead within the acceptance radius)
             _begin_turn(mem, m.eco_corner_rate, m.eco_corner_sign)
@@ -677,10 +677,9 @@ def _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_
     len1 = math.hypot(seg_end[0] - seg_start[0], seg_end[1] - seg_start[1])
     len2 = math.hypot(seg_next[0] - seg_end[0], seg_next[1] - seg_end[1])
     if _all_finite(seg_next) and len1 > 1e-6 and len2 > 1e-6:
-        if not (m.eco_has_corner and m.eco_corner_x == seg_end[0]
-                and m.eco_corner_y == seg_end[1] and m.eco_corner_z == seg_end[2]):
+        if not (m.eco_has_corner and _same_point(m.eco_corner, seg_end)):
             m.eco_has_corner = True
-            m.eco_corner_x, m.eco_corner_y, m.eco_corner_z = seg_end[0], seg_end[1], seg_end[2]
+            m.eco_corner[:] = seg_end
             m.eco_latched = False
             m.eco_aborted = False
             # eq. 9 on the next leg, from the corner (once per corner): its crab and speed
@@ -831,8 +830,7 @@ def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_n
     m = mem[0]
     c = cfg[0]
     horizon = c.horizon
-    thrusts = np.empty(4)
-    thrusts[0], thrusts[1], thrusts[2], thrusts[3] = m.T1, m.T2, m.T3, m.T4
+    thrusts = m.thrusts.copy()
     # one scratch for both planes, in turn (each plan's first thrusts are read at once)
     ws = np.empty(plane_workspace_size(horizon) + 2 * horizon + 7)
     iws = np.empty(2 + 4 * horizon, dtype=np.int64)
@@ -871,7 +869,7 @@ def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_n
     t_max = cfg[0].T_max
     for i in range(4):  # fossen.sat, in place
         thrusts[i] = min(max(thrusts[i], -t_max), t_max)
-    m.T1, m.T2, m.T3, m.T4 = thrusts[0], thrusts[1], thrusts[2], thrusts[3]
+    m.thrusts[:] = thrusts
     return thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks
 
 
@@ -1105,7 +1103,7 @@ class PathFollowingController:
         saturated thrusts (N, also kept in the memory) and the number of planes whose solve
         failed (each keeps its previous thrusts)."""
         m = self._memory[0]
-        thrusts = np.array([m["T1"], m["T2"], m["T3"], m["T4"]])
+        thrusts = np.array(m["thrusts"])
         u_r, v_r, w_r, _p, q, r = state[6:12]
         theta, psi = state[4], state[5]
         failed = 0
@@ -1118,7 +1116,7 @@ class PathFollowingController:
         except FloatingPointError:
             failed += 1
         thrusts = sat(thrusts, self.vehicle.T_max)
-        m["T1"], m["T2"], m["T3"], m["T4"] = thrusts
+        m["thrusts"] = thrusts
         return thrusts, failed
 
 
