@@ -28,11 +28,10 @@ from auvpf.currents import ConstantCurrent
 from auvpf.inputs import InputError
 from auvpf.metrics import summarize
 from auvpf.missions import make_mission
-from auvpf.mpc import horizontal_params, horizontal_plan
+from auvpf.mpc import eco_horizontal_plan, horizontal_params, horizontal_plan
 from auvpf.simulation import simulate
 from auvpf.turns import (
     TurnSettings,
-    eco_horizontal_plan,
     mean_ramp_reference,
     optimal_turn_rate,
     rate_limited_heading,

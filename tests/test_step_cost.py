@@ -18,6 +18,7 @@ from auvpf.controllers import (
 )
 from auvpf.mpc import (
     MPCSettings,
+    eco_horizontal_plan,
     horizontal_params,
     horizontal_plan,
     horizontal_plan_into,
@@ -27,7 +28,6 @@ from auvpf.mpc import (
     vertical_plan_into,
 )
 from auvpf.qp import _box_qp_into, box_qp, box_qp_size
-from auvpf.turns import eco_horizontal_plan
 from auvpf.vehicle import default_vehicle
 
 V = default_vehicle()

@@ -93,18 +93,15 @@ from .setpoints import (
     SteadySetpoints,
     _optimal_setpoints,
     _optimal_surge_setpoint,
-    _steady_state_power,
+    current_geometry,
     steady_state_params,
 )
 from .turns import (
     TurnSettings,
-    committed_change,
-    landing_rate,
+    all_finite,
+    eco_yaw_setpoint,
     mean_ramp_reference,
-    optimal_turn_rate,
-    rate_limited_heading,
-    trochoid_plan,
-    turn_plan,
+    same_point,
 )
 from .vehicle import SIDESLIP_TERMS, Vehicle
 
@@ -450,28 +447,6 @@ def _kernel_record(*records: np.ndarray) -> np.ndarray | None:
 
 #: Method codes of the compiled step (one per controller class, :attr:`_method`).
 METHOD_PROPOSED, METHOD_LOS, METHOD_ECO, METHOD_ILOS, METHOD_ALOS = 0, 1, 2, 3, 4
-#: An eco turn begun before its corner is abandoned (guidance back on the leg to the corner)
-#: once the vehicle is this much farther (m) from the corner than its closest approach since
-#: the turn began, the corner not reached: the plan has failed (the target would switch at
-#: the closest approach if it were within the acceptance radius).
-TURN_ABORT_DISTANCE = 0.5
-
-
-@njit(cache=True)
-def _current_geometry(position, target, current_ned):
-    """``d_xy, d_z, U_c, psi_cd`` of eqs. 8-9 (m, m, m/s, rad)."""
-    dx, dy = target[0] - position[0], target[1] - position[1]
-    psi_d = math.atan2(dy, dx)
-    u_c = math.hypot(current_ned[0], current_ned[1])
-    psi_c = math.atan2(current_ned[1], current_ned[0])
-    return math.hypot(dx, dy), target[2] - position[2], u_c, psi_c - psi_d
-
-
-@njit(cache=True)
-def _same_point(stored, point) -> bool:
-    """Whether the memory's waypoint ``stored`` (3,) is exactly ``point`` (3,): the plans kept
-    in the memory belong to one waypoint and are redone when the target changes."""
-    return stored[0] == point[0] and stored[1] == point[1] and stored[2] == point[2]
 
 
 @njit(cache=True)
@@ -489,9 +464,9 @@ def _ground_velocity_body(state, current_ned):
 def _steady_proposed(sp, cfg, mem, state, current_ned, seg_end):
     """Eq. 9 with the warm start kept in the memory record ``mem[0]``."""
     m = mem[0]
-    d_xy, d_z, u_c, psi_cd = _current_geometry(state, seg_end, current_ned)
+    d_xy, d_z, u_c, psi_cd = current_geometry(state, seg_end, current_ned)
     gv, gt = math.nan, math.nan
-    if m.has_steady and m.steady_feasible and _same_point(m.steady_target, seg_end):
+    if m.has_steady and m.steady_feasible and same_point(m.steady_target, seg_end):
         gv, gt = m.steady_v_uw, m.steady_theta
     res = _optimal_setpoints(sp, d_xy, d_z, u_c, psi_cd, cfg[0].pitch_limit, gv, gt)
     m.has_steady = True
@@ -511,7 +486,7 @@ def _steady_los(sp, cfg, state, current_ned, seg_start, seg_end):
     alpha = 0.0 if ground[0] <= 0.01 else min(max(attack_angle(ground), -limit), limit)
     theta_s = los_pitch_setpoint(gamma_v, z_e, cfg[0].lookahead, alpha)
     theta_s = min(max(theta_s, -cfg[0].los_pitch_limit), cfg[0].los_pitch_limit)
-    d_xy, _d_z, u_c, psi_cd = _current_geometry(state, seg_end, current_ned)
+    d_xy, _d_z, u_c, psi_cd = current_geometry(state, seg_end, current_ned)
     return _optimal_surge_setpoint(sp, 0.0, theta_s, d_xy, u_c, psi_cd)
 
 
@@ -547,8 +522,8 @@ def _compensation_segment(mem, seg_start, seg_end):
     straight line do (Fossen's MSS toolbox keeps them across a switch instead).
     """
     m = mem[0]
-    if not (m.comp_has_segment and _same_point(m.comp_start, seg_start)
-            and _same_point(m.comp_end, seg_end)):
+    if not (m.comp_has_segment and same_point(m.comp_start, seg_start)
+            and same_point(m.comp_end, seg_end)):
         m.comp_has_segment = True
         m.comp_start[:] = seg_start
         m.comp_end[:] = seg_end
@@ -589,7 +564,7 @@ def _compensated_stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg
         theta_s = los_pitch_setpoint(gamma_v, z_e, delta, m.alos_alpha_hat)
         psi_s = los_yaw_setpoint(gamma_h, y_e, delta, m.alos_beta_hat)
     theta_s = min(max(theta_s, -c.los_pitch_limit), c.los_pitch_limit)
-    d_xy, _d_z, u_c, psi_cd = _current_geometry(state, seg_end, current_ned)
+    d_xy, _d_z, u_c, psi_cd = current_geometry(state, seg_end, current_ned)
     st = _optimal_surge_setpoint(sp, 0.0, theta_s, d_xy, u_c, psi_cd)
     if advance:
         if method == METHOD_ILOS:
@@ -608,169 +583,12 @@ def _compensated_stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg
 
 
 @njit(cache=True)
-def _all_finite(a):
-    for i in range(a.shape[0]):
-        if not math.isfinite(a[i]):
-            return False
-    return True
-
-
-@njit(cache=True)
-def _course_ground_speed(current_ned, course, relative_speed, crab):
-    """Ground speed along a course (m/s): ``V cos(beta) + V_c^x cos(chi) + V_c^y sin(chi)``."""
-    return relative_speed * math.cos(crab) + current_ned[0] * math.cos(course) \
-        + current_ned[1] * math.sin(course)
-
-
-@njit(cache=True)
-def _begin_turn(mem, turn_rate, sign):
-    """Start a planned turn in the memory record ``mem[0]``: its rate limit and its way
-    round."""
-    m = mem[0]
-    m.eco_turning = True
-    m.eco_rate_limit = turn_rate
-    m.eco_turn_sign = sign
-
-
-@njit(cache=True)
-def _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_next, st):
-    """The eco yaw setpoint (rad): eq. 4 on the guided leg, rate-limited (:mod:`auvpf.turns`).
-
-    * ``P_0 = P^t(u_r,s, w_r,s, theta_s) + P_hotel`` (eqs. 6-7 at the eq. 9 setpoints),
-      ``r* = rate_scale sqrt(2 P_0 / alpha) / K``, at most ``r_max``: the straight-leg limit;
-    * if the next leg is known (``seg_next`` finite, both legs with a horizontal length):
-      eq. 9 on the next leg from the corner (once per corner) gives its relative speed
-      ``v_2``; ``chi_1, chi_2``, the steady crabs ``beta_1`` (at ``v_1``, this leg's) and
-      ``beta_2`` (at ``v_2``), ``Delta chi``, ``Delta psi`` and the ground speeds along the
-      two courses; :func:`auvpf.turns.trochoid_plan` (at ``(v_1 + v_2) / 2``, the shorter way
-      round first) gives the lead ``L`` and the turn's rate ``r_turn``, or
-      :func:`auvpf.turns.turn_plan` if it has none. Once the along-track distance to the
-      target is at most ``L`` the guidance switches to the next leg (latched for this corner)
-      and the rate limit is ``r_turn`` until the setpoint has caught up with the LOS heading;
-      a latched turn that gets :data:`TURN_ABORT_DISTANCE` farther from the corner than its
-      closest approach, the corner not reached, is abandoned (guidance back on this leg);
-    * eq. 4 on the guided leg with its steady crab, ``psi_LOS = chi - atan(y_e / Delta_h) -
-      beta`` (with ``sideslip="course"``, ``beta`` is the crab for the LOS course
-      ``chi - atan(y_e / Delta_h)`` at the guided leg's speed; the turn plans keep the legs'
-      crabs), then ``psi_s`` moves towards it at most at the rate limit, which is never below
-      :func:`auvpf.turns.landing_rate` for the heading change still to come.
-
-    Updates the eco fields of ``mem[0]``; the previous setpoint is ``mem[0].psi_s``.
-    """
-    m = mem[0]
-    c = cfg[0]
-    v = st.v_uw
-    gamma = horizontal_path_angle(seg_start, seg_end)
-    beta = crab_angle(current_ned, gamma, v)
-    p = sp[0]
-    p0 = _steady_state_power(p, st.u_r, st.w_r, st.theta) + p.hotel_load
-    rate = min(c.turn_rate_scale * optimal_turn_rate(c.turn_thrust_per_rate, p.alpha, p0),
-               c.turn_max_rate)
-    if m.eco_has_corner and _same_point(m.eco_corner, seg_start):
-        # the target has switched past the planned corner
-        if not m.eco_latched:  # the turn had not begun (lead within the acceptance radius)
-            _begin_turn(mem, m.eco_corner_rate, m.eco_corner_sign)
-        m.eco_has_corner = False
-        m.eco_latched = False
-    guide_start = seg_start
-    v_guided = v  # the relative speed on the guided leg
-    len1 = math.hypot(seg_end[0] - seg_start[0], seg_end[1] - seg_start[1])
-    len2 = math.hypot(seg_next[0] - seg_end[0], seg_next[1] - seg_end[1])
-    if _all_finite(seg_next) and len1 > 1e-6 and len2 > 1e-6:
-        if not (m.eco_has_corner and _same_point(m.eco_corner, seg_end)):
-            m.eco_has_corner = True
-            m.eco_corner[:] = seg_end
-            m.eco_latched = False
-            m.eco_aborted = False
-            # eq. 9 on the next leg, from the corner (once per corner): its crab and speed
-            d_xy2, d_z2, u_c2, psi_cd2 = _current_geometry(seg_end, seg_next, current_ned)
-            m.eco_next_speed = _optimal_setpoints(sp, d_xy2, d_z2, u_c2, psi_cd2,
-                                                  c.pitch_limit, math.nan, math.nan).v_uw
-        gamma2 = horizontal_path_angle(seg_end, seg_next)
-        v2 = m.eco_next_speed if math.isfinite(m.eco_next_speed) else v
-        beta2 = crab_angle(current_ned, gamma2, v2)
-        if not m.eco_latched:  # a latched turn flies its plan: no new one until it ends
-            dchi = ssa(gamma2 - gamma)
-            dpsi = dchi - ssa(beta2 - beta)
-            u_g1 = _course_ground_speed(current_ned, gamma, v, beta)
-            u_g2 = _course_ground_speed(current_ned, gamma2, v2, beta2)
-            planned = False
-            lead, r_turn = math.nan, math.nan
-            if c.turn_trochoid:
-                # the shorter way round first (a crab that flips across a strong current turns
-                # through the current, not with the course), the other if it has no plan
-                other = dpsi - math.copysign(2.0 * math.pi, dpsi)
-                for way in range(2):
-                    dpsi_way = dpsi if (way == 0) == (abs(dpsi) <= math.pi) else other
-                    planned, lead, r_turn, _energy = trochoid_plan(
-                        gamma, gamma2, gamma - beta, dpsi_way, 0.5 * (v + v2), current_ned[0],
-                        current_ned[1], u_g1, u_g2,
-                        min(c.turn_leg_fraction * len1, c.turn_max_lead),
-                        min(c.turn_leg_fraction * len2, c.turn_max_lead), p0,
-                        c.turn_thrust_per_rate, p.alpha, c.turn_miss_distance,
-                        c.turn_deviation_distance, c.turn_max_rate)
-                    if planned:
-                        dpsi = dpsi_way
-                        break
-            if not planned:
-                lead, r_turn = turn_plan(dchi, dpsi, 0.5 * (u_g1 + u_g2), rate,
-                                         c.turn_miss_distance,
-                                         c.turn_leg_fraction * min(len1, len2), c.turn_max_rate,
-                                         math.hypot(current_ned[0], current_ned[1]),
-                                         c.turn_drift_distance)
-            m.eco_lead = lead
-            m.eco_corner_rate = r_turn
-            m.eco_corner_sign = 1.0 if dpsi >= 0.0 else -1.0
-        remaining = (seg_end[0] - state[0]) * math.cos(gamma) \
-            + (seg_end[1] - state[1]) * math.sin(gamma)
-        distance = math.sqrt((seg_end[0] - state[0]) ** 2 + (seg_end[1] - state[1]) ** 2
-                             + (seg_end[2] - state[2]) ** 2)
-        if not m.eco_latched and not m.eco_aborted and remaining <= m.eco_lead:
-            m.eco_latched = True
-            m.eco_closest = distance
-            _begin_turn(mem, m.eco_corner_rate, m.eco_corner_sign)
-        if m.eco_latched:
-            m.eco_closest = min(m.eco_closest, distance)
-            if distance > m.eco_closest + TURN_ABORT_DISTANCE:
-                # past its closest approach and the corner not reached: back to leg 1
-                m.eco_latched = False
-                m.eco_aborted = True
-                m.eco_turning = False
-        if m.eco_latched:
-            guide_start, gamma, beta, v_guided = seg_end, gamma2, beta2, v2
-    else:
-        m.eco_has_corner = False
-        m.eco_latched = False
-        m.eco_lead = 0.0
-    if not m.eco_turning:
-        m.eco_rate_limit = rate
-        m.eco_turn_sign = 0.0
-    y_e = horizontal_cross_track_error(state, guide_start, gamma)
-    if c.course_sideslip:  # the crab for the LOS course on the guided leg (sideslip "course")
-        beta = crab_angle(current_ned, gamma - math.atan(y_e / c.lookahead), v_guided)
-    psi_los = los_yaw_setpoint(gamma, y_e, c.lookahead, beta)
-    previous = m.psi_s if m.has_setpoints else state[5]
-    if c.turn_landing:
-        # never slower than the rate that lands the heading change on the guided leg
-        remaining = committed_change(previous, gamma - beta, m.eco_turn_sign)
-        if m.eco_turn_sign * remaining >= 0.0:
-            m.eco_rate_limit = max(m.eco_rate_limit, landing_rate(
-                y_e, gamma, previous, remaining, v, current_ned[0], current_ned[1],
-                c.turn_landing_overshoot, c.turn_landing_offset, c.turn_max_rate))
-    psi_s, saturated = rate_limited_heading(previous, psi_los, m.eco_rate_limit, c.dt,
-                                            m.eco_turn_sign)
-    m.eco_turning = saturated
-    m.eco_yaw_rate = (psi_s - previous) / c.dt
-    return psi_s
-
-
-@njit(cache=True)
 def _stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_next):
     """Stage 1 of any method with its fallback (compiled).
 
     Eq. 9 (proposed) or eqs. 12-13 (LOS) and eq. 4; eco: eq. 9 and
-    :func:`_eco_yaw_setpoint` (``seg_next`` is the waypoint after the target, NaN if none;
-    only eco reads it); ilos and alos: :func:`_compensated_stage1` (its states advance one
+    :func:`auvpf.turns.eco_yaw_setpoint` (``seg_next`` is the waypoint after the target, NaN
+    if none; only eco reads it); ilos and alos: :func:`_compensated_stage1` (its states advance one
     period; not on a fallback step). A non-finite measurement or current
     estimate, or non-finite setpoints, fall back to the previous setpoints (or level, still,
     heading held, flagged infeasible). Returns ``(u_r_s, w_r_s, theta_s, psi_s, feasible,
@@ -778,11 +596,11 @@ def _stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_ne
     """
     m = mem[0]
     u_s, w_s, th_s, psi_s, feasible = math.nan, math.nan, math.nan, math.nan, False
-    if _all_finite(state) and _all_finite(current_ned):
+    if all_finite(state) and all_finite(current_ned):
         if method == METHOD_ECO:
             st = _steady_proposed(sp, cfg, mem, state, current_ned, seg_end)
             u_s, w_s, th_s, feasible = st.u_r, st.w_r, st.theta, st.feasible
-            psi_s = _eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end,
+            psi_s = eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end,
                                       seg_next, st)
         elif method == METHOD_ILOS or method == METHOD_ALOS:
             st, psi_s = _compensated_stage1(method, sp, cfg, mem, state, current_ned,
@@ -819,7 +637,7 @@ def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_n
 
     :func:`_stage1`, then stage 2 (eqs. 10-11); a failed QP keeps that plane's previous
     thrusts. Eco's eq. 10 adds ``rho_d sum (T1 - T2)^2``
-    (:func:`auvpf.turns.eco_horizontal_plan`) and, with ``turn_feedforward``, tracks the
+    (:func:`auvpf.mpc.eco_horizontal_plan`) and, with ``turn_feedforward``, tracks the
     ramp's mean over the horizon (:func:`auvpf.turns.mean_ramp_reference`). Returns
     ``(thrusts, u_s, w_s, theta_s, psi_s, feasible, fallbacks)``; ``mem``, ``warm_h`` and
     ``warm_v`` are updated in place.
@@ -1156,7 +974,7 @@ class LOSController(PathFollowingController):
 class EcoController(EnergyOptimalController):
     """The proposed method with energy-aware course transitions (``eco``, not in the paper).
 
-    Stage 1: eq. 9 as the proposed method; the yaw setpoint by :func:`_eco_yaw_setpoint`
+    Stage 1: eq. 9 as the proposed method; the yaw setpoint by :func:`auvpf.turns.eco_yaw_setpoint`
     (turn anticipation onto the next leg, the yaw setpoint rate-limited at the energy-optimal
     turn rate of :mod:`auvpf.turns`, the crab of each leg unfiltered and scheduled with the
     turn). Stage 2: eq. 10 with ``rho_d sum (T1 - T2)^2`` and the ramp feedforward; eq. 11 as

@@ -261,7 +261,7 @@ def _plane_solve_into(f0, A, B, x0, angle_index, speed_ref, angle_ref, horizon, 
                       speed_weight, input_weight, yaw, yaw_input_weight, t_max, warm, U, ws,
                       iws):
     """The QP of one plane's affine model (``yaw``: eco's ``rho_d sum (T1 - T2)^2`` added to
-    its Hessian, :func:`auvpf.turns.eco_horizontal_plan`), solved from ``warm`` into ``U``,
+    its Hessian, :func:`eco_horizontal_plan`), solved from ``warm`` into ``U``,
     the next warm start written; the scratch ``ws`` and ``iws`` replace the fresh arrays of
     :func:`_plane_qp` and :func:`auvpf.qp.box_qp` (the same operations in the same order).
     Returns ``(status, iterations)``."""
@@ -307,7 +307,7 @@ def _plane_solve_into(f0, A, B, x0, angle_index, speed_ref, angle_ref, horizon, 
 @njit(cache=True)
 def horizontal_plan_into(hp, x0, theta, speed_ref, angle_ref, horizon, dt, speed_weight,
                          input_weight, yaw, yaw_input_weight, t_max, warm, U, ws, iws):
-    """:func:`horizontal_plan` (``yaw`` False) or :func:`auvpf.turns.eco_horizontal_plan`
+    """:func:`horizontal_plan` (``yaw`` False) or :func:`eco_horizontal_plan`
     (``yaw`` True) into ``U`` (2N,), with the scratch ``ws`` (:func:`plane_workspace_size`
     floats) and ``iws`` (``2 + 4 N`` int64) instead of ~50 fresh arrays: the same numbers.
     Returns ``(status, iterations)``."""
@@ -350,6 +350,22 @@ def horizontal_plan(hp, x0, theta, speed_ref, angle_ref, horizon, dt, speed_weig
     status, iterations = horizontal_plan_into(hp, x0, theta, speed_ref, angle_ref, horizon, dt,
                                               speed_weight, input_weight, False, 0.0, t_max,
                                               warm, U, ws, iws)
+    return U, status, iterations
+
+
+@njit(cache=True)
+def eco_horizontal_plan(hp, x0, theta, speed_ref, angle_ref, horizon, dt, speed_weight,
+                        input_weight, yaw_input_weight, t_max, warm):
+    """Eq. 10 plus ``rho_d sum_{j=0}^{N-1} (T1(j) - T2(j))^2`` (compiled).
+
+    The condensed QP of :func:`horizontal_plan` with ``2 rho_d [[1, -1], [-1, 1]]``
+    added to each input block of the Hessian; solved and warm-started the same way. Returns
+    ``(U, status, iterations)``.
+    """
+    U, ws, iws = _scratch(horizon)
+    status, iterations = horizontal_plan_into(hp, x0, theta, speed_ref, angle_ref, horizon, dt,
+                                              speed_weight, input_weight, True,
+                                              yaw_input_weight, t_max, warm, U, ws, iws)
     return U, status, iterations
 
 

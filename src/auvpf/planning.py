@@ -78,7 +78,6 @@ from .controllers import (
     EnergyOptimalController,
     Segment,
     Setpoints,
-    _current_geometry,
     _real_vector,
     _steady_proposed,
     _yaw_setpoint,
@@ -86,7 +85,13 @@ from .controllers import (
 from .currents.grid import grid_current
 from .headway import forecast_span
 from .inputs import InputError, describe
-from .setpoints import MIN_HORIZONTAL_DISTANCE, PITCH_LIMIT, _eq9_objective, steady_state_params
+from .setpoints import (
+    MIN_HORIZONTAL_DISTANCE,
+    PITCH_LIMIT,
+    _eq9_objective,
+    current_geometry,
+    steady_state_params,
+)
 
 #: One M2 tidal period (s): the default departure window.
 M2_PERIOD_S = 44714.0
@@ -926,7 +931,7 @@ class ScheduledController(EnergyOptimalController):
             v_uw = self.schedule.speed_at(self.along_path(state, segment))
             if self._leg != leg:  # a new target: search every pitch, as eq. 9 does
                 self._theta = math.nan
-            d_xy, d_z, u_c, psi_cd = _current_geometry(state, end, current_ned)
+            d_xy, d_z, u_c, psi_cd = current_geometry(state, end, current_ned)
             u_s, w_s, th_s, feasible = _scheduled_setpoints(
                 self._steady_params, v_uw, d_xy, d_z, u_c, psi_cd, self.settings.pitch_limit,
                 self._theta)

@@ -285,6 +285,18 @@ def steady_state_power(v: Vehicle, u_r, w_r, theta):
 
 
 @njit(cache=True)
+def current_geometry(position, target, current_ned):
+    """``d_xy, d_z, U_c, psi_cd`` of eqs. 8-9 (m, m, m/s, rad): the horizontal and vertical
+    distance from ``position`` to ``target``, the current's speed and its direction against the
+    course to the target."""
+    dx, dy = target[0] - position[0], target[1] - position[1]
+    psi_d = math.atan2(dy, dx)
+    u_c = math.hypot(current_ned[0], current_ned[1])
+    psi_c = math.atan2(current_ned[1], current_ned[0])
+    return math.hypot(dx, dy), target[2] - position[2], u_c, psi_c - psi_d
+
+
+@njit(cache=True)
 def _speed_towards_waypoint(v_uw, current_speed, psi_cd):
     return _speed_towards_waypoint_ap(v_uw, current_speed * math.cos(psi_cd),
                                       current_speed * math.sin(psi_cd))

@@ -90,7 +90,13 @@ from dataclasses import dataclass
 from numba import njit
 
 from .fossen import ssa
-from .mpc import _scratch, horizontal_plan_into
+from .guidance import (
+    crab_angle,
+    horizontal_cross_track_error,
+    horizontal_path_angle,
+    los_yaw_setpoint,
+)
+from .setpoints import _optimal_setpoints, _steady_state_power, current_geometry
 
 #: Course change (rad) below which two legs are taken as one straight line (no corner).
 STRAIGHT_COURSE_CHANGE = 1e-6
@@ -302,22 +308,6 @@ def mean_ramp_reference(psi_s, yaw_rate, horizon, dt):
 
 
 @njit(cache=True)
-def eco_horizontal_plan(hp, x0, theta, speed_ref, angle_ref, horizon, dt, speed_weight,
-                        input_weight, yaw_input_weight, t_max, warm):
-    """Eq. 10 plus ``rho_d sum_{j=0}^{N-1} (T1(j) - T2(j))^2`` (compiled).
-
-    The condensed QP of :func:`auvpf.mpc.horizontal_plan` with ``2 rho_d [[1, -1], [-1, 1]]``
-    added to each input block of the Hessian; solved and warm-started the same way. Returns
-    ``(U, status, iterations)``.
-    """
-    U, ws, iws = _scratch(horizon)
-    status, iterations = horizontal_plan_into(hp, x0, theta, speed_ref, angle_ref, horizon, dt,
-                                              speed_weight, input_weight, True,
-                                              yaw_input_weight, t_max, warm, U, ws, iws)
-    return U, status, iterations
-
-
-@njit(cache=True)
 def _turn_displacement(relative_speed, sign, sin_0, cos_0, psi, turned, current_x, current_y):
     """``Q = (U_r / s) (sin psi - sin psi_0, cos psi_0 - cos psi) + V_c |psi - psi_0|`` (m/s
     times rad): ``r`` times the ground displacement of a turn at the rate ``r`` from the
@@ -509,3 +499,176 @@ def landing_rate(cross_track, course, heading, heading_remaining, relative_speed
                 return max_rate
             rate = max(rate, abs(k) / margin)
     return min(rate, max_rate)
+
+
+# ---------------------------------------------------------------------- the eco yaw law
+#: An eco turn begun before its corner is abandoned (guidance back on the leg to the corner)
+#: once the vehicle is this much farther (m) from the corner than its closest approach since
+#: the turn began, the corner not reached: the plan has failed (the target would switch at
+#: the closest approach if it were within the acceptance radius).
+TURN_ABORT_DISTANCE = 0.5
+
+
+@njit(cache=True)
+def same_point(stored, point) -> bool:
+    """Whether the memory's waypoint ``stored`` (3,) is exactly ``point`` (3,): the plans kept
+    in the memory belong to one waypoint and are redone when the target changes."""
+    return stored[0] == point[0] and stored[1] == point[1] and stored[2] == point[2]
+
+
+@njit(cache=True)
+def all_finite(a):
+    """Whether every element of the 1-D array ``a`` is finite."""
+    for i in range(a.shape[0]):
+        if not math.isfinite(a[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def course_ground_speed(current_ned, course, relative_speed, crab):
+    """Ground speed along a course (m/s): ``V cos(beta) + V_c^x cos(chi) + V_c^y sin(chi)``."""
+    return relative_speed * math.cos(crab) + current_ned[0] * math.cos(course) \
+        + current_ned[1] * math.sin(course)
+
+
+@njit(cache=True)
+def begin_turn(mem, turn_rate, sign):
+    """Start a planned turn in the memory record ``mem[0]``: its rate limit and its way
+    round."""
+    m = mem[0]
+    m.eco_turning = True
+    m.eco_rate_limit = turn_rate
+    m.eco_turn_sign = sign
+
+
+@njit(cache=True)
+def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_next, st):
+    """The eco yaw setpoint (rad): eq. 4 on the guided leg, rate-limited (:mod:`auvpf.turns`).
+
+    * ``P_0 = P^t(u_r,s, w_r,s, theta_s) + P_hotel`` (eqs. 6-7 at the eq. 9 setpoints),
+      ``r* = rate_scale sqrt(2 P_0 / alpha) / K``, at most ``r_max``: the straight-leg limit;
+    * if the next leg is known (``seg_next`` finite, both legs with a horizontal length):
+      eq. 9 on the next leg from the corner (once per corner) gives its relative speed
+      ``v_2``; ``chi_1, chi_2``, the steady crabs ``beta_1`` (at ``v_1``, this leg's) and
+      ``beta_2`` (at ``v_2``), ``Delta chi``, ``Delta psi`` and the ground speeds along the
+      two courses; :func:`auvpf.turns.trochoid_plan` (at ``(v_1 + v_2) / 2``, the shorter way
+      round first) gives the lead ``L`` and the turn's rate ``r_turn``, or
+      :func:`auvpf.turns.turn_plan` if it has none. Once the along-track distance to the
+      target is at most ``L`` the guidance switches to the next leg (latched for this corner)
+      and the rate limit is ``r_turn`` until the setpoint has caught up with the LOS heading;
+      a latched turn that gets :data:`TURN_ABORT_DISTANCE` farther from the corner than its
+      closest approach, the corner not reached, is abandoned (guidance back on this leg);
+    * eq. 4 on the guided leg with its steady crab, ``psi_LOS = chi - atan(y_e / Delta_h) -
+      beta`` (with ``sideslip="course"``, ``beta`` is the crab for the LOS course
+      ``chi - atan(y_e / Delta_h)`` at the guided leg's speed; the turn plans keep the legs'
+      crabs), then ``psi_s`` moves towards it at most at the rate limit, which is never below
+      :func:`auvpf.turns.landing_rate` for the heading change still to come.
+
+    Updates the eco fields of ``mem[0]``; the previous setpoint is ``mem[0].psi_s``.
+    """
+    m = mem[0]
+    c = cfg[0]
+    v = st.v_uw
+    gamma = horizontal_path_angle(seg_start, seg_end)
+    beta = crab_angle(current_ned, gamma, v)
+    p = sp[0]
+    p0 = _steady_state_power(p, st.u_r, st.w_r, st.theta) + p.hotel_load
+    rate = min(c.turn_rate_scale * optimal_turn_rate(c.turn_thrust_per_rate, p.alpha, p0),
+               c.turn_max_rate)
+    if m.eco_has_corner and same_point(m.eco_corner, seg_start):
+        # the target has switched past the planned corner
+        if not m.eco_latched:  # the turn had not begun (lead within the acceptance radius)
+            begin_turn(mem, m.eco_corner_rate, m.eco_corner_sign)
+        m.eco_has_corner = False
+        m.eco_latched = False
+    guide_start = seg_start
+    v_guided = v  # the relative speed on the guided leg
+    len1 = math.hypot(seg_end[0] - seg_start[0], seg_end[1] - seg_start[1])
+    len2 = math.hypot(seg_next[0] - seg_end[0], seg_next[1] - seg_end[1])
+    if all_finite(seg_next) and len1 > 1e-6 and len2 > 1e-6:
+        if not (m.eco_has_corner and same_point(m.eco_corner, seg_end)):
+            m.eco_has_corner = True
+            m.eco_corner[:] = seg_end
+            m.eco_latched = False
+            m.eco_aborted = False
+            # eq. 9 on the next leg, from the corner (once per corner): its crab and speed
+            d_xy2, d_z2, u_c2, psi_cd2 = current_geometry(seg_end, seg_next, current_ned)
+            m.eco_next_speed = _optimal_setpoints(sp, d_xy2, d_z2, u_c2, psi_cd2,
+                                                  c.pitch_limit, math.nan, math.nan).v_uw
+        gamma2 = horizontal_path_angle(seg_end, seg_next)
+        v2 = m.eco_next_speed if math.isfinite(m.eco_next_speed) else v
+        beta2 = crab_angle(current_ned, gamma2, v2)
+        if not m.eco_latched:  # a latched turn flies its plan: no new one until it ends
+            dchi = ssa(gamma2 - gamma)
+            dpsi = dchi - ssa(beta2 - beta)
+            u_g1 = course_ground_speed(current_ned, gamma, v, beta)
+            u_g2 = course_ground_speed(current_ned, gamma2, v2, beta2)
+            planned = False
+            lead, r_turn = math.nan, math.nan
+            if c.turn_trochoid:
+                # the shorter way round first (a crab that flips across a strong current turns
+                # through the current, not with the course), the other if it has no plan
+                other = dpsi - math.copysign(2.0 * math.pi, dpsi)
+                for way in range(2):
+                    dpsi_way = dpsi if (way == 0) == (abs(dpsi) <= math.pi) else other
+                    planned, lead, r_turn, _energy = trochoid_plan(
+                        gamma, gamma2, gamma - beta, dpsi_way, 0.5 * (v + v2), current_ned[0],
+                        current_ned[1], u_g1, u_g2,
+                        min(c.turn_leg_fraction * len1, c.turn_max_lead),
+                        min(c.turn_leg_fraction * len2, c.turn_max_lead), p0,
+                        c.turn_thrust_per_rate, p.alpha, c.turn_miss_distance,
+                        c.turn_deviation_distance, c.turn_max_rate)
+                    if planned:
+                        dpsi = dpsi_way
+                        break
+            if not planned:
+                lead, r_turn = turn_plan(dchi, dpsi, 0.5 * (u_g1 + u_g2), rate,
+                                         c.turn_miss_distance,
+                                         c.turn_leg_fraction * min(len1, len2), c.turn_max_rate,
+                                         math.hypot(current_ned[0], current_ned[1]),
+                                         c.turn_drift_distance)
+            m.eco_lead = lead
+            m.eco_corner_rate = r_turn
+            m.eco_corner_sign = 1.0 if dpsi >= 0.0 else -1.0
+        remaining = (seg_end[0] - state[0]) * math.cos(gamma) \
+            + (seg_end[1] - state[1]) * math.sin(gamma)
+        distance = math.sqrt((seg_end[0] - state[0]) ** 2 + (seg_end[1] - state[1]) ** 2
+                             + (seg_end[2] - state[2]) ** 2)
+        if not m.eco_latched and not m.eco_aborted and remaining <= m.eco_lead:
+            m.eco_latched = True
+            m.eco_closest = distance
+            begin_turn(mem, m.eco_corner_rate, m.eco_corner_sign)
+        if m.eco_latched:
+            m.eco_closest = min(m.eco_closest, distance)
+            if distance > m.eco_closest + TURN_ABORT_DISTANCE:
+                # past its closest approach and the corner not reached: back to leg 1
+                m.eco_latched = False
+                m.eco_aborted = True
+                m.eco_turning = False
+        if m.eco_latched:
+            guide_start, gamma, beta, v_guided = seg_end, gamma2, beta2, v2
+    else:
+        m.eco_has_corner = False
+        m.eco_latched = False
+        m.eco_lead = 0.0
+    if not m.eco_turning:
+        m.eco_rate_limit = rate
+        m.eco_turn_sign = 0.0
+    y_e = horizontal_cross_track_error(state, guide_start, gamma)
+    if c.course_sideslip:  # the crab for the LOS course on the guided leg (sideslip "course")
+        beta = crab_angle(current_ned, gamma - math.atan(y_e / c.lookahead), v_guided)
+    psi_los = los_yaw_setpoint(gamma, y_e, c.lookahead, beta)
+    previous = m.psi_s if m.has_setpoints else state[5]
+    if c.turn_landing:
+        # never slower than the rate that lands the heading change on the guided leg
+        remaining = committed_change(previous, gamma - beta, m.eco_turn_sign)
+        if m.eco_turn_sign * remaining >= 0.0:
+            m.eco_rate_limit = max(m.eco_rate_limit, landing_rate(
+                y_e, gamma, previous, remaining, v, current_ned[0], current_ned[1],
+                c.turn_landing_overshoot, c.turn_landing_offset, c.turn_max_rate))
+    psi_s, saturated = rate_limited_heading(previous, psi_los, m.eco_rate_limit, c.dt,
+                                            m.eco_turn_sign)
+    m.eco_turning = saturated
+    m.eco_yaw_rate = (psi_s - previous) / c.dt
+    return psi_s
