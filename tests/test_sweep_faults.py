@@ -22,6 +22,7 @@ import yaml
 from auvpf import cli
 from auvpf.controllers import ControllerSettings, make_controller
 from auvpf.currents import ConstantCurrent
+from auvpf.inputs import InputError
 from auvpf.metrics import summarize
 from auvpf.simulation import Fault, SimulationSettings, simulate
 from auvpf.studies.spec import KEY_VERSION, digest, load_spec
@@ -243,3 +244,15 @@ def test_the_spec_hash_covers_the_layout_and_the_guidance(tmp_path):
     assert len(set(hashes)) == 3
     drop = load_spec(_spec(tmp_path, "d.yaml"))
     assert drop.vehicle.identity() == drop.vehicle.as_dict()
+
+
+def test_a_spec_names_a_shipped_vehicle(tmp_path):
+    """``vehicle: bluerov2_heavy`` is the shipped vehicle, as ``--vehicle NAME``; a name that is
+    neither shipped nor a file is one line naming it."""
+    spec = load_spec(_spec(tmp_path, vehicle="bluerov2_heavy",
+                           faults=[{"thruster": "h_front_port", "at_s": 5}]))
+    assert spec.vehicle == shipped_vehicle("bluerov2_heavy")
+    assert spec.vehicle.identity() == load_vehicle(HEAVY_FILE).identity()
+    with pytest.raises(InputError) as err:
+        load_spec(_spec(tmp_path, "bad.yaml", vehicle="bluerov3"))
+    assert err.value.field == "vehicle" and "shipped: drop_sphere, bluerov2_heavy" in str(err.value)

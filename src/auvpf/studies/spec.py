@@ -21,7 +21,7 @@ Spec keys (:data:`SPEC_KEYS`)::
     currents: [[0, 0], [0.0417, 0.0963]]    # constant currents, north and east (m/s);
                                             # default [[0, 0]] unless current_fields is given
     current_fields: [tide.yaml]             # current-field files (auvpf.currents loader)
-    vehicle: my_auv.yaml                    # default: DROP-Sphere
+    vehicle: my_auv.yaml                    # a file, or a shipped name (bluerov2_heavy)
     samples: 50                             # Monte-Carlo samples per case, default 1
     seed: 11                                # whole number >= 0, default 0
     max_time_s: 2000                        # time limit of each run (s); default from the path
@@ -76,7 +76,7 @@ from ..inputs import (
 )
 from ..missions import BUILTIN_MISSIONS, Mission, get_mission
 from ..simulation import Fault, SimulationSettings, default_max_time
-from ..vehicle import Vehicle, default_vehicle, load_vehicle
+from ..vehicle import SHIPPED_VEHICLES, Vehicle, default_vehicle, load_vehicle, shipped_vehicle
 from .uncertainty import UncertaintySpec, uncertainty_from_mapping
 
 #: Keys of a sweep spec.
@@ -654,8 +654,14 @@ def spec_from_mapping(data, source: str = "spec", base_dir: str | os.PathLike | 
         raise InputError(source, "name", f"expected 1 to 255 characters, got {describe(name)}")
     vehicle = default_vehicle()
     files: list[InputFile] = []
-    if "vehicle" in data:
+    if isinstance(data.get("vehicle"), str) and data["vehicle"] in SHIPPED_VEHICLES:
+        vehicle = shipped_vehicle(data["vehicle"])  # by name, as --vehicle NAME
+    elif "vehicle" in data:
         vehicle_path = _resolve(data["vehicle"], base, source, "vehicle")
+        if not Path(vehicle_path).suffix and not Path(vehicle_path).exists():
+            raise InputError(source, "vehicle", f"no shipped vehicle and no file "
+                                                f"{describe(data['vehicle'])}; shipped: "
+                                                f"{', '.join(SHIPPED_VEHICLES)}")
         vehicle = load_vehicle(vehicle_path)
         files.append(input_file(vehicle_path, base, source, "vehicle"))
     methods = tuple(_list_of(data, "methods", source)) if "methods" in data else METHODS
