@@ -13,10 +13,9 @@ import textwrap
 import numpy as np
 import pytest
 
-from auvpf import cli
+from auvpf import cli, simulation
 from auvpf import experiments as ex
 from auvpf.currents import ConstantCurrent
-from auvpf.experiments import runs
 from auvpf.inputs import InputError
 from auvpf.io import json_text
 from auvpf.missions import Mission, get_mission
@@ -485,7 +484,7 @@ KERNEL = textwrap.dedent("""
 """)
 PROBE = textwrap.dedent("""
     import sys
-    from auvpf.experiments.runs import _CompileListener
+    from auvpf.simulation import _CompileListener
     from numba.core import event
     sys.path.insert(0, sys.argv[1])
     import probe_kernel
@@ -514,4 +513,5 @@ def test_warm_up_in_process_compiles_nothing_twice():
     ex.warm_up()
     said = []
     assert ex.warm_up(on_compile=lambda: said.append(1)) == 0 and said == []
-    assert runs.WARM_UP_STEPS >= 1
+    assert simulation.WARM_UP_STEPS >= 1
+    assert ex.warm_up is simulation.warm_up  # one home, re-exported

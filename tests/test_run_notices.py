@@ -9,8 +9,7 @@ from __future__ import annotations
 
 import pytest
 
-from auvpf import cli
-from auvpf import experiments as ex
+from auvpf import cli, simulation
 
 
 @pytest.fixture
@@ -58,13 +57,13 @@ def test_a_second_run_on_the_same_out_says_it_replaced_the_first(tmp_path, missi
 
 def test_the_compile_notice_is_printed_when_stderr_is_not_a_terminal(tmp_path, mission_file,
                                                                       capsys, monkeypatch):
-    real = ex.warm_up
+    real = simulation.warm_up
 
     def compiling(vehicle=None, on_compile=None):  # as on a first run: a kernel compiles
         on_compile()
         return real(vehicle)
 
-    monkeypatch.setattr(ex, "warm_up", compiling)
+    monkeypatch.setattr(simulation, "warm_up", compiling)
     assert _run(mission_file, tmp_path / "out") == cli.EXIT_INCOMPLETE
     err = capsys.readouterr().err.splitlines()
     assert err[0] == f"note: {cli.COMPILING_MESSAGE}"  # capsys is not a terminal

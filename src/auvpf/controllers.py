@@ -1081,12 +1081,20 @@ CONTROLLERS: dict[str, type[PathFollowingController]] = {
                               ILOSController, ALOSController)}
 
 
-def make_controller(method: str, vehicle: Vehicle,
-                    settings: ControllerSettings | None = None) -> PathFollowingController:
-    """A controller by method name (one of :data:`METHODS`)."""
+def make_controller(method: str, vehicle: Vehicle, settings: ControllerSettings | None = None,
+                    mission=None) -> PathFollowingController:
+    """A controller by method name (one of :data:`METHODS`): the one place a run builds its
+    controller.
+
+    ``settings`` (default :class:`ControllerSettings`) with, given a ``mission``
+    (:class:`auvpf.missions.Mission`), its LOS lookahead
+    (:meth:`ControllerSettings.for_mission`); the guidance fields left unset take the
+    vehicle's (:meth:`ControllerSettings.for_vehicle`)."""
     try:
         cls = CONTROLLERS[method]
     except (KeyError, TypeError):
         raise InputError("method", "", f"unknown method {method!r}; expected one of "
                          f"{', '.join(CONTROLLERS)}") from None
+    if mission is not None:
+        settings = (settings or ControllerSettings()).for_mission(mission)
     return cls(vehicle, settings)

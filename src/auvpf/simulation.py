@@ -50,11 +50,13 @@ metrics use the log.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 from numba import njit
+from numba.core import event
 
 from .controllers import ControllerSettings, PathFollowingController, Segment
 from .currents import CurrentField
@@ -808,3 +810,66 @@ def _check_arguments(vehicle, mission, controller, current, current_estimate, se
                          f"{mission.lookahead_m:g} m but the controller uses "
                          f"{controller.settings.lookahead_m:g} m; build the controller with "
                          f"ControllerSettings().for_mission(mission)")
+
+
+#: Waypoints (m, NED) of the mission :func:`warm_up` flies a few steps of.
+WARM_UP_WAYPOINTS = ((0.0, 0.0, 0.0), (3.0, 0.0, 0.5), (3.0, 3.0, 1.0))
+#: Control steps of each method in :func:`warm_up`.
+WARM_UP_STEPS = 3
+
+
+# ---------------------------------------------------------------------- compiling once
+class _CompileListener(event.Listener):
+    """Counts numba compilations (not cache loads); calls ``on_first`` before the first."""
+
+    def __init__(self, on_first: Callable[[], None] | None):
+        self.on_first = on_first
+        self.compiled = 0
+
+    def on_start(self, ev: event.Event) -> None:
+        if self.compiled == 0 and self.on_first is not None:
+            self.on_first()
+        self.compiled += 1
+
+    def on_end(self, ev: event.Event) -> None:
+        pass
+
+
+def warm_up(vehicle: Vehicle | None = None,
+            on_compile: Callable[[], None] | None = None) -> int:
+    """Make every numba kernel a case runs ready in this process.
+
+    Flies :data:`WARM_UP_STEPS` control steps of each method (controller and plant) on a
+    3 m mission. Kernels in numba's on-disk cache are loaded from it; the others are
+    compiled, and saved to the cache. ``auvpf run`` and ``auvpf table1`` call it before their
+    runs (with the compile notice); a sweep before forking its pool and on each Dask worker,
+    so that no worker spends its first batch compiling.
+
+    Parameters
+    ----------
+    vehicle : Vehicle or None
+        ``None``: DROP-Sphere.
+    on_compile : callable or None
+        Called once, just before the first kernel is actually compiled (never when every
+        kernel is cached or already loaded); e.g. to say that this will take a while.
+        Detected with numba's ``numba:compile`` event, which a cache load does not fire.
+
+    Returns
+    -------
+    int
+        Number of kernels compiled (0: nothing needed compiling).
+    """
+    from .controllers import METHODS, make_controller
+    from .currents import ConstantCurrent
+    from .vehicle import default_vehicle
+
+    vehicle = default_vehicle() if vehicle is None else vehicle
+    mission = Mission(np.array(WARM_UP_WAYPOINTS), name="warm-up")
+    listener = _CompileListener(on_compile)
+    with event.install_listener("numba:compile", listener):
+        for method in METHODS:
+            controller = make_controller(method, vehicle, mission=mission)
+            settings = SimulationSettings(max_time_s=WARM_UP_STEPS * controller.dt)
+            simulate(vehicle, mission, controller, ConstantCurrent(0.01, -0.01),
+                     settings=settings)
+    return listener.compiled

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..controllers import ControllerSettings, Segment, make_controller
+from ..controllers import Segment, make_controller
 from ..currents import ConstantCurrent, CurrentField
 from ..metrics import summarize
 from ..missions import Mission, make_mission
@@ -268,7 +268,7 @@ def time_closed_loop(vehicle: Vehicle, mission: Mission, method: str,
     energies: dict[str, float] = {}
     for _ in range(max(1, int(repeats))):
         for name, current in currents.items():
-            ctrl = make_controller(method, vehicle, ControllerSettings().for_mission(mission))
+            ctrl = make_controller(method, vehicle, mission=mission)
             start = time.perf_counter()
             result = simulate(vehicle, mission, ctrl, current)
             walls[name].append(time.perf_counter() - start)

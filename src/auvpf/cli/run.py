@@ -121,7 +121,7 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
 
         check_headway(vehicle, mission.waypoints, current,
                       source=args.current_field or ("--current" if args.current else "current"))
-    from ..controllers import ControllerSettings, make_controller
+    from ..controllers import make_controller
     from ..io import OutputSet, prepare_output
     from ..metrics import current_field_record, summarize
     from ..simulation import SimulationSettings, simulate
@@ -133,11 +133,11 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     replaced = previous_outputs(out_dir, names)
     write_run_figures = _import_plots()[2]
 
-    from ..experiments import warm_up
+    from ..simulation import warm_up
 
     warm_up(controller_vehicle, on_compile=lambda: _note(sys.stderr, COMPILING_MESSAGE))
-    controller = make_controller(args.method, controller_vehicle,
-                                 ControllerSettings().for_mission(mission)) if schedule is None \
+    controller = make_controller(args.method, controller_vehicle, mission=mission) \
+        if schedule is None \
         else _scheduled_controller(controller_vehicle, schedule, mission)
     navigation = _navigation(suite, args.current_knowledge, mission, controller.dt, current)
     from ..simulation import HEADWAY_WINDOW_S

@@ -18,27 +18,20 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-import numpy as np
-from numba.core import event
-
-from ..controllers import METHODS, ControllerSettings, make_controller
+from ..controllers import make_controller
 from ..currents import ConstantCurrent
 from ..inputs import default_jobs
 from ..io import OutputError
 from ..metrics import summarize
 from ..missions import Mission
 from ..parallel import WorkerLost, batches_of, make_engine
-from ..simulation import SimulationResult, SimulationSettings, simulate
+from ..simulation import SimulationResult, SimulationSettings, simulate, warm_up
 from ..vehicle import Vehicle, default_vehicle
 from .cases import FIGURE_CURRENT, Case, distinct_missions, table1_cases
 
 #: ``progress(done, total, case, row)``, called in the parent after each finished case with
 #: the case's row (:func:`run_case`: ``termination``, ``steps`` ...).
 ProgressCallback = Callable[[int, int, Case, dict], None]
-#: Waypoints (m, NED) of the mission :func:`warm_up` flies a few steps of.
-WARM_UP_WAYPOINTS = ((0.0, 0.0, 0.0), (3.0, 0.0, 0.5), (3.0, 3.0, 1.0))
-#: Control steps of each method in :func:`warm_up`.
-WARM_UP_STEPS = 3
 
 
 # ---------------------------------------------------------------------- one case
@@ -65,8 +58,7 @@ def run_case(case: Case, vehicle: Vehicle | None = None,
         The run with its log.
     """
     vehicle = default_vehicle() if vehicle is None else vehicle
-    controller = make_controller(case.method, vehicle,
-                                 ControllerSettings().for_mission(case.mission))
+    controller = make_controller(case.method, vehicle, mission=case.mission)
     result = simulate(vehicle, case.mission, controller, case.current, settings=settings)
     return summarize(result), result
 
@@ -83,58 +75,6 @@ def _run_cases(context: tuple[Sequence[Case], Vehicle | None, SimulationSettings
         out.append((index, row, result if cases[index].keep_result else None,
                     time.perf_counter() - start))
     return out
-
-
-# ---------------------------------------------------------------------- compiling once
-class _CompileListener(event.Listener):
-    """Counts numba compilations (not cache loads); calls ``on_first`` before the first."""
-
-    def __init__(self, on_first: Callable[[], None] | None):
-        self.on_first = on_first
-        self.compiled = 0
-
-    def on_start(self, ev: event.Event) -> None:
-        if self.compiled == 0 and self.on_first is not None:
-            self.on_first()
-        self.compiled += 1
-
-    def on_end(self, ev: event.Event) -> None:
-        pass
-
-
-def warm_up(vehicle: Vehicle | None = None,
-            on_compile: Callable[[], None] | None = None) -> int:
-    """Make every numba kernel a case runs ready in this process.
-
-    Flies :data:`WARM_UP_STEPS` control steps of each method (controller and plant) on a
-    3 m mission. Kernels in numba's on-disk cache are loaded from it; the others are
-    compiled, and saved to the cache.
-
-    Parameters
-    ----------
-    vehicle : Vehicle or None
-        ``None``: DROP-Sphere.
-    on_compile : callable or None
-        Called once, just before the first kernel is actually compiled (never when every
-        kernel is cached or already loaded); e.g. to say that this will take a while.
-        Detected with numba's ``numba:compile`` event, which a cache load does not fire.
-
-    Returns
-    -------
-    int
-        Number of kernels compiled (0: nothing needed compiling).
-    """
-    vehicle = default_vehicle() if vehicle is None else vehicle
-    mission = Mission(np.array(WARM_UP_WAYPOINTS), name="warm-up")
-    listener = _CompileListener(on_compile)
-    with event.install_listener("numba:compile", listener):
-        for method in METHODS:
-            controller = make_controller(method, vehicle,
-                                         ControllerSettings().for_mission(mission))
-            settings = SimulationSettings(max_time_s=WARM_UP_STEPS * controller.dt)
-            summarize(simulate(vehicle, mission, controller, ConstantCurrent(0.01, -0.01),
-                               settings=settings))
-    return listener.compiled
 
 
 # ---------------------------------------------------------------------- many cases

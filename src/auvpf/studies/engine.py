@@ -2,7 +2,7 @@
 
 Each task is a batch of runs (:func:`auvpf.studies.runs.run_batch`), the context every worker
 is given once is the spec, and the kernels are warmed up before the pool forks and on each
-Dask worker (:func:`auvpf.studies.runs.warm_up`). A run's result depends on its key alone
+Dask worker (:func:`auvpf.simulation.warm_up`). A run's result depends on its key alone
 (:mod:`auvpf.studies.uncertainty`), so every engine and any number of workers give the same
 rows, bit for bit; the rows are put in product order by :mod:`auvpf.studies.store`.
 """
@@ -11,7 +11,8 @@ from __future__ import annotations
 
 from .. import parallel
 from ..inputs import InputError
-from .runs import run_batch, warm_up
+from ..simulation import warm_up
+from .runs import run_batch
 from .spec import SweepSpec
 
 

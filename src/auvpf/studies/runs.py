@@ -155,25 +155,3 @@ def check_model_draws(spec: SweepSpec) -> None:
         except InputError as exc:  # named by the spec file that asked for the model error
             field = "uncertainty.model" + (f" ({exc.field})" if exc.field else "")
             raise InputError(spec.source or "spec", field, exc.message) from None
-
-
-def warm_up() -> None:
-    """Load the compiled kernels (numba cache) in this process: a 1 m run of each method.
-
-    Called before forking the pool (the workers inherit the compiled code) and on each Dask
-    worker, so that no worker spends its first batch compiling.
-    """
-    import numpy as np
-
-    from ..controllers import METHODS, ControllerSettings
-    from ..currents import ConstantCurrent
-    from ..missions import Mission
-    from ..simulation import SimulationSettings
-    from ..vehicle import default_vehicle
-
-    vehicle = default_vehicle()
-    mission = Mission(np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.5]]))
-    for method in METHODS:
-        controller = make_controller(method, vehicle, ControllerSettings().for_mission(mission))
-        simulate(vehicle, mission, controller, ConstantCurrent(0.01, 0.01),
-                 settings=SimulationSettings(max_time_s=1.0))

@@ -186,7 +186,7 @@ def throughput(spec: SweepSpec, jobs: tuple[int, ...] = (1, 2), dask: bool = Tru
         1-worker rate) and ``dask_over_pool`` (Dask rate over the pool's with as many
         workers); ``identical_results``.
     """
-    from .runs import warm_up
+    from ..simulation import warm_up
     from .store import read_results, warm_up_io
 
     warm_up()
