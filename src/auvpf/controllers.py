@@ -349,7 +349,9 @@ CONFIG_DTYPE = np.dtype([
 
 
 def kernel_config(settings: ControllerSettings, vehicle: Vehicle) -> np.ndarray:
-    """The :data:`CONFIG_DTYPE` record of a controller's settings and vehicle."""
+    """The :data:`CONFIG_DTYPE` record of a controller's settings and vehicle (unset
+    guidance fields resolved, :meth:`ControllerSettings.for_vehicle`)."""
+    settings = settings.for_vehicle(vehicle)
     m, e = settings.mpc, settings.eco
     return record(
         CONFIG_DTYPE, lookahead=settings.lookahead_m,
