@@ -66,6 +66,7 @@ from .guidance import (
     ilos_integral_rate,
     ilos_pitch_setpoint,
     ilos_yaw_setpoint,
+    los_course,
     los_pitch_setpoint,
     los_yaw_setpoint,
     sideslip_angle,
@@ -502,7 +503,7 @@ def _yaw_setpoint(cfg, mem, state, current_ned, seg_start, seg_end, relative_spe
         beta = sideslip_angle(_ground_velocity_body(state, current_ned), state[4])
     else:
         # the crab for the path (eq. 4 as the paper flies it) or for the LOS course
-        course = gamma_h - math.atan(y_e / cfg[0].lookahead) if cfg[0].course_sideslip \
+        course = los_course(gamma_h, y_e, cfg[0].lookahead) if cfg[0].course_sideslip \
             else gamma_h
         beta = crab_angle(current_ned, course, relative_speed)
         tau = cfg[0].crab_time_constant

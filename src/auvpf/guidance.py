@@ -101,9 +101,15 @@ def crab_angle(current_ned: np.ndarray, course: float, relative_speed: float) ->
 
 
 @njit(cache=True)
+def los_course(gamma_h: float, y_e: float, lookahead: float) -> float:
+    """The course eq. (4) steers for, ``chi_d = gamma_p^h - atan(y_e / Delta_h)`` (rad)."""
+    return gamma_h - math.atan(y_e / lookahead)
+
+
+@njit(cache=True)
 def los_yaw_setpoint(gamma_h: float, y_e: float, lookahead: float, beta: float) -> float:
     """Eq. (4), LOS yaw angle setpoint ``psi_s = gamma_p^h - atan(y_e / Delta_h) - beta`` (rad)."""
-    return gamma_h - math.atan(y_e / lookahead) - beta
+    return los_course(gamma_h, y_e, lookahead) - beta
 
 
 @njit(cache=True)

@@ -58,8 +58,14 @@ import numpy as np
 from numba import njit
 from numba.core import event
 
-from .controllers import ControllerSettings, PathFollowingController, Segment
-from .currents import CurrentField
+from .controllers import (
+    METHODS,
+    ControllerSettings,
+    PathFollowingController,
+    Segment,
+    make_controller,
+)
+from .currents import ConstantCurrent, CurrentField
 from .currents.sampler import as_sampler, field_sampler, sample_into
 from .fossen import Rzyx, rk4
 from .inputs import InputError, as_finite_float
@@ -75,7 +81,7 @@ from .runlog import (
     log_unit,
     thrust_columns,
 )
-from .vehicle import Vehicle, integrate_plant, plant_derivative_varying
+from .vehicle import Vehicle, default_vehicle, integrate_plant, plant_derivative_varying
 
 if TYPE_CHECKING:
     import pandas
@@ -859,10 +865,6 @@ def warm_up(vehicle: Vehicle | None = None,
     int
         Number of kernels compiled (0: nothing needed compiling).
     """
-    from .controllers import METHODS, make_controller
-    from .currents import ConstantCurrent
-    from .vehicle import default_vehicle
-
     vehicle = default_vehicle() if vehicle is None else vehicle
     mission = Mission(np.array(WARM_UP_WAYPOINTS), name="warm-up")
     listener = _CompileListener(on_compile)

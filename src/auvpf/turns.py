@@ -94,6 +94,7 @@ from .guidance import (
     crab_angle,
     horizontal_cross_track_error,
     horizontal_path_angle,
+    los_course,
     los_yaw_setpoint,
 )
 from .setpoints import _optimal_setpoints, _steady_state_power, current_geometry
@@ -657,7 +658,7 @@ def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_n
         m.eco_turn_sign = 0.0
     y_e = horizontal_cross_track_error(state, guide_start, gamma)
     if c.course_sideslip:  # the crab for the LOS course on the guided leg (sideslip "course")
-        beta = crab_angle(current_ned, gamma - math.atan(y_e / c.lookahead), v_guided)
+        beta = crab_angle(current_ned, los_course(gamma, y_e, c.lookahead), v_guided)
     psi_los = los_yaw_setpoint(gamma, y_e, c.lookahead, beta)
     previous = m.psi_s if m.has_setpoints else state[5]
     if c.turn_landing:

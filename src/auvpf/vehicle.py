@@ -1054,14 +1054,15 @@ def shipped_vehicle(name: str) -> Vehicle:
                                    default_vehicle())
 
 
-def resolve_vehicle(text: str, source: str = "--vehicle") -> Vehicle:
-    """``--vehicle NAME|FILE``: a shipped vehicle by name (:data:`SHIPPED_VEHICLES`), else a
-    vehicle file (:func:`load_vehicle`)."""
+def resolve_vehicle(text: str, source: str = "--vehicle", field: str = "") -> Vehicle:
+    """``--vehicle NAME|FILE`` (a sweep spec's ``vehicle``): a shipped vehicle by name
+    (:data:`SHIPPED_VEHICLES`), else a vehicle file (:func:`load_vehicle`)."""
     if text in SHIPPED_VEHICLES:
         return shipped_vehicle(text)
     if not Path(text).suffix and not Path(text).exists():
-        raise InputError(source, "", f"no shipped vehicle and no file {printable(repr(text))}; "
-                                     f"shipped: {', '.join(SHIPPED_VEHICLES)}")
+        raise InputError(source, field, f"no shipped vehicle and no file "
+                                        f"{printable(repr(text))}; shipped: "
+                                        f"{', '.join(SHIPPED_VEHICLES)}")
     return load_vehicle(text)
 
 

@@ -76,7 +76,7 @@ from ..inputs import (
 )
 from ..missions import BUILTIN_MISSIONS, Mission, get_mission
 from ..simulation import Fault, SimulationSettings, default_max_time
-from ..vehicle import SHIPPED_VEHICLES, Vehicle, default_vehicle, load_vehicle, shipped_vehicle
+from ..vehicle import SHIPPED_VEHICLES, Vehicle, default_vehicle, resolve_vehicle
 from .uncertainty import UncertaintySpec, uncertainty_from_mapping
 
 #: Keys of a sweep spec.
@@ -655,14 +655,10 @@ def spec_from_mapping(data, source: str = "spec", base_dir: str | os.PathLike | 
     vehicle = default_vehicle()
     files: list[InputFile] = []
     if isinstance(data.get("vehicle"), str) and data["vehicle"] in SHIPPED_VEHICLES:
-        vehicle = shipped_vehicle(data["vehicle"])  # by name, as --vehicle NAME
+        vehicle = resolve_vehicle(data["vehicle"])  # by name, as --vehicle NAME
     elif "vehicle" in data:
         vehicle_path = _resolve(data["vehicle"], base, source, "vehicle")
-        if not Path(vehicle_path).suffix and not Path(vehicle_path).exists():
-            raise InputError(source, "vehicle", f"no shipped vehicle and no file "
-                                                f"{describe(data['vehicle'])}; shipped: "
-                                                f"{', '.join(SHIPPED_VEHICLES)}")
-        vehicle = load_vehicle(vehicle_path)
+        vehicle = resolve_vehicle(str(vehicle_path), source, "vehicle")
         files.append(input_file(vehicle_path, base, source, "vehicle"))
     methods = tuple(_list_of(data, "methods", source)) if "methods" in data else METHODS
     for i, method in enumerate(methods):
