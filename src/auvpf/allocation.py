@@ -79,7 +79,7 @@ def _dual_value(B_r, tau_r, w, lower, upper, lam, T):
 
 
 @njit(cache=True)
-def _solve_spd(H, b, x):
+def solve_spd(H, b, x):
     """Solve ``H x = b`` for a small symmetric positive (semi-)definite ``H`` (Cholesky, with
     a tiny diagonal shift when a pivot vanishes). ``H`` is overwritten."""
     r = H.shape[0]
@@ -145,7 +145,7 @@ def allocate_into(B_r, tau_r, w, lower, upper, lam, T):
                 H[a, b] = acc
         for k in range(r):
             grad[k] = tau_r[k]
-        _solve_spd(H, grad, lam)
+        solve_spd(H, grad, lam)
     g = _dual_value(B_r, tau_r, w, lower, upper, lam, T)
     for it in range(ALLOCATION_MAX_ITER):
         res = 0.0
@@ -181,7 +181,7 @@ def allocate_into(B_r, tau_r, w, lower, upper, lam, T):
                 for a in range(r):
                     for b in range(r):
                         H[a, b] += B_r[a, i] * B_r[b, i] / w[i]
-        _solve_spd(H, grad, d)
+        solve_spd(H, grad, d)
         slope = 0.0
         for k in range(r):
             slope += grad[k] * d[k]

@@ -39,6 +39,7 @@ from typing import ClassVar
 import numpy as np
 from numba import njit
 
+from .allocation import solve_spd
 from .fossen import ssa
 from .qp import (
     BOX_QP_MAX_ITER,
@@ -554,7 +555,40 @@ LAYOUT_DTYPE = np.dtype([
     ("sway", "?"),  # the horizontal thrusters act in sway: v_r is tracked to 0 too
     ("pitch", "?"),  # the vertical thrusters act in pitch: theta is tracked
     ("yaw_arm", "f8"),  # l_2 of the layout (Vehicle.l_2): eco prices (N / l_2)^2
+    # each plane's minimum-norm map (layout_params): the forces it acts in, as rows of tau
+    # and as the plane model's states, R (lower Cholesky factor of B_r W B_r'), and
+    # T_j = sum_c map[j, c] v_c; `reduced` False where B_r W B_r' is singular
+    ("reduced_h", "?"), ("nf_h", "i8"), ("rows_h", "i8", (3,)), ("states_h", "i8", (3,)),
+    ("R_h", "f8", (3, 3)), ("map_h", "f8", (MAX_THRUSTERS, 3)),
+    ("reduced_v", "?"), ("nf_v", "i8"), ("rows_v", "i8", (3,)), ("states_v", "i8", (3,)),
+    ("R_v", "f8", (3, 3)), ("map_v", "f8", (MAX_THRUSTERS, 3)),
 ])
+
+#: Largest condition number of a plane's ``B_r W B_r'`` for its reduced solve
+#: (:func:`layout_params`); beyond it the plane always solves in thruster space.
+REDUCED_MAX_CONDITION = 1e10
+
+
+def _minimum_norm_map(B: np.ndarray, plane: list[int], working: np.ndarray,
+                      rows: list[int]) -> tuple[bool, np.ndarray, np.ndarray]:
+    """``(ok, R, map)`` of one plane: ``B_r`` is ``B[rows][:, plane]`` with the failed
+    thrusters' columns zeroed (``W``), ``R`` the lower Cholesky factor of ``B_r W B_r'``
+    (padded to (3, 3)) and ``map = W B_r' R^-T`` (padded to (MAX_THRUSTERS, 3)), so that the
+    thrusts ``T = map v`` give the forces ``B_r T = R v`` with ``|T| = |v|``: the least-norm
+    thrusts of those forces. ``ok`` is False if ``B_r W B_r'`` is singular (then no map)."""
+    R = np.zeros((3, 3))
+    out = np.zeros((MAX_THRUSTERS, 3))
+    if not plane or not rows:
+        return False, R, out
+    Br = B[np.ix_(rows, plane)] * working[plane]
+    M = Br @ Br.T
+    if not np.all(np.isfinite(M)) or np.linalg.cond(M) > REDUCED_MAX_CONDITION:
+        return False, R, out
+    L = np.linalg.cholesky(M)
+    nf = len(rows)
+    R[:nf, :nf] = L
+    out[:len(plane), :nf] = np.linalg.solve(L, Br).T  # W B_r' L^-T = (L^-1 B_r W)'
+    return True, R, out
 
 
 def layout_params(v: Vehicle) -> np.ndarray:
@@ -585,18 +619,84 @@ def layout_params(v: Vehicle) -> np.ndarray:
     working = lower < upper
     sway = bool(np.any(np.abs(B[1, horizontal] * working[horizontal]) > 1e-9))
     pitch = bool(np.any(np.abs(B[4, vertical] * working[vertical]) > 1e-9))
+    # the forces each plane acts in: rows of tau (X, Y, N; Z, M) and its model's states
+    rows_h, states_h = ([0, 1, 5], [0, 1, 2]) if sway else ([0, 5], [0, 2])
+    rows_v, states_v = ([2, 4], [0, 1]) if pitch else ([2], [0])
+    ok_h, R_h, map_h = _minimum_norm_map(B, horizontal, working, rows_h)
+    ok_v, R_v, map_v = _minimum_norm_map(B, vertical, working, rows_v)
+
+    def padded(values):
+        return np.array(list(values) + [0] * (3 - len(values)), dtype=np.int64)
+
     return record(LAYOUT_DTYPE, n=n, n_h=len(horizontal), n_v=len(vertical), idx_h=idx_h,
                   idx_v=idx_v, B=Bp, lower=lo, upper=up, sway=sway, pitch=pitch,
-                  yaw_arm=v.l_2)
+                  yaw_arm=v.l_2, reduced_h=ok_h, nf_h=len(rows_h), rows_h=padded(rows_h),
+                  states_h=padded(states_h), R_h=R_h, map_h=map_h, reduced_v=ok_v,
+                  nf_v=len(rows_v), rows_v=padded(rows_v), states_v=padded(states_v),
+                  R_v=R_v, map_v=map_v)
+
+
+@njit(cache=True)
+def _reduced_plane(f0, A, x0, lay, idx, count, nf, states, R, fmap, inv_mass, outputs, weights,
+                   refs, horizon, dt, input_weight, yaw_weight, U):
+    """One plane's QP of :func:`_layout_plane` without its bounds, solved in the space of the
+    forces it acts in: True, with the plan in ``U`` (N count,), if that optimum is within the
+    thrusters' bounds, and then it is the QP's optimum; False otherwise (``U`` partly written).
+
+    The thruster-space cost depends on the thrusts ``T`` only through the forces ``B_r T`` (the
+    rows of tau the plane acts in) and ``rho |T|^2``, so its optimum is a least-norm thrust:
+    ``T = map v`` with ``B_r T = R v`` and ``|T| = |v|`` (:func:`layout_params`). In ``v`` the
+    problem is eq. 10 or 11 with the input matrix ``R`` scaled by the inverse masses: ``nf N``
+    unknowns (30 or 20 for the BlueROV2 Heavy) instead of ``count N`` (40 and 40), solved by
+    one Cholesky factorisation (:func:`auvpf.allocation.solve_spd`). Eco's ``w N^2`` per step
+    is ``w ((R v)_N)^2``, ``N`` being the plane's last force.
+    """
+    nx = f0.shape[0]
+    Bv = np.zeros((nx, nf))
+    for a in range(nf):
+        for c in range(nf):
+            Bv[states[a], c] = inv_mass[states[a]] * R[a, c]
+    H, f = tracking_qp(f0, A, Bv, x0, outputs, weights, refs, horizon, dt, input_weight)
+    if yaw_weight > 0.0:
+        k = nf - 1
+        for s in range(horizon):
+            a = s * nf
+            for i in range(nf):
+                for j in range(nf):
+                    H[a + i, a + j] += 2.0 * yaw_weight * R[k, i] * R[k, j]
+    m = horizon * nf
+    v = np.empty(m)
+    b = np.empty(m)
+    for i in range(m):
+        b[i] = -f[i]
+    solve_spd(H, b, v)
+    for s in range(horizon):
+        for j in range(count):
+            acc = 0.0
+            for c in range(nf):
+                acc += fmap[j, c] * v[s * nf + c]
+            if not (lay.lower[idx[j]] <= acc <= lay.upper[idx[j]]):  # NaN too
+                return False
+            U[s * count + j] = acc
+    return True
 
 
 @njit(cache=True)
 def _layout_plane(f0, A, x0, lay, idx, count, rows, inv_mass, outputs, weights, refs, horizon,
-                  dt, input_weight, yaw_weight, warm):
+                  dt, input_weight, yaw_weight, warm, reduced, nf, states, R, fmap):
     """One plane's QP in its thrusters' space: input matrix ``B[rows[k], j] * inv_mass[k]`` for
     its thrusters ``idx[:count]``; ``yaw_weight`` adds ``w (B_N T)^2`` per step (eco).
+    With ``reduced`` (the plane's least-norm map, :func:`layout_params`) the bounds-free optimum
+    is tried first (:func:`_reduced_plane`), and the box QP runs only if it leaves the bounds.
     Returns ``(U, status)``; ``warm`` (N count,) is shifted in place."""
     nx = f0.shape[0]
+    if reduced:
+        U = np.empty(horizon * count)
+        if _reduced_plane(f0, A, x0, lay, idx, count, nf, states, R, fmap, inv_mass, outputs,
+                          weights, refs, horizon, dt, input_weight, yaw_weight, U):
+            for i in range(horizon * count - count):
+                warm[i] = U[i + count]
+            return U, 1
     Bm = np.zeros((nx, count))
     for k in range(rows.shape[0]):
         for j in range(count):
@@ -655,7 +755,8 @@ def layout_track(lay, hp, vp, state, u_s, w_s, th_s, psi_ref, horizon, dt, surge
         inv = np.array([1.0 / hrec.m11, 1.0 / hrec.m22, 1.0 / hrec.m66])
         yaw_w = yaw_input_weight / (p.yaw_arm * p.yaw_arm) if yaw_input_weight > 0.0 else 0.0
         U, status = _layout_plane(f0, A, xh, p, p.idx_h, p.n_h, rows, inv, outputs, weights,
-                                  refs, horizon, dt, input_weight, yaw_w, warm_h)
+                                  refs, horizon, dt, input_weight, yaw_w, warm_h, p.reduced_h,
+                                  p.nf_h, p.states_h, p.R_h, p.map_h)
         if status >= 1:
             for j in range(p.n_h):
                 thrusts[p.idx_h[j]] = U[j]
@@ -683,7 +784,8 @@ def layout_track(lay, hp, vp, state, u_s, w_s, th_s, psi_ref, horizon, dt, surge
         rows = np.array([2, 4])
         inv = np.array([1.0 / vrec.m33, 1.0 / vrec.m55])
         U, status = _layout_plane(f0, A, xv, p, p.idx_v, p.n_v, rows, inv, outputs, weights,
-                                  refs, horizon, dt, input_weight, 0.0, warm_v)
+                                  refs, horizon, dt, input_weight, 0.0, warm_v, p.reduced_v,
+                                  p.nf_v, p.states_v, p.R_v, p.map_v)
         if status >= 1:
             for j in range(p.n_v):
                 thrusts[p.idx_v[j]] = U[j]
