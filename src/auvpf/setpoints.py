@@ -31,7 +31,7 @@ from numba import njit
 
 from .allocation import allocate_into, pseudo_inverse, reduced_allocation
 from .records import record
-from .vehicle import MAX_POWER_POINTS, MAX_THRUSTERS, Vehicle
+from .vehicle import MAX_POWER_POINTS, MAX_THRUSTERS, Vehicle, thrust_power
 
 #: Default pitch range of the setpoint search (rad), see :func:`optimal_setpoints`.
 PITCH_LIMIT = math.radians(20.0)
@@ -180,26 +180,12 @@ def _layout_thrusts(sp, surge, heave, pitch):
 
 @njit(cache=True)
 def _layout_power(sp):
-    """Eq. 7 for the thrusts in ``sp.alloc_T``: each thruster's power model (W)."""
+    """Eq. 7 for the thrusts in ``sp.alloc_T``: the sum of each thruster's power
+    (:func:`auvpf.vehicle.thrust_power`, W)."""
     total = 0.0
     for i in range(sp.n_thr):
-        t = sp.alloc_T[i]
-        k = sp.thr_npts[i]
-        if k == 0:
-            total += sp.thr_alpha[i] * t * t
-            continue
-        xs, ys = sp.thr_T[i], sp.thr_P[i]
-        if t <= xs[0]:
-            total += ys[0]
-            continue
-        if t >= xs[k - 1]:
-            total += ys[k - 1]
-            continue
-        j = 1
-        while xs[j] < t:
-            j += 1
-        f = (t - xs[j - 1]) / (xs[j] - xs[j - 1])
-        total += ys[j - 1] + f * (ys[j] - ys[j - 1])
+        total += thrust_power(sp.alloc_T[i], sp.thr_alpha[i], sp.thr_npts[i], sp.thr_T[i],
+                              sp.thr_P[i])
     return total
 
 
@@ -268,7 +254,11 @@ def _steady_state_power(sp, u_r, w_r, theta):
 
 @njit(cache=True)
 def _total_power(sp, t1, t2, t3, t4):
-    """Eq. (7) from thrusts: ``P^t = alpha (T1^2 + T2^2 + T3^2 + T4^2)`` (W)."""
+    """Eq. (7) from thrusts: ``P^t = alpha (T1^2 + T2^2 + T3^2 + T4^2)`` (W), eq. 2's layout.
+
+    The sum of :func:`auvpf.vehicle.quadratic_power` over the four thrusters with the common
+    ``alpha`` factored out (that rounding is Table I's; ``tests/test_one_home.py`` checks the
+    two agree)."""
     return sp.alpha * (t1 * t1 + t2 * t2 + t3 * t3 + t4 * t4)
 
 

@@ -126,6 +126,55 @@ REQUIRED_DOFS = ((0, "surge"), (5, "yaw"), (2, "heave"))
 DOF_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 
 
+# ---------------------------------------------------------------------- eq. 3, thruster power
+# The one home of a thruster's power model: the compiled setpoint search
+# (:func:`auvpf.setpoints._layout_power`), :meth:`Thruster.power`, :func:`thruster_power` and
+# the metrics all evaluate it here. Eq. 2's closed forms with one ``alpha`` factored out,
+# ``alpha (T1^2 + ... + T4^2)`` (the eq. 9 search's ``_total_power`` and
+# :func:`auvpf.metrics.propulsion_energy`), are the same sum with the rounding of the
+# published tables; ``tests/test_one_home.py`` checks that they agree with it.
+@njit(cache=True)
+def quadratic_power(alpha, thrust):
+    """Eq. 3, ``h_p(T) = alpha T^2`` (W): ``alpha`` in W/N^2, ``thrust`` in N.
+
+    Compiled; scalars or arrays (elementwise, ``(alpha T) T``), from Python or compiled code.
+    """
+    return alpha * thrust * thrust
+
+
+@njit(cache=True)
+def table_power(thrust, n_points, table_thrust, table_power_W):
+    """A thruster's power (W) at ``thrust`` (N, a scalar) from its power table: linear
+    interpolation between the first ``n_points`` points ``(table_thrust, table_power_W)``
+    (thrust increasing, N and W), the end values held beyond the ends. Compiled."""
+    xs, ys = table_thrust, table_power_W
+    k = n_points
+    if thrust <= xs[0]:
+        return ys[0]
+    if thrust >= xs[k - 1]:
+        return ys[k - 1]
+    j = 1
+    while xs[j] < thrust:
+        j += 1
+    f = (thrust - xs[j - 1]) / (xs[j] - xs[j - 1])
+    return ys[j - 1] + f * (ys[j] - ys[j - 1])
+
+
+@njit(cache=True)
+def thrust_power(thrust, alpha, n_points, table_thrust, table_power_W):
+    """Eq. 3 for one thruster (W) at ``thrust`` (N, a scalar): :func:`quadratic_power` with
+    ``alpha`` (W/N^2) if ``n_points == 0``, else :func:`table_power` of its table. Compiled."""
+    if n_points == 0:
+        return quadratic_power(alpha, thrust)
+    return table_power(thrust, n_points, table_thrust, table_power_W)
+
+
+@njit(cache=True)
+def _thrust_power_array(thrusts, alpha, n_points, table_thrust, table_power_W, out):
+    for i in range(thrusts.size):
+        out[i] = thrust_power(thrusts[i], alpha, n_points, table_thrust, table_power_W)
+
+
 @dataclass(frozen=True)
 class Thruster:
     """One thruster of a layout (Fossen 2021, sec. 11.2): where it sits and which way it pushes.
@@ -167,8 +216,12 @@ class Thruster:
         """Electrical power (W) at ``thrust`` (N): the table's envelope or ``alpha T^2``."""
         thrust = np.asarray(thrust, dtype=float)
         if self.power_table is None:
-            return self.alpha_W_per_N2 * thrust * thrust
-        return np.interp(thrust, self.power_table[0], self.power_table[1])
+            return quadratic_power(self.alpha_W_per_N2, thrust)
+        xs, ys = (np.asarray(c, dtype=float) for c in self.power_table)
+        flat = np.ascontiguousarray(thrust).ravel()
+        out = np.empty(flat.size)
+        _thrust_power_array(flat, 0.0, len(xs), xs, ys, out)
+        return out.reshape(thrust.shape)
 
     def as_dict(self) -> dict:
         """The entry as a vehicle file writes it."""
@@ -439,8 +492,7 @@ def layout_equivalents(layout: tuple[Thruster, ...], failed: tuple[str, ...]
     A = pseudo_inverse(B_r, 2.0 * alpha_i, lower < upper) @ Q.T
 
     def cost(index):
-        T = A[:, index]
-        return float(np.sum(alpha_i * T * T))
+        return float(np.sum(quadratic_power(alpha_i, A[:, index])))
 
     alpha = 2.0 * cost(0)
     e_x, e_z = np.eye(6)[0], np.eye(6)[2]
@@ -1127,7 +1179,7 @@ def thruster_power(v: Vehicle, thrusts) -> np.ndarray:
     (:meth:`Thruster.power`) for a layout other than eq. 2's; ``thrusts`` (..., n) in N."""
     thrusts = np.asarray(thrusts, dtype=float)
     if v.is_legacy_layout:
-        return v.alpha * thrusts * thrusts
+        return quadratic_power(v.alpha, thrusts)
     return np.stack([t.power(thrusts[..., i]) for i, t in enumerate(v.thrusters)], axis=-1)
 
 
