@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
+from numba import njit
 
 from ..inputs import InputError, as_finite_float, check_keys, describe, parse_finite_float
 from . import form as _form
@@ -473,16 +474,59 @@ GAUSS_MARKOV_MAX_BLOCKS = 1024
 GAUSS_MARKOV_MIN_DT_S = 0.025
 
 
+@njit(cache=True)
+def gauss_markov_series(start, phi, scale, w):
+    """A first-order Gauss-Markov process on a time grid, exactly discretised.
+
+    ``dx/dt = -x / tau + noise`` sampled every ``h`` seconds is exactly
+    ``x_{k+1} = phi x_k + sigma sqrt(1 - phi^2) w_k`` with ``phi = exp(-h / tau)`` and
+    ``w_k ~ N(0, 1)``; this is that recursion, ``x_{k+1} = phi x_k + w_k scale`` per component,
+    the one home of the step for :class:`GaussMarkovCurrent` and for the disturbances of
+    :mod:`auvpf.studies.uncertainty`.
+
+    The callers draw ``w`` and compute ``scale`` themselves, and the two do it differently on
+    purpose (each way is what the published numbers were made with; they agree to
+    rounding): :class:`GaussMarkovCurrent` runs the process in m/s with
+    ``scale = sigma sqrt(1 - phi^2)`` and ``start = x_0 = sigma w``; the study's
+    :class:`~auvpf.studies.uncertainty.GaussMarkovSequence` runs a unit process
+    (``sigma = 1``, scaled afterwards) with ``scale = sqrt(-expm1(-2 h / tau))`` and
+    ``start = x_{-1} = w``. Both are stationary from the start.
+
+    Parameters
+    ----------
+    start : numpy.ndarray (d,)
+        ``x_0`` (the state's units).
+    phi : float
+        ``exp(-h / tau)``, in ``[0, 1)``.
+    scale : numpy.ndarray (d,)
+        Innovation gain of each component (the state's units).
+    w : numpy.ndarray (n, d)
+        Standard normal draws ``w_0 .. w_{n-1}``.
+
+    Returns
+    -------
+    numpy.ndarray (n + 1, d)
+        ``x_0 .. x_n``.
+    """
+    n, d = w.shape
+    out = np.empty((n + 1, d))
+    out[0, :] = start
+    for k in range(n):
+        for j in range(d):
+            out[k + 1, j] = phi * out[k, j] + w[k, j] * scale[j]
+    return out
+
+
 @dataclass(frozen=True)
 class GaussMarkovCurrent:
     """First-order Gauss-Markov (Ornstein-Uhlenbeck) current, uniform in space.
 
     ``dV'/dt = -V'/tau + w`` with stationary standard deviation ``sigma`` per component,
-    sampled exactly on the grid ``t_k = k dt``: ``V'_{k+1} = phi V'_k + sigma sqrt(1 - phi^2)
-    eps_k`` with ``phi = exp(-dt / tau)``, ``eps_k ~ N(0, 1)`` and ``V'_0 ~ N(0, sigma^2)``
-    (stationary from the start). ``V(t) = mean + V'(t)``, linear between the grid points (the
-    variance between points is a little lower, by at most ``(1 - phi) / 2``); before ``t = 0``
-    the first value is held.
+    sampled exactly on the grid ``t_k = k dt`` (:func:`gauss_markov_series`):
+    ``V'_{k+1} = phi V'_k + sigma sqrt(1 - phi^2) eps_k`` with ``phi = exp(-dt / tau)``,
+    ``eps_k ~ N(0, 1)`` and ``V'_0 ~ N(0, sigma^2)`` (stationary from the start).
+    ``V(t) = mean + V'(t)``, linear between the grid points (the variance between points is a
+    little lower, by at most ``(1 - phi) / 2``); before ``t = 0`` the first value is held.
 
     The series is generated lazily in blocks of :data:`GAUSS_MARKOV_BLOCK` steps, at most
     :data:`GAUSS_MARKOV_MAX_BLOCKS` of them (:attr:`series_s` seconds; after that the last value
@@ -566,11 +610,9 @@ class GaussMarkovCurrent:
                 start = sigma * rng.standard_normal(3)
             else:
                 start = self._blocks[-1][-1]
-            eps = rng.standard_normal((GAUSS_MARKOV_BLOCK, 3)) * (sigma * math.sqrt(1 - phi ** 2))
-            out = np.empty((GAUSS_MARKOV_BLOCK + 1, 3))
-            out[0] = start
-            for i in range(GAUSS_MARKOV_BLOCK):
-                out[i + 1] = phi * out[i] + eps[i]
+            w = rng.standard_normal((GAUSS_MARKOV_BLOCK, 3))
+            out = gauss_markov_series(np.asarray(start, dtype=float), phi,
+                                      sigma * math.sqrt(1 - phi ** 2), w)
             out.flags.writeable = False
             self._blocks.append(out)
         return self._blocks[b]

@@ -25,9 +25,12 @@ the metrics keep the truth):
 Gauss-Markov processes ``dx = -x / tau dt + sqrt(2 / tau) sigma dW`` are sampled on a fixed
 time grid (the control period ``h``) with the exact discretisation
 ``x_{k+1} = phi x_k + sigma sqrt(1 - phi^2) w_k``, ``phi = exp(-h / tau)``, ``w_k ~ N(0, 1)``,
-started in the stationary distribution; between grid points they are interpolated linearly
-(the simulation asks exactly at the grid points). The sequence is generated in fixed-size
-chunks, always in order, so its value at a time does not depend on the order of the queries.
+started in the stationary distribution (the step is
+:func:`auvpf.currents.analytic.gauss_markov_series`, shared with the Gauss-Markov current
+field; its docstring says why the two compute the gain differently); between grid points
+they are interpolated linearly (the simulation asks exactly at the grid points). The
+sequence is generated in fixed-size chunks, always in order, so its value at a time does not
+depend on the order of the queries.
 
 Random numbers: every stream of a run has its own :class:`numpy.random.SeedSequence`
 (:func:`run_seed_sequence`), derived from the sweep seed and the run's *disturbance key* -- the
@@ -43,8 +46,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
 
+from ..currents.analytic import gauss_markov_series
 from ..inputs import InputError, as_finite_float, check_keys, describe
 from ..vehicle import PARAMETER_NAMES, Vehicle
 
@@ -311,9 +314,9 @@ class GaussMarkovSequence:
 
     def _extend(self, n: int) -> None:
         while len(self._unit) < n:
-            w = self._rng.standard_normal((CHUNK, len(self.sigma)))
-            chunk = lfilter([self._gain], [1.0, -self.phi], w, axis=0,
-                            zi=(self.phi * self._last)[None, :])[0]
+            dims = len(self.sigma)
+            w = self._rng.standard_normal((CHUNK, dims))
+            chunk = gauss_markov_series(self._last, self.phi, np.full(dims, self._gain), w)[1:]
             self._last = chunk[-1].copy()
             self._unit = np.concatenate((self._unit, chunk))
 
