@@ -2,7 +2,9 @@
 
 All angles in rad, positions in m (NED). ``wp_prev`` is the last-visited waypoint
 ``WP_{i-1}`` and ``wp_next`` the target ``WP_i``. The functions are compiled (numba) so that the
-controllers' compiled step calls the same code; positions are NumPy arrays.
+controllers' compiled step calls the same code; positions are NumPy arrays. The exception is
+:func:`closest_point_on_segment` (the projection onto a segment), vectorised NumPy for whole
+logs.
 
 Besides the paper's laws, two that need no current knowledge (the ``ilos`` and ``alos``
 methods, :mod:`auvpf.controllers`; derivations in ``docs/baselines.md``):
@@ -40,6 +42,34 @@ import math
 
 import numpy as np
 from numba import njit
+
+
+def closest_point_on_segment(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The point of the segment ``a``-``b`` nearest to each of ``points`` (m, NED).
+
+    The orthogonal projection ``a + s (b - a)``, ``s = (p - a).(b - a) / |b - a|^2`` clipped to
+    ``[0, 1]`` (the segment's ends); a zero-length segment is its point (``s = 0``). NumPy,
+    vectorised over many points (the metrics and figures of a whole log), not compiled.
+
+    Parameters
+    ----------
+    points : numpy.ndarray (n, 3)
+        Positions (m).
+    a, b : numpy.ndarray (3,) or (n, 3)
+        The segment's start and end (m): one segment, or one per point.
+
+    Returns
+    -------
+    numpy.ndarray (n, 3)
+        The nearest points of the segments (m).
+    """
+    points = np.asarray(points, dtype=float)
+    a = np.broadcast_to(np.asarray(a, dtype=float), points.shape)
+    ab = np.broadcast_to(np.asarray(b, dtype=float), points.shape) - a
+    L2 = np.einsum("ij,ij->i", ab, ab)
+    s = np.einsum("ij,ij->i", points - a, ab) / np.where(L2 > 0.0, L2, 1.0)
+    s = np.clip(np.where(L2 > 0.0, s, 0.0), 0.0, 1.0)
+    return a + s[:, None] * ab
 
 
 @njit(cache=True)

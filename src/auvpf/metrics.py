@@ -10,11 +10,17 @@ import math
 
 import numpy as np
 
+from .guidance import closest_point_on_segment
 from .simulation import SimulationResult
 
 
 def propulsion_energy(log: np.ndarray, alpha: float, dt: float) -> float:
-    """Propulsion energy ``int sum_i alpha T_i^2 dt`` (J) (eq. 3 integrated)."""
+    """Propulsion energy ``int sum_i alpha T_i^2 dt`` (J) (eq. 3 integrated), eq. 2's layout.
+
+    The power is :func:`auvpf.vehicle.quadratic_power` summed over the thrusters and the rows,
+    with the common ``alpha`` and ``dt`` factored out of the sum (Table I's rounding;
+    ``tests/test_one_home.py`` checks that it agrees with the sum of the powers).
+    """
     t = np.column_stack((log["T1"], log["T2"], log["T3"], log["T4"]))
     return float(alpha * np.sum(t * t) * dt)
 
@@ -44,14 +50,9 @@ def distance_to_segment(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.
     """Euclidean distance (m) of each of ``points`` (n, 3) to the segment ``a``-``b``.
 
     ``a`` and ``b`` are one segment (3,) or one segment per point (n, 3); a zero-length
-    segment is its point.
+    segment is its point. The nearest point is :func:`auvpf.guidance.closest_point_on_segment`.
     """
-    a = np.broadcast_to(np.asarray(a, dtype=float), points.shape)
-    ab = np.broadcast_to(np.asarray(b, dtype=float), points.shape) - a
-    L2 = np.einsum("ij,ij->i", ab, ab)
-    s = np.einsum("ij,ij->i", points - a, ab) / np.where(L2 > 0.0, L2, 1.0)
-    s = np.clip(np.where(L2 > 0.0, s, 0.0), 0.0, 1.0)
-    return np.linalg.norm(points - (a + s[:, None] * ab), axis=1)
+    return np.linalg.norm(points - closest_point_on_segment(points, a, b), axis=1)
 
 
 def cross_track_error_3d(log: np.ndarray, waypoints: np.ndarray, radius: float) -> float:

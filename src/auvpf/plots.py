@@ -81,6 +81,7 @@ from matplotlib.ticker import MaxNLocator  # noqa: E402
 from mpl_toolkits.mplot3d import proj3d  # noqa: E402
 
 from .fossen import ssa  # noqa: E402
+from .guidance import closest_point_on_segment  # noqa: E402
 from .io import save_figure_atomic  # noqa: E402
 from .methods import method_label  # noqa: E402
 
@@ -155,7 +156,8 @@ def path_depth_at_vehicle(log: np.ndarray, waypoints: np.ndarray) -> np.ndarray:
 
     For each sample the active segment is ``WP_{target-1} -> WP_target`` (the log's
     ``target`` column, 1-based as in the simulation); the vehicle position is projected
-    onto it in 3D and clipped to the segment's ends.
+    onto it in 3D and clipped to the segment's ends
+    (:func:`auvpf.guidance.closest_point_on_segment`).
 
     Parameters
     ----------
@@ -171,13 +173,7 @@ def path_depth_at_vehicle(log: np.ndarray, waypoints: np.ndarray) -> np.ndarray:
     """
     wps = np.asarray(waypoints, dtype=float)
     target = np.clip(np.asarray(log["target"], dtype=int), 1, len(wps) - 1)
-    a, b = wps[target - 1], wps[target]
-    ab = b - a
-    length2 = np.einsum("ij,ij->i", ab, ab)
-    rel = np.einsum("ij,ij->i", _positions(log) - a, ab)
-    s = np.clip(np.divide(rel, length2, out=np.zeros_like(rel), where=length2 > 0.0),
-                0.0, 1.0)
-    return a[:, 2] + s * ab[:, 2]
+    return closest_point_on_segment(_positions(log), wps[target - 1], wps[target])[:, 2]
 
 
 def _padded_limits(lo: float, hi: float, min_span: float) -> tuple[float, float]:
