@@ -9,10 +9,14 @@ import numpy as np
 import pytest
 from scipy.signal import lfilter
 
+from auvpf.bench import problems
+from auvpf.bench.problems import PlaneProblem, plan_cost, tracking_stage_cost
 from auvpf.currents.analytic import GAUSS_MARKOV_BLOCK, GaussMarkovCurrent, gauss_markov_series
 from auvpf.guidance import closest_point_on_segment
 from auvpf.metrics import distance_to_segment, propulsion_energy
+from auvpf.mpc import HorizontalMPC, VerticalMPC
 from auvpf.plots import path_depth_at_vehicle
+from auvpf.qp import tracking_qp
 from auvpf.setpoints import (
     steady_state_allocation,
     steady_state_power,
@@ -70,7 +74,8 @@ def test_former_homes_of_the_power_give_the_one_home_bit_for_bit():
     np.testing.assert_array_equal(V.thrusters[0].power(T), [V.alpha * x * x for x in T])
     grid = np.stack([T] * HEAVY.n_thrusters, axis=-1)
     np.testing.assert_array_equal(thruster_power(HEAVY, grid)[:, 3], HEAVY.thrusters[3].power(T))
-    np.testing.assert_array_equal(thruster_power(V, grid[:, :4]), V.alpha * grid[:, :4] * grid[:, :4])
+    four = grid[:, :4]
+    np.testing.assert_array_equal(thruster_power(V, four), V.alpha * four * four)
 
 
 def test_setpoint_search_prices_the_steady_thrusts_with_the_one_home():
@@ -158,3 +163,71 @@ def test_metrics_and_plots_project_with_the_one_home():
     np.testing.assert_array_equal(path_depth_at_vehicle(log, wps), near[:, 2])
     np.testing.assert_array_equal(distance_to_segment(pos, a, b),
                                   np.linalg.norm(pos - near, axis=1))
+
+
+# ---------------------------------------------------------------------- tracking cost, eqs. 10-11
+def test_tracking_stage_cost_hand_value():
+    # lambda = 4: 4 * 0.5^2 + 0.3^2 = 1.09
+    assert tracking_stage_cost(4.0, 0.5, -0.3) == pytest.approx(1.09, rel=1e-15)
+    np.testing.assert_array_equal(tracking_stage_cost(2.0, np.array([1.0, 0.0]),
+                                                      np.array([0.0, 3.0])), [2.0, 9.0])
+
+
+class _AffinePlane:
+    """An MPC of one plane whose model is its linearisation at ``x0`` (affine everywhere)."""
+
+    def __init__(self, mpc, x0, parameter):
+        self.settings, self.speed_weight = mpc.settings, mpc.speed_weight
+        self.speed_index, self.angle_index = mpc.speed_index, mpc.angle_index
+        self.f0, self.A, self.B = mpc.model(np.asarray(x0, dtype=float), parameter)
+        self.x0 = np.asarray(x0, dtype=float)
+
+    def model(self, x, _parameter):
+        return self.f0 + self.A @ (x - self.x0), self.A, self.B
+
+
+@pytest.mark.parametrize("cls, x0, parameter, speed_sp, angle_sp", [
+    (HorizontalMPC, [0.2, 0.01, 0.02, 0.3], 0.05, 0.25, 0.6),
+    (VerticalMPC, [0.02, 0.01, 0.05], 0.2, -0.03, -0.1)])
+def test_plan_cost_is_the_cost_tracking_qp_condenses(cls, x0, parameter, speed_sp, angle_sp):
+    # on an affine model RK4 is qp's 4th-order Taylor discretisation, so the bench's cost and
+    # the QP's are one: cost(U) - cost(0) = U'HU / 2 + f'U
+    mpc = cls(V)
+    plane = _AffinePlane(mpc, x0, parameter)
+    problem = PlaneProblem(cls, x0, parameter, speed_sp, angle_sp)
+    s = mpc.settings
+    H, f = tracking_qp(plane.f0, plane.A, plane.B, plane.x0,
+                       np.array([cls.speed_index, cls.angle_index]),
+                       np.array([mpc.speed_weight, 1.0]),
+                       np.array([speed_sp, problem.angle_reference]), s.horizon, s.dt,
+                       s.input_weight)
+    zero = plan_cost(plane, problem, np.zeros(2 * s.horizon))
+    for seed in range(3):
+        U = np.random.default_rng(seed).uniform(-V.T_max, V.T_max, 2 * s.horizon)
+        assert plan_cost(plane, problem, U) - zero == pytest.approx(0.5 * U @ H @ U + f @ U,
+                                                                    rel=1e-9, abs=1e-12)
+
+
+def test_transient_problems_rank_by_the_stage_cost():
+    mpc = HorizontalMPC(V)
+    log = np.zeros(40, dtype=[(c, float) for c in (*mpc.state_names, mpc.parameter_name,
+                                                   *mpc.setpoint_names, *mpc.thrust_names)])
+    rng = np.random.default_rng(4)
+    for c in log.dtype.names:
+        log[c] = rng.uniform(-0.5, 0.5, len(log))
+    speed_name, angle_name = mpc.setpoint_names
+    score = tracking_stage_cost(mpc.speed_weight, log["u_r"] - log[speed_name],
+                                np.angle(np.exp(1j * (log[angle_name] - log["psi"]))))
+    picked = problems.transient_problems_from_log(log, mpc, count=1)
+    assert [p.log_index for p in picked] == [int(np.argmax(score))]
+
+
+def test_casadi_reference_minimises_the_same_cost():
+    pytest.importorskip("casadi")
+    from auvpf.bench.reference import NonlinearPlaneMPC
+
+    mpc = HorizontalMPC(V)
+    problem = PlaneProblem(HorizontalMPC, [0.2, 0.01, 0.02, 0.3], 0.05, 0.25, 0.6)
+    sol = NonlinearPlaneMPC(V, HorizontalMPC).solve_problem(problem)
+    assert sol.success
+    assert sol.cost == pytest.approx(plan_cost(mpc, problem, sol.plan), rel=1e-9)

@@ -16,9 +16,9 @@ counted)::
 with the plane dynamics of ``mpc.model`` (:func:`auvpf.mpc.horizontal_model`,
 :func:`auvpf.mpc.vertical_model`). The angle setpoint is unwrapped to lie within pi of the
 measured angle, as in our MPC. Our MPC solves the linearisation of this problem at the
-measured state (:meth:`auvpf.mpc.PlaneMPC.plan`); the nonlinear MPCs of
-:mod:`auvpf.bench.reference` solve it as stated, and :func:`plan_cost` evaluates any plan on
-it.
+measured state (:meth:`auvpf.mpc.PlaneMPC.plan`, the QP of :func:`auvpf.qp.tracking_qp`); the
+nonlinear MPCs of :mod:`auvpf.bench.reference` solve it as stated, and :func:`plan_cost`
+evaluates any plan on it (the tracking term is :func:`tracking_stage_cost`).
 """
 
 from __future__ import annotations
@@ -156,7 +156,7 @@ def transient_problems_from_log(log: np.ndarray, mpc: PlaneMPC, count: int = 50,
     speed_name, angle_name = mpc.setpoint_names
     speed_err = log[mpc.state_names[mpc.speed_index]] - log[speed_name]
     angle_err = ssa(log[angle_name] - log[mpc.state_names[mpc.angle_index]])
-    score = mpc.speed_weight * speed_err ** 2 + angle_err ** 2
+    score = tracking_stage_cost(mpc.speed_weight, speed_err, angle_err)
     chosen: list[int] = []
     for i in np.argsort(-score, kind="stable"):
         if all(abs(int(i) - j) >= min_separation for j in chosen):
@@ -167,6 +167,17 @@ def transient_problems_from_log(log: np.ndarray, mpc: PlaneMPC, count: int = 50,
 
 
 # ---------------------------------------------------------------------- numeric model and cost
+def tracking_stage_cost(speed_weight, speed_error, angle_error):
+    """The tracking term of eqs. (10)-(11) at one step: ``lambda e_speed^2 + e_angle^2``.
+
+    The output terms of the cost that :func:`auvpf.qp.tracking_qp` condenses, with our MPCs'
+    weights ``[lambda, 1]`` (``lambda`` = :attr:`~auvpf.mpc.PlaneMPC.speed_weight`, 1/s^2 per
+    (m/s)^2 against rad^2); the one numeric evaluation of it here (:func:`plan_cost`,
+    :func:`transient_problems_from_log`). Errors in m/s and rad, scalars or arrays.
+    """
+    return speed_weight * speed_error ** 2 + angle_error ** 2
+
+
 def model_rhs(mpc: PlaneMPC, x: np.ndarray, u: np.ndarray, parameter: float) -> np.ndarray:
     """``x_dot = f0(x) + B u`` of ``mpc.model`` (the model our MPC linearises), SI units."""
     f0, _A, B = mpc.model(np.asarray(x, dtype=float), parameter)
@@ -190,7 +201,10 @@ def plan_cost(mpc: PlaneMPC, problem: PlaneProblem, plan: np.ndarray,
     Returns
     -------
     float
-        ``sum_{k=1}^{N} lambda (speed_k - speed_s)^2 + (angle_k - angle_s)^2 + rho |U|^2``.
+        ``sum_{k=1}^{N} lambda (speed_k - speed_s)^2 + (angle_k - angle_s)^2 + rho |U|^2``
+        (:func:`tracking_stage_cost` per step): the cost :func:`auvpf.qp.tracking_qp`
+        condenses, on the nonlinear model (``tests/test_one_home.py`` checks that on an affine
+        model the two agree: ``cost(U) - cost(0) = U'HU / 2 + f'U``).
     """
     s = mpc.settings
     U = np.asarray(plan, dtype=float).reshape(s.horizon, 2)
@@ -206,7 +220,7 @@ def plan_cost(mpc: PlaneMPC, problem: PlaneProblem, plan: np.ndarray,
     for k in range(s.horizon):
         for _ in range(rk4_substeps):
             x = rk4.py_func(f, 0.0, x, h, (U[k], problem.parameter))
-        cost += mpc.speed_weight * (x[si] - speed_ref) ** 2 + (x[ai] - angle_ref) ** 2
+        cost += tracking_stage_cost(mpc.speed_weight, x[si] - speed_ref, x[ai] - angle_ref)
     return float(cost)
 
 

@@ -9,6 +9,13 @@
   (:func:`nmpc_controller`).
 * :class:`DoMPCPlaneMPC`: the same problem set up in do-mpc.
 
+The cost and the model are written again here in CasADi symbols on purpose: these are the
+independent formulations that cross-check our MPC (the condensed QP of
+:func:`auvpf.qp.tracking_qp`, solved by :meth:`auvpf.mpc.PlaneMPC.plan`) and its cost
+(:func:`auvpf.bench.problems.plan_cost`, :func:`~auvpf.bench.problems.tracking_stage_cost`);
+sharing their code would make the comparison check nothing. ``casadi_model_mismatch`` and
+``tests/test_benchmark.py`` check that the formulations agree.
+
 CasADi and do-mpc are optional (``pip install 'auvpf[bench]'``); :func:`optional_module`
 tells whether they are installed, and the classes raise :class:`ImportError` without them.
 """
