@@ -231,3 +231,15 @@ def test_casadi_reference_minimises_the_same_cost():
     sol = NonlinearPlaneMPC(V, HorizontalMPC).solve_problem(problem)
     assert sol.success
     assert sol.cost == pytest.approx(plan_cost(mpc, problem, sol.plan), rel=1e-9)
+
+
+def test_nmpc_controller_is_built_for_the_mission():
+    pytest.importorskip("casadi")
+    from auvpf.bench.reference import NonlinearHorizontalMPC, nmpc_controller
+    from auvpf.missions import make_mission
+
+    mission = make_mission([[0, 0, 0], [4, 0, 1]], lookahead_m=3.5)
+    ctrl = nmpc_controller("los", V, mission=mission)
+    assert ctrl.settings.lookahead_m == 3.5  # make_controller's for_mission
+    assert isinstance(ctrl.horizontal_mpc, NonlinearHorizontalMPC)
+    assert nmpc_controller("los", V).settings.lookahead_m == 2.0

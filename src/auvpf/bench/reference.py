@@ -353,13 +353,15 @@ class NonlinearVerticalMPC(NonlinearPlaneMPC):
 
 
 def nmpc_controller(method: str, vehicle: Vehicle, rk4_substeps: int = 1,
-                    ipopt_options: dict | None = None) -> PathFollowingController:
+                    ipopt_options: dict | None = None, mission=None) -> PathFollowingController:
     """A controller of ``method`` whose two tracking MPCs are the nonlinear reference MPCs.
 
-    Stage 1 (setpoints) is unchanged; ``horizontal_mpc`` and ``vertical_mpc`` are replaced by
-    warm-started :class:`NonlinearHorizontalMPC` and :class:`NonlinearVerticalMPC`.
+    Built by :func:`auvpf.controllers.make_controller` (with ``mission``, a
+    :class:`~auvpf.missions.Mission` or None, for its LOS lookahead); stage 1 (setpoints) is
+    unchanged; ``horizontal_mpc`` and ``vertical_mpc`` are replaced by warm-started
+    :class:`NonlinearHorizontalMPC` and :class:`NonlinearVerticalMPC`.
     """
-    controller = make_controller(method, vehicle)
+    controller = make_controller(method, vehicle, mission=mission)
     mpc_settings = controller.settings.mpc
     controller.horizontal_mpc = NonlinearHorizontalMPC(
         vehicle, mpc_settings, rk4_substeps=rk4_substeps, warm_start=True,
