@@ -221,7 +221,7 @@ class Thruster:
         flat = np.ascontiguousarray(thrust).ravel()
         out = np.empty(flat.size)
         _thrust_power_array(flat, 0.0, len(xs), xs, ys, out)
-        return out.reshape(thrust.shape)
+        return out.reshape(thrust.shape)[()]  # a scalar for a scalar, as np.interp gave
 
     def as_dict(self) -> dict:
         """The entry as a vehicle file writes it."""
