@@ -1,7 +1,9 @@
 """Every code block of the README and of the pages in ``docs/`` runs, and every page is linked.
 
 * ``python`` blocks are executed as scripts, each in a fresh interpreter;
-* ``sh`` blocks: each line starting with ``auvpf`` is run as ``python -m auvpf ...`` and each
+* ``sh`` blocks: each line starting with ``auvpf`` is run through ``auvpf.cli.main`` in this
+  process (the command line's own code, without a fresh interpreter's seconds of imports and
+  compiled-kernel loading; ``python -m auvpf`` as a program is run by the CLI tests) and each
   ``python examples/...`` line with this interpreter, in order within a page; a trailing
   ``# exit N`` comment states the expected exit code (default 0); ``make`` lines are the quick
   start, which CI runs itself, and ``source``/``pip`` lines set up a shell, so both are skipped;
@@ -21,6 +23,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from auvpf import cli
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
@@ -98,12 +102,17 @@ def test_python_block_runs(page, index, workdir):
 
 
 @pytest.mark.parametrize("page", SHELL_PAGES, ids=_name)
-def test_shell_commands_run_in_order(page, workdir):
+def test_shell_commands_run_in_order(page, workdir, monkeypatch, capsys):
     # in order and in one folder: a command may use what an earlier one wrote
+    monkeypatch.chdir(workdir)
     for command, expected in _commands(page):
         argv = shlex.split(command)
-        head = [sys.executable, "-m", "auvpf"] if argv[0] == "auvpf" else [sys.executable]
-        proc = subprocess.run([*head, *argv[1:]], cwd=workdir, capture_output=True, text=True,
-                              timeout=600)
-        assert proc.returncode == expected, f"{_name(page)}: {command}\n{proc.stderr}"
-        assert "Traceback" not in proc.stderr
+        if argv[0] == "auvpf":
+            code = cli.main(argv[1:])  # an unexpected exception propagates: the test fails
+            stderr = capsys.readouterr().err
+        else:
+            proc = subprocess.run([sys.executable, *argv[1:]], cwd=workdir, capture_output=True,
+                                  text=True, timeout=600)
+            code, stderr = proc.returncode, proc.stderr
+        assert code == expected, f"{_name(page)}: {command}\n{stderr}"
+        assert "Traceback" not in stderr
