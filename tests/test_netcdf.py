@@ -393,10 +393,13 @@ def test_only_the_sub_box_is_loaded_and_check_covers(tmp_path):
     rng = np.random.default_rng(8)
     field = TidalCurrent((0.02, 0.03, 0.0), [((0.08, 0.04, 0.0), 44714.0, 30.0)])
     path = tmp_path / "big.nc"
-    write_sample_netcdf(path, field, ORIGIN, x_m=np.arange(-2000.0, 2000.1, 100.0),
-                        y_m=np.arange(-3000.0, 3000.1, 100.0), depth_m=[0.5, 10.0, 50.0, 100.0],
-                        times_s=np.arange(0.0, 86400.1, 3600.0))
+    # a file larger than the box in every dimension (the box needs 4 x 4 x 8 x 8 of its
+    # 13 x 4 x 21 x 26 cells), small enough to be sampled in a fraction of a second
+    write_sample_netcdf(path, field, ORIGIN, x_m=np.arange(-1000.0, 1000.1, 100.0),
+                        y_m=np.arange(-1000.0, 1500.1, 100.0), depth_m=[0.5, 10.0, 50.0, 100.0],
+                        times_s=np.arange(0.0, 43200.1, 3600.0))
     full = open_netcdf_current(path, ORIGIN)
+    assert full.arrays.velocity_mps.shape == (13, 4, 21, 26, 3)
     box = np.array([[-120.0, 30.0, 0.0], [250.0, 480.0, 8.0]])
     sub = open_netcdf_current(path, ORIGIN, bbox_ned_m=box, duration_s=7000.0, margin_m=10.0)
     assert sub.arrays.velocity_mps.shape == (4, 4, 8, 8, 3)  # cells with the box, +1 each side
