@@ -158,24 +158,41 @@ def _summary(out):
     return json.loads((out / "summary.json").read_text())
 
 
+CASES = [(mission, method) for mission in ("lawnmower", "inspection")
+         for method in ("proposed", "los")]
+
+
+@pytest.fixture(scope="module")
+def constant_runs(tmp_path_factory):
+    """The ``--current`` summary of each case, run once for both NetCDF layouts."""
+    folder = tmp_path_factory.mktemp("constant")
+    summaries = {}
+    for mission, method in CASES:
+        out = folder / f"c-{mission}-{method}"
+        code = cli.main(["run", "--mission", mission, "--method", method, "--current",
+                         f"{UNIFORM[0]},{UNIFORM[1]}", "--out", str(out)])
+        summaries[mission, method] = code, _summary(out)
+    return summaries
+
+
 @pytest.mark.parametrize("layout", [_cmems, _hycom], ids=["cmems", "hycom"])
-def test_uniform_netcdf_current_matches_the_constant_current(layout, tmp_path, capsys):
+def test_uniform_netcdf_current_matches_the_constant_current(layout, constant_runs, tmp_path,
+                                                             capsys):
     path, origin = layout(tmp_path)
-    for mission in ("lawnmower", "inspection"):
-        for method in ("proposed", "los"):
-            a, b = tmp_path / f"c-{mission}-{method}", tmp_path / f"f-{mission}-{method}"
-            assert cli.main(["run", "--mission", mission, "--method", method, "--current",
-                             f"{UNIFORM[0]},{UNIFORM[1]}", "--out", str(a)]) == 0
-            assert cli.main(["run", "--mission", mission, "--method", method,
-                             "--current-field", str(path), "--origin", origin,
-                             "--out", str(b)]) == 0
-            sa, sb = _summary(a), _summary(b)
-            for key in ("energy_J", "travel_time_s"):
-                assert sb[key] == pytest.approx(sa[key], rel=5e-3), (mission, method, key)
-            assert sb["current_field"]["kind"] == "netcdf"
-            assert sb["current_field"]["file"] == str(path)
-            assert sb["current_field"]["origin_deg"] == pytest.approx(
-                [float(c) for c in origin.split(",")])
+    for mission, method in CASES:
+        code, sa = constant_runs[mission, method]
+        assert code == 0
+        b = tmp_path / f"f-{mission}-{method}"
+        assert cli.main(["run", "--mission", mission, "--method", method,
+                         "--current-field", str(path), "--origin", origin,
+                         "--out", str(b)]) == 0
+        sb = _summary(b)
+        for key in ("energy_J", "travel_time_s"):
+            assert sb[key] == pytest.approx(sa[key], rel=5e-3), (mission, method, key)
+        assert sb["current_field"]["kind"] == "netcdf"
+        assert sb["current_field"]["file"] == str(path)
+        assert sb["current_field"]["origin_deg"] == pytest.approx(
+            [float(c) for c in origin.split(",")])
     capsys.readouterr()
 
 
