@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -70,11 +71,21 @@ WRAPPER = textwrap.dedent('''
 ''')
 
 
-@pytest.fixture
-def mission_file(tmp_path):
-    path = tmp_path / "tiny.yaml"
+@pytest.fixture(scope="module")
+def mission_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("mission") / "tiny.yaml"
     path.write_text("name: tiny\nwaypoints:\n  - [0, 0, 0]\n  - [3, 0, 0.5]\n  - [3, 3, 1]\n")
     return path
+
+
+@pytest.fixture(scope="module")
+def previous_run(mission_file, tmp_path_factory):
+    """A complete earlier run of ``mission_file`` (in-process, half a second of simulated
+    time), made once; :func:`_previous_outputs` copies it into a test's output folder."""
+    out = tmp_path_factory.mktemp("previous") / "out"
+    code = cli.main(["run", "--mission", str(mission_file), "--method", "los",
+                     "--out", str(out), "--max-time", "0.5"])
+    return code, out
 
 
 @pytest.fixture
@@ -130,10 +141,11 @@ def _staging_folders(folder: Path) -> list[Path]:
     return [p for p in folder.iterdir() if p.name.startswith(".auvpf-staging-")]
 
 
-def _previous_outputs(mission_file: Path, out: Path) -> dict[str, str]:
-    """A complete earlier run in ``out`` (in-process, half a second of simulated time)."""
-    assert cli.main(["run", "--mission", str(mission_file), "--method", "los",
-                     "--out", str(out), "--max-time", "0.5"]) == cli.EXIT_INCOMPLETE
+def _previous_outputs(previous_run, out: Path) -> dict[str, str]:
+    """A complete earlier run in ``out``: a copy of ``previous_run``'s folder, byte for byte."""
+    code, source = previous_run
+    assert code == cli.EXIT_INCOMPLETE
+    shutil.copytree(source, out)
     assert {p.name for p in out.iterdir()} == OUTPUTS
     return _digest(out)
 
@@ -148,9 +160,10 @@ def test_sigkill_during_simulation_leaves_nothing(tmp_path, long_mission):
     assert not _staging_folders(tmp_path)  # nothing is staged before the simulation ends
 
 
-def test_sigkill_while_staging_keeps_previous_outputs(tmp_path, mission_file, capsys):
+def test_sigkill_while_staging_keeps_previous_outputs(tmp_path, mission_file, previous_run,
+                                                      capsys):
     out = tmp_path / "out"
-    before = _previous_outputs(mission_file, out)
+    before = _previous_outputs(previous_run, out)
     proc = _start(tmp_path, out, "plot", str(mission_file), "1")
     rc, _, _ = _stop(proc, signal.SIGKILL, delay=0.2)
     assert rc == -signal.SIGKILL
@@ -182,9 +195,10 @@ def test_sigterm_sigint_during_simulation_end_cleanly(tmp_path, long_mission, si
     assert not out.exists() and not _staging_folders(tmp_path)
 
 
-def test_sigterm_while_staging_discards_the_staged_files(tmp_path, mission_file):
+def test_sigterm_while_staging_discards_the_staged_files(tmp_path, mission_file,
+                                                         previous_run):
     out = tmp_path / "out"
-    before = _previous_outputs(mission_file, out)
+    before = _previous_outputs(previous_run, out)
     proc = _start(tmp_path, out, "plot", str(mission_file), "1")
     rc, stdout, stderr = _stop(proc, signal.SIGTERM, delay=0.2)
     assert rc == 143, stderr
