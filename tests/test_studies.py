@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -75,11 +76,20 @@ def results(out: Path) -> pd.DataFrame:
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
-    """The 12-run sweep, uninterrupted, in this process (--jobs 1)."""
+    """The 12-run sweep, uninterrupted, in this process (--jobs 1), into ``out`` next to the
+    spec (tests copy that folder with :func:`finished_sweep`, never write into it)."""
     folder = tmp_path_factory.mktemp("reference")
     spec = write_spec(folder)
     assert sweep(spec, folder / "out", "--jobs", "1") == 0
     return spec, results(folder / "out")
+
+
+def finished_sweep(reference, out: Path) -> Path:
+    """A finished ``--jobs 1`` sweep of the reference spec in ``out``: a copy of the reference
+    fixture's output folder (the same files a fresh sweep writes), without running it again."""
+    spec, _ = reference
+    shutil.copytree(spec.parent / "out", out)
+    return out
 
 
 # ---------------------------------------------------------------------- engines
@@ -212,7 +222,7 @@ def test_kill9_then_rerun_gives_the_same_rows(reference, tmp_path, capsys):
 def test_rerunning_a_finished_sweep_does_nothing(reference, tmp_path, capsys):
     spec, _ = reference
     out = tmp_path / "out"
-    assert sweep(spec, out, "--jobs", "1") == 0
+    finished_sweep(reference, out)
     before = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
     capsys.readouterr()
     # an unreachable scheduler is not even contacted: there is nothing to run
@@ -224,7 +234,7 @@ def test_rerunning_a_finished_sweep_does_nothing(reference, tmp_path, capsys):
 def test_results_file_lost_is_reassembled_without_running(reference, tmp_path, capsys):
     spec, expected = reference
     out = tmp_path / "out"
-    assert sweep(spec, out, "--jobs", "1") == 0
+    finished_sweep(reference, out)
     (out / "results.parquet").unlink()
     capsys.readouterr()
     assert sweep(spec, out, "--jobs", "1") == 0
@@ -235,7 +245,7 @@ def test_results_file_lost_is_reassembled_without_running(reference, tmp_path, c
 def test_a_folder_of_another_spec_is_refused(reference, tmp_path, capsys):
     spec, _ = reference
     out = tmp_path / "out"
-    assert sweep(spec, out, "--jobs", "1") == 0
+    finished_sweep(reference, out)
     before = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
     other = write_spec(tmp_path, "other.yaml", seed=12)
     capsys.readouterr()
