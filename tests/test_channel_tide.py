@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from auvpf import cli
 from auvpf.currents import ChannelTideCurrent, load_current_field
 from auvpf.inputs import InputError
 
@@ -103,16 +102,16 @@ def test_bad_values_name_the_field(change, where, what):
     assert err.value.field == where and what in str(err.value)
 
 
-def test_bad_file_is_one_error_line(tmp_path):
+def test_bad_file_is_one_error_line(tmp_path, capsys):
     path = tmp_path / "bad.yaml"
     path.write_text("kind: channel_tide\nheading_deg: 0\ndistance_m: [0, 10]\n"
                     "width_m: [5, -1]\nconstituents: []\n")
-    proc = subprocess.run([sys.executable, "-m", "auvpf", "run", "--mission", "lawnmower",
-                           "--method", "proposed", "--current-field", str(path),
-                           "--out", str(tmp_path / "out")],
-                          capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2 and not (tmp_path / "out").exists()
-    assert proc.stderr == f"error: {path}: width_m[1]: expected a number > 0, got -1\n"
+    # in-process: an exception escaping main would fail the test (no traceback possible)
+    code = cli.main(["run", "--mission", "lawnmower", "--method", "proposed",
+                     "--current-field", str(path), "--out", str(tmp_path / "out")])
+    captured = capsys.readouterr()
+    assert code == 2 and not (tmp_path / "out").exists() and captured.out == ""
+    assert captured.err == f"error: {path}: width_m[1]: expected a number > 0, got -1\n"
 
 
 def test_without_constituents_it_is_a_steady_channel_flow():
