@@ -85,6 +85,7 @@ STEADY_STATE_DTYPE = np.dtype([
     ("thr_npts", "i8", (MAX_THRUSTERS,)),  # points of each power table (0: alpha T^2)
     ("thr_T", "f8", (MAX_THRUSTERS, MAX_POWER_POINTS)),  # power tables: thrust (N) ...
     ("thr_P", "f8", (MAX_THRUSTERS, MAX_POWER_POINTS)),  # ... and power (W)
+    ("alloc_reach", "f8", (3, 2)),  # least and greatest surge, heave, pitch force in the box
     ("alloc_T", "f8", (MAX_THRUSTERS,)),  # scratch: the last steady thrusts (N)
     ("alloc_tau", "f8", (6,)), ("alloc_lam", "f8", (6,)),  # scratch of the bounded case
 ])
@@ -114,7 +115,8 @@ def _layout_fields(v: Vehicle | None) -> dict:
            "alloc_Br": np.zeros((6, nt)), "alloc_r": 0, "thr_lower": np.zeros(nt),
            "thr_upper": np.zeros(nt), "thr_w": np.zeros(nt), "thr_alpha": np.zeros(nt),
            "thr_npts": np.zeros(nt, dtype=np.int64), "thr_T": np.zeros((nt, npts)),
-           "thr_P": np.zeros((nt, npts)), "alloc_T": np.zeros(nt), "alloc_tau": np.zeros(6),
+           "thr_P": np.zeros((nt, npts)), "alloc_reach": np.zeros((3, 2)),
+           "alloc_T": np.zeros(nt), "alloc_tau": np.zeros(6),
            "alloc_lam": np.zeros(6)}
     if v is None:
         return out
@@ -132,6 +134,10 @@ def _layout_fields(v: Vehicle | None) -> dict:
     out["alloc_Qt"][:, :r] = Q[_STEADY_DOFS, :]
     out["alloc_Br"][:r, :n] = B_r
     out["thr_lower"][:n], out["thr_upper"][:n] = lower, upper
+    B = v.allocation_matrix
+    for row, dof in enumerate(_STEADY_DOFS):  # each force alone, whatever the others need
+        ends = np.stack([B[dof] * lower, B[dof] * upper])
+        out["alloc_reach"][row] = ends.min(axis=0).sum(), ends.max(axis=0).sum()
     out["thr_w"][:n], out["thr_alpha"][:n] = w, v.thruster_alphas
     for i, t in enumerate(v.thrusters):
         if t.power_table is not None:
@@ -141,11 +147,19 @@ def _layout_fields(v: Vehicle | None) -> dict:
     return out
 
 
+#: Relative rounding allowance of a closed-form steady thrust at its bound (a thrust beyond
+#: its bound by at most ``BOUND_SLACK (1 + |T_min| + |T_max|)`` is that bound). The top surge
+#: speed puts thrusters exactly at their bound, where rounding (about 1e-10 N) would otherwise
+#: send every search's last grid point to the bounded allocation, at its iteration limit.
+BOUND_SLACK = 1e-9
+
+
 @njit(cache=True)
 def _layout_thrusts(sp, surge, heave, pitch):
     """Minimum-power steady thrusts of a layout (:mod:`auvpf.allocation`) for the generalised
     force ``[surge, 0, heave, 0, pitch, 0]`` (N, N m) into ``sp.alloc_T``; whether it is
-    attainable within the bounds. Closed form when no bound is active, else the bounded QP.
+    attainable within the bounds. Closed form when no bound is active (within
+    :data:`BOUND_SLACK`), else the bounded QP.
     Without pitch authority the pitch moment is left to the restoring moment (not priced)."""
     if sp.pitch_free:
         pitch = 0.0
@@ -161,11 +175,26 @@ def _layout_thrusts(sp, surge, heave, pitch):
     inside = True
     for i in range(n):
         t = A[i, 0] * surge + A[i, 1] * heave + A[i, 2] * pitch
+        lo, hi = sp.thr_lower[i], sp.thr_upper[i]
+        slack = BOUND_SLACK * (1.0 + abs(lo) + abs(hi))
+        if t < lo:
+            if t < lo - slack:
+                inside = False
+            t = lo
+        elif t > hi:
+            if t > hi + slack:
+                inside = False
+            t = hi
         T[i] = t
-        if t < sp.thr_lower[i] or t > sp.thr_upper[i]:
-            inside = False
     if inside:
         return True
+    # beyond what the thrusters reach in surge, heave or pitch alone: unattainable (the
+    # bounded allocation would take its whole iteration limit to say so)
+    reach = sp.alloc_reach
+    for k, force in enumerate((surge, heave, pitch)):
+        slack = BOUND_SLACK * (1.0 + abs(reach[k, 0]) + abs(reach[k, 1]))
+        if force < reach[k, 0] - slack or force > reach[k, 1] + slack:
+            return False
     r = sp.alloc_r
     tau = sp.alloc_tau
     lam = sp.alloc_lam
