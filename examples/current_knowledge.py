@@ -10,7 +10,7 @@ of knowledge, and prints energy, travel time and 3D cross-track error. Run:
     python examples/current_knowledge.py
 """
 
-from auvpf.controllers import ControllerSettings, make_controller
+from auvpf.controllers import make_controller
 from auvpf.currents import CylinderFlow, TidalCurrent
 from auvpf.metrics import summarize
 from auvpf.missions import get_mission
@@ -33,7 +33,7 @@ for field_name, by_mission in FIELDS.items():
         mission = get_mission(mission_name)
         for method in ("proposed", "los"):
             for knowledge in ("local", "segment"):
-                ctrl = make_controller(method, vehicle, ControllerSettings().for_mission(mission))
+                ctrl = make_controller(method, vehicle, mission=mission)
                 s = summarize(simulate(vehicle, mission, ctrl, field, settings=SimulationSettings(
                     current_knowledge=knowledge)))
                 time = "n/a" if s["travel_time_s"] is None else f"{s['travel_time_s']:.1f}"

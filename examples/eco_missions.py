@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auvpf.controllers import ControllerSettings, make_controller
+from auvpf.controllers import make_controller
 from auvpf.currents import ConstantCurrent
 from auvpf.experiments import TABLE1_CURRENTS, format_current
 from auvpf.metrics import summarize
@@ -54,7 +54,7 @@ def _run(task):
     else:
         mission, current = random_case(index)
     vehicle = default_vehicle()
-    ctrl = make_controller(method, vehicle, ControllerSettings().for_mission(mission))
+    ctrl = make_controller(method, vehicle, mission=mission)
     row = summarize(simulate(vehicle, mission, ctrl, current))
     return task, current, row
 

@@ -41,8 +41,9 @@ def _run(args):
     case = table1_cases(methods=(method,), figure_current=None)[index]
     vehicle = default_vehicle()
     turn = TurnSettings() if knob is None else replace(TurnSettings(), **{knob: value})
-    settings = ControllerSettings(eco=turn).for_mission(case.mission)
-    row = summarize(simulate(vehicle, case.mission, make_controller(method, vehicle, settings),
+    settings = ControllerSettings(eco=turn)
+    row = summarize(simulate(vehicle, case.mission,
+                             make_controller(method, vehicle, settings, mission=case.mission),
                              case.current))
     return method, knob, value, index, row
 

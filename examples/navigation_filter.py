@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auvpf.controllers import ControllerSettings, make_controller
+from auvpf.controllers import make_controller
 from auvpf.currents import ConstantCurrent, load_current_field
 from auvpf.missions import get_mission
 from auvpf.navigation import FilterNavigation
@@ -30,8 +30,7 @@ for mission_name in ("lawnmower", "inspection"):
                            ("M2 tide", load_current_field(str(TIDE)))):
         mission = get_mission(mission_name)
         nav = FilterNavigation(suite, mission.waypoints[0], 0.1, seed=0)
-        controller = make_controller("proposed", vehicle,
-                                     ControllerSettings().for_mission(mission))
+        controller = make_controller("proposed", vehicle, mission=mission)
         result = simulate(vehicle, mission, controller, current,
                           settings=SimulationSettings(current_knowledge="filter"),
                           navigation=nav)

@@ -210,8 +210,9 @@ def nmpc_loop(vehicle: Vehicle, mission_name: str, current: CurrentField,
     """
     mission = get_mission(mission_name)
     if ours is None:
-        ours = simulate(vehicle, mission, make_controller(method, vehicle), current)
-    controller = nmpc_controller(method, vehicle, rk4_substeps=rk4_substeps)
+        ours = simulate(vehicle, mission, make_controller(method, vehicle, mission=mission),
+                        current)
+    controller = nmpc_controller(method, vehicle, rk4_substeps=rk4_substeps, mission=mission)
     start = time.perf_counter()
     nmpc = simulate(vehicle, mission, controller, current)
     wall = time.perf_counter() - start

@@ -88,14 +88,15 @@ def time_control_with_filter(vehicle: Vehicle, result: SimulationResult,
                 for k in log["target"]]
     suite = load_sensor_suite(BENCH_SUITE)
     nav = FilterNavigation(suite, wps[0], result.dt, seed=0)
-    warm = make_controller(result.method, vehicle)
+    warm = make_controller(result.method, vehicle, mission=result.mission)
     for i in range(min(warmup_steps, len(states))):
         est, cur, _ = nav.observe(float(log["t"][i]), states[i], currents[i])
         warm.step(est, cur, segments[i])
     nav.reset()
-    controller = make_controller(result.method, vehicle)
+    controller = make_controller(result.method, vehicle, mission=result.mission)
     clock = time.perf_counter_ns
-    truth = make_controller(result.method, vehicle)  # the same step on the true state
+    # the same step on the true state
+    truth = make_controller(result.method, vehicle, mission=result.mission)
     times = np.empty(len(states), dtype=np.int64)
     control = np.empty(len(states), dtype=np.int64)
     on_truth = np.empty(len(states), dtype=np.int64)

@@ -226,7 +226,8 @@ def run_benchmarks(out_path: Path | str = DEFAULT_OUT, quick: bool = False,
     data["controller_step_us"] = {}
     for method in BENCH_METHODS:
         say(f"[bench] closed loop: {BENCH_MISSION} / {method} ...")
-        runs[method] = simulate(vehicle, mission, make_controller(method, vehicle), current)
+        runs[method] = simulate(vehicle, mission, make_controller(method, vehicle, mission=mission),
+                                  current)
         say(f"[bench] controller step: replaying {runs[method].steps} steps of {method} ...")
         data["controller_step_us"][method] = time_controller_steps(vehicle, runs[method],
                                                                    current)
@@ -238,7 +239,7 @@ def run_benchmarks(out_path: Path | str = DEFAULT_OUT, quick: bool = False,
     data["controller_step_us_bluerov2_heavy"] = {}
     for method in BENCH_METHODS:
         say(f"[bench] BlueROV2 Heavy: {BENCH_MISSION} / {method} and its step replay ...")
-        run = simulate(heavy, mission, make_controller(method, heavy), current)
+        run = simulate(heavy, mission, make_controller(method, heavy, mission=mission), current)
         data["controller_step_us_bluerov2_heavy"][method] = time_controller_steps(heavy, run,
                                                                                   current)
     res.checkpoint()

@@ -158,10 +158,10 @@ def time_controller_steps(vehicle: Vehicle, result: SimulationResult,
                 for k in log["target"]]  # with the next waypoint, as simulate gives it
     currents = [np.asarray(current.velocity(s[0:3], float(t)), dtype=float)
                 for s, t in zip(states, log["t"], strict=True)]
-    warm = make_controller(result.method, vehicle)
+    warm = make_controller(result.method, vehicle, mission=result.mission)
     for i in range(min(warmup_steps, len(states))):
         warm.step(states[i], currents[i], segments[i])
-    controller = make_controller(result.method, vehicle)
+    controller = make_controller(result.method, vehicle, mission=result.mission)
     times = np.empty(len(states), dtype=np.int64)
     thrusts = np.empty((len(states), len(names)))
     clock = time.perf_counter_ns
@@ -324,13 +324,13 @@ def time_waypoint_scaling(vehicle: Vehicle, counts: Sequence[int] = WAYPOINT_COU
         raise ValueError("no waypoint counts given")
     current = ConstantCurrent(0.0, 0.0)
     warm_up = line_mission(counts[0], line_m)
-    summarize(simulate(vehicle, warm_up, make_controller(method, vehicle), current,
-                       settings=SimulationSettings(max_time_s=1.0)))
+    summarize(simulate(vehicle, warm_up, make_controller(method, vehicle, mission=warm_up),
+                       current, settings=SimulationSettings(max_time_s=1.0)))
     runs = []
     clock = time.perf_counter
     for count in counts:
         mission = line_mission(count, line_m)
-        controller = make_controller(method, vehicle)
+        controller = make_controller(method, vehicle, mission=mission)
         start = clock()
         result = simulate(vehicle, mission, controller, current)
         middle = clock()
