@@ -28,7 +28,7 @@ from auvpf.mpc import (
     vertical_plan_into,
 )
 from auvpf.qp import _box_qp_into, box_qp, box_qp_size
-from auvpf.vehicle import default_vehicle
+from auvpf.vehicle import default_vehicle, shipped_vehicle
 
 V = default_vehicle()
 METHODS = ("proposed", "los", "eco")
@@ -101,6 +101,26 @@ def test_the_one_kernel_record_gives_the_numbers_of_the_five(method):
     assert fast._kernel[0]["lookahead"] == fast._config[0]["lookahead"]
     t_again, _ = _run(fast, states)
     np.testing.assert_array_equal(t_again, t_fast)
+
+
+@pytest.mark.parametrize("method", ("proposed", "los", "eco", "alos"))
+def test_a_layouts_compiled_step_gives_the_numbers_of_its_python_path(method):
+    heavy = shipped_vehicle("bluerov2_heavy")
+    fast = make_controller(method, heavy)
+    apart = make_controller(method, heavy)
+    # replaced (equal) MPC parameters: stage 1 and layout_track called apart, from Python
+    apart.horizontal_mpc.params = apart.horizontal_mpc.params.copy()
+    apart.vertical_mpc.params = apart.vertical_mpc.params.copy()
+    states = _states()
+    t_fast, sp_fast = _run(fast, states)
+    t_apart, sp_apart = _run(apart, states)
+    assert t_fast.shape == (len(states), heavy.n_thrusters)
+    np.testing.assert_array_equal(t_fast, t_apart)
+    np.testing.assert_array_equal(sp_fast, sp_apart)
+    assert fast.solver_fallbacks == apart.solver_fallbacks
+    out = fast.step(states[0], CURRENT, SEGMENT)
+    assert type(out) is ControlOutput and type(out.setpoints) is Setpoints
+    assert out.thrusts is not fast._layout_thrusts  # a copy: the caller may keep it
 
 
 def test_a_controller_whose_mpc_parameters_are_replaced_follows_them():

@@ -703,6 +703,30 @@ def _control_step_kernel(method, k, warm_h, warm_v, state, current_ned, points):
                          points[1], points[2])
 
 
+@njit(cache=True)
+def _layout_step_kernel(method, k, lay, warm_h, warm_v, thrusts, state, current_ned, points):
+    """One control step of a layout other than eq. 2's, compiled end to end (the one
+    :data:`KERNEL_DTYPE` record ``k`` as in :func:`_control_step_kernel`, its plane fields as
+    both MPCs' parameters): :func:`_stage1`, then :func:`auvpf.mpc.layout_track` with eco's yaw
+    price and ramp feedforward. ``thrusts`` (n,) holds the previous thrusts on entry and the
+    new ones on exit; returns ``(copy of thrusts, u_s, w_s, theta_s, psi_s, feasible,
+    fallbacks)``, a plane whose QP failed counted as a fallback."""
+    u_s, w_s, th_s, psi_s, feasible, fallbacks = _stage1(method, k, k, k, state, current_ned,
+                                                         points[0], points[1], points[2])
+    c = k[0]
+    psi = state[5]
+    psi_ref = psi + ssa(psi_s - psi)
+    yaw_weight = 0.0
+    if method == METHOD_ECO:
+        yaw_weight = c.yaw_input_weight
+        if c.turn_feedforward:
+            psi_ref = mean_ramp_reference(psi_ref, c.eco_yaw_rate, c.horizon, c.dt)
+    failed = layout_track(lay, k, k, state, u_s, w_s, th_s, psi_ref, c.horizon, c.dt,
+                          c.surge_weight, c.heave_weight, c.input_weight, yaw_weight, warm_h,
+                          warm_v, thrusts)
+    return thrusts.copy(), u_s, w_s, th_s, psi_s, feasible, fallbacks + failed
+
+
 class PathFollowingController:
     """Two-stage controller (Fig. 1): stage-1 setpoints, stage-2 tracking MPCs.
 
@@ -845,14 +869,20 @@ class PathFollowingController:
         if not isinstance(segment, Segment):
             raise InputError("step", "segment", f"expected a Segment(start, end), got "
                                                 f"{describe(segment)}")
-        if self._layout is not None:
-            return self._step_layout(state, current_ned, segment)
         hmpc, vmpc = self.horizontal_mpc, self.vertical_mpc
-        if type(hmpc) is not HorizontalMPC or type(vmpc) is not VerticalMPC:
+        k = self._kernel
+        if self._layout is not None:
+            if k is None or hmpc.params is not self._kernel_hp \
+                    or vmpc.params is not self._kernel_vp:
+                return self._step_layout(state, current_ned, segment)
+            thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _layout_step_kernel(
+                self._method, k, self._layout, self._layout_warm_h, self._layout_warm_v,
+                self._layout_thrusts, state, current_ned, segment._points)
+        elif type(hmpc) is not HorizontalMPC or type(vmpc) is not VerticalMPC:
             return self._step_composed(state, current_ned, segment.start, segment.end,
                                        _next_end(segment))
-        k = self._kernel
-        if k is not None and hmpc.params is self._kernel_hp and vmpc.params is self._kernel_vp:
+        elif k is not None and hmpc.params is self._kernel_hp \
+                and vmpc.params is self._kernel_vp:
             thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _control_step_kernel(
                 self._method, k, hmpc.warm_start, vmpc.warm_start, state, current_ned,
                 segment._points)
@@ -882,7 +912,9 @@ class PathFollowingController:
         """:meth:`step` for a layout other than eq. 2's: stage 1 as for any vehicle (the
         layout's steady state, :mod:`auvpf.setpoints`), stage 2 by
         :func:`auvpf.mpc.layout_track`, one thrust per thruster (eco: its yaw price and ramp
-        feedforward on the horizontal plane)."""
+        feedforward on the horizontal plane). :meth:`step` runs the same as one compiled call
+        (:func:`_layout_step_kernel`); this is its path when the MPCs' parameters were
+        replaced."""
         u_s, w_s, th_s, psi_s, feasible, fallbacks = _stage1(
             self._method, self._steady_params, self._config, self._memory, state, current_ned,
             segment.start, segment.end, _next_end(segment))
