@@ -243,3 +243,12 @@ def test_nmpc_controller_is_built_for_the_mission():
     assert ctrl.settings.lookahead_m == 3.5  # make_controller's for_mission
     assert isinstance(ctrl.horizontal_mpc, NonlinearHorizontalMPC)
     assert nmpc_controller("los", V).settings.lookahead_m == 2.0
+
+
+def test_table_power_is_np_interp_to_rounding():
+    rng = np.random.default_rng(5)
+    for t in HEAVY.thrusters:
+        xs, ys = (np.asarray(c, dtype=float) for c in t.power_table)
+        thrust = np.concatenate([rng.uniform(xs[0] - 5.0, xs[-1] + 5.0, 2000), xs])
+        ours = np.array([table_power(float(f), len(xs), xs, ys) for f in thrust])
+        np.testing.assert_allclose(ours, np.interp(thrust, xs, ys), rtol=1e-13, atol=1e-12)
