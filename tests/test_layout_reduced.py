@@ -9,6 +9,8 @@ answer where a bound is active.
 from __future__ import annotations
 
 import dataclasses
+import functools
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,7 +19,7 @@ from hypothesis import strategies as st
 
 from auvpf.controllers import make_controller
 from auvpf.mpc import _minimum_norm_map, layout_params, layout_track
-from auvpf.vehicle import shipped_vehicle
+from auvpf.vehicle import load_vehicle, shipped_vehicle
 
 
 def _heavy(failed: tuple[str, ...] = ()):
@@ -93,12 +95,32 @@ setpoints = st.tuples(st.floats(0.0, 1.2), st.floats(-0.3, 0.3), st.floats(-0.4,
                       st.floats(-0.6, 0.6))
 
 
-@pytest.mark.parametrize("failed", [(), ("h_front_port",), ("v_aft_port",)])
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+#: Layouts of every shape the reduced solve meets: the Heavy (4 + 4 thrusters, 3 and 2
+#: forces), with a horizontal or a vertical thruster failed, the standard BlueROV2 (its two
+#: vertical thrusters act in heave only: one force) and a five-thruster AUV (three
+#: horizontal thrusters for three forces: no redundancy).
+VEHICLES = {
+    "heavy": lambda: _heavy(),
+    "heavy-h-failed": lambda: _heavy(("h_front_port",)),
+    "heavy-v-failed": lambda: _heavy(("v_aft_port",)),
+    "bluerov2-standard": lambda: load_vehicle(EXAMPLES / "bluerov2_standard.yaml"),
+    "five-thruster": lambda: load_vehicle(EXAMPLES / "five_thruster_auv.yaml"),
+}
+
+
+@functools.cache
+def _vehicle(name: str):
+    return VEHICLES[name]()
+
+
+@pytest.mark.parametrize("name", list(VEHICLES))
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(x=states, sp=setpoints)
-def test_reduced_solve_gives_the_box_qp_answer(failed, x, sp):
-    v = _heavy(failed)
+def test_reduced_solve_gives_the_box_qp_answer(name, x, sp):
+    v = _vehicle(name)
     lay = layout_params(v)
+    assert lay[0]["reduced_h"] and lay[0]["reduced_v"]
     u_r, v_r, w_r, q, r, theta, psi = x
     state = [0, 0, 5, 0, theta, psi, u_r, v_r, w_r, 0.0, q, r]
     setp = (sp[0], sp[1], sp[2], psi + sp[3])
