@@ -704,27 +704,36 @@ def _control_step_kernel(method, k, warm_h, warm_v, state, current_ned, points):
 
 
 @njit(cache=True)
-def _layout_step_kernel(method, k, lay, warm_h, warm_v, thrusts, state, current_ned, points):
-    """One control step of a layout other than eq. 2's, compiled end to end (the one
-    :data:`KERNEL_DTYPE` record ``k`` as in :func:`_control_step_kernel`, its plane fields as
-    both MPCs' parameters): :func:`_stage1`, then :func:`auvpf.mpc.layout_track` with eco's yaw
-    price and ramp feedforward. ``thrusts`` (n,) holds the previous thrusts on entry and the
-    new ones on exit; returns ``(copy of thrusts, u_s, w_s, theta_s, psi_s, feasible,
-    fallbacks)``, a plane whose QP failed counted as a fallback."""
-    u_s, w_s, th_s, psi_s, feasible, fallbacks = _stage1(method, k, k, k, state, current_ned,
-                                                         points[0], points[1], points[2])
-    c = k[0]
+def _layout_step(method, sp, cfg, mem, lay, hp, vp, warm_h, warm_v, thrusts, state,
+                 current_ned, seg_start, seg_end, seg_next):
+    """One control step of a layout other than eq. 2's, compiled end to end:
+    :func:`_stage1`, then :func:`auvpf.mpc.layout_track` with eco's yaw price and ramp
+    feedforward. ``thrusts`` (n,) holds the previous thrusts on entry and the new ones on exit;
+    returns ``(copy of thrusts, u_s, w_s, theta_s, psi_s, feasible, fallbacks)``, a plane whose
+    QP failed counted as a fallback."""
+    u_s, w_s, th_s, psi_s, feasible, fallbacks = _stage1(method, sp, cfg, mem, state,
+                                                         current_ned, seg_start, seg_end,
+                                                         seg_next)
+    c = cfg[0]
     psi = state[5]
     psi_ref = psi + ssa(psi_s - psi)
     yaw_weight = 0.0
     if method == METHOD_ECO:
         yaw_weight = c.yaw_input_weight
         if c.turn_feedforward:
-            psi_ref = mean_ramp_reference(psi_ref, c.eco_yaw_rate, c.horizon, c.dt)
-    failed = layout_track(lay, k, k, state, u_s, w_s, th_s, psi_ref, c.horizon, c.dt,
+            psi_ref = mean_ramp_reference(psi_ref, mem[0].eco_yaw_rate, c.horizon, c.dt)
+    failed = layout_track(lay, hp, vp, state, u_s, w_s, th_s, psi_ref, c.horizon, c.dt,
                           c.surge_weight, c.heave_weight, c.input_weight, yaw_weight, warm_h,
                           warm_v, thrusts)
     return thrusts.copy(), u_s, w_s, th_s, psi_s, feasible, fallbacks + failed
+
+
+@njit(cache=True)
+def _layout_step_kernel(method, k, lay, warm_h, warm_v, thrusts, state, current_ned, points):
+    """:func:`_layout_step` with the one :data:`KERNEL_DTYPE` record ``k`` as the steady-state,
+    settings, memory and both planes' records (as :func:`_control_step_kernel`)."""
+    return _layout_step(method, k, k, k, lay, k, k, warm_h, warm_v, thrusts, state,
+                        current_ned, points[0], points[1], points[2])
 
 
 class PathFollowingController:
@@ -909,31 +918,16 @@ class PathFollowingController:
         return out
 
     def _step_layout(self, state, current_ned, segment) -> ControlOutput:
-        """:meth:`step` for a layout other than eq. 2's: stage 1 as for any vehicle (the
-        layout's steady state, :mod:`auvpf.setpoints`), stage 2 by
-        :func:`auvpf.mpc.layout_track`, one thrust per thruster (eco: its yaw price and ramp
-        feedforward on the horizontal plane). :meth:`step` runs the same as one compiled call
-        (:func:`_layout_step_kernel`); this is its path when the MPCs' parameters were
-        replaced."""
-        u_s, w_s, th_s, psi_s, feasible, fallbacks = _stage1(
-            self._method, self._steady_params, self._config, self._memory, state, current_ned,
-            segment.start, segment.end, _next_end(segment))
-        m, c = self.settings.mpc, self._config[0]
-        psi = state[5]
-        psi_ref = psi + ssa(psi_s - psi)
-        yaw_weight = 0.0
-        if self._method == METHOD_ECO:
-            yaw_weight = float(c["yaw_input_weight"])
-            if c["turn_feedforward"]:
-                psi_ref = mean_ramp_reference(psi_ref, float(self._memory[0]["eco_yaw_rate"]),
-                                              m.horizon, m.dt)
-        thrusts = self._layout_thrusts
-        failed = layout_track(self._layout, self.horizontal_mpc.params,
-                              self.vertical_mpc.params, state, u_s, w_s, th_s, psi_ref,
-                              m.horizon, m.dt, m.surge_weight, m.heave_weight, m.input_weight,
-                              yaw_weight, self._layout_warm_h, self._layout_warm_v, thrusts)
-        return self._output(thrusts.copy(), Setpoints(u_s, w_s, th_s, psi_s, feasible),
-                            fallbacks + failed)
+        """:meth:`step` for a layout other than eq. 2's when the MPCs' parameters were replaced
+        since construction: :func:`_layout_step` with the records apart (stage 1 as for any
+        vehicle, the layout's steady state of :mod:`auvpf.setpoints`; stage 2 by
+        :func:`auvpf.mpc.layout_track`, one thrust per thruster)."""
+        thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _layout_step(
+            self._method, self._steady_params, self._config, self._memory, self._layout,
+            self.horizontal_mpc.params, self.vertical_mpc.params, self._layout_warm_h,
+            self._layout_warm_v, self._layout_thrusts, state, current_ned, segment.start,
+            segment.end, _next_end(segment))
+        return self._output(thrusts, Setpoints(u_s, w_s, th_s, psi_s, feasible), fallbacks)
 
     def _output(self, thrusts, setpoints: Setpoints, fallbacks: int) -> ControlOutput:
         self.solver_fallbacks += fallbacks
