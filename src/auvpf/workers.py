@@ -197,14 +197,36 @@ def watch_parent(parent_pid: int, interval_s: float = PARENT_POLL_S) -> None:
 
 
 # ---------------------------------------------------------------------- stopping a pool
+@contextlib.contextmanager
+def quiet_thread(thread):
+    """Within the block, an exception that ends ``thread`` is not printed (the other threads'
+    go to the previous :func:`threading.excepthook`)."""
+    previous = threading.excepthook
+
+    def hook(args):
+        if thread is None or args.thread is not thread:
+            previous(args)
+
+    threading.excepthook = hook
+    try:
+        yield
+    finally:
+        threading.excepthook = previous
+
+
 def stop_pool(executor, kill: bool) -> None:
     """Shut a :class:`~concurrent.futures.ProcessPoolExecutor` down; with ``kill``, SIGKILL its
-    workers first (after an interruption or a failure: their work is discarded anyway)."""
-    if kill:
+    workers first (after an interruption or a failure: their work is discarded anyway). The
+    pool's manager thread may then fail on a worker it was still starting; the pool is
+    discarded, so that thread's traceback is not printed (the run's own ``error:`` line is)."""
+    if not kill:
+        executor.shutdown(wait=True, cancel_futures=True)
+        return
+    with quiet_thread(getattr(executor, "_executor_manager_thread", None)):
         for process in list((getattr(executor, "_processes", None) or {}).values()):
             with contextlib.suppress(OSError, ValueError, AttributeError):
                 process.kill()
-    executor.shutdown(wait=True, cancel_futures=True)
+        executor.shutdown(wait=True, cancel_futures=True)
 
 
 def _exit_codes(executor) -> list[int]:
