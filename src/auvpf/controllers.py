@@ -467,11 +467,11 @@ def _ground_velocity_body(state, current_ned):
 def _steady_proposed(sp, cfg, mem, state, current_ned, seg_end):
     """Eq. 9 with the warm start kept in the memory record ``mem[0]``."""
     m = mem[0]
-    d_xy, d_z, u_c, psi_cd = current_geometry(state, seg_end, current_ned)
+    d_xy, d_z, current_speed, psi_cd = current_geometry(state, seg_end, current_ned)
     gv, gt = math.nan, math.nan
     if m.has_steady and m.steady_feasible and same_point(m.steady_target, seg_end):
         gv, gt = m.steady_v_uw, m.steady_theta
-    res = _optimal_setpoints(sp, d_xy, d_z, u_c, psi_cd, cfg[0].pitch_limit, gv, gt)
+    res = _optimal_setpoints(sp, d_xy, d_z, current_speed, psi_cd, cfg[0].pitch_limit, gv, gt)
     m.has_steady = True
     m.steady_target[:] = seg_end
     m.steady_v_uw, m.steady_theta = res.v_uw, res.theta
@@ -489,8 +489,8 @@ def _steady_los(sp, cfg, state, current_ned, seg_start, seg_end):
     alpha = 0.0 if ground[0] <= 0.01 else min(max(attack_angle(ground), -limit), limit)
     theta_s = los_pitch_setpoint(gamma_v, z_e, cfg[0].lookahead, alpha)
     theta_s = min(max(theta_s, -cfg[0].los_pitch_limit), cfg[0].los_pitch_limit)
-    d_xy, _d_z, u_c, psi_cd = current_geometry(state, seg_end, current_ned)
-    return _optimal_surge_setpoint(sp, 0.0, theta_s, d_xy, u_c, psi_cd)
+    d_xy, _d_z, current_speed, psi_cd = current_geometry(state, seg_end, current_ned)
+    return _optimal_surge_setpoint(sp, 0.0, theta_s, d_xy, current_speed, psi_cd)
 
 
 @njit(cache=True)
@@ -567,8 +567,8 @@ def _compensated_stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg
         theta_s = los_pitch_setpoint(gamma_v, z_e, delta, m.alos_alpha_hat)
         psi_s = los_yaw_setpoint(gamma_h, y_e, delta, m.alos_beta_hat)
     theta_s = min(max(theta_s, -c.los_pitch_limit), c.los_pitch_limit)
-    d_xy, _d_z, u_c, psi_cd = current_geometry(state, seg_end, current_ned)
-    st = _optimal_surge_setpoint(sp, 0.0, theta_s, d_xy, u_c, psi_cd)
+    d_xy, _d_z, current_speed, psi_cd = current_geometry(state, seg_end, current_ned)
+    st = _optimal_surge_setpoint(sp, 0.0, theta_s, d_xy, current_speed, psi_cd)
     if advance:
         if method == METHOD_ILOS:
             dz = ilos_integral_rate(z_e, delta, c.ilos_sigma_v, m.ilos_z_int)

@@ -295,27 +295,27 @@ def _sample_grid(g, positions, times, out):
 
 # ---------------------------------------------------------------------- compiled kernels
 @njit(cache=True)
-def _golden_pitch(sp, v_uw, slope, u_c, psi_cd, lo, hi):
+def _golden_pitch(sp, v_uw, slope, current_speed, psi_cd, lo, hi):
     """Golden-section search of :func:`_eq9_objective` over the pitch in ``[lo, hi]`` (rad):
     ``(theta, cost)``."""
     g = (math.sqrt(5.0) - 1.0) / 2.0
     a, b = hi - g * (hi - lo), lo + g * (hi - lo)
-    ca = _eq9_objective(sp, v_uw, a, slope, u_c, psi_cd)[0]
-    cb = _eq9_objective(sp, v_uw, b, slope, u_c, psi_cd)[0]
+    ca = _eq9_objective(sp, v_uw, a, slope, current_speed, psi_cd)[0]
+    cb = _eq9_objective(sp, v_uw, b, slope, current_speed, psi_cd)[0]
     for _ in range(40):
         if ca < cb:
             hi, b, cb = b, a, ca
             a = hi - g * (hi - lo)
-            ca = _eq9_objective(sp, v_uw, a, slope, u_c, psi_cd)[0]
+            ca = _eq9_objective(sp, v_uw, a, slope, current_speed, psi_cd)[0]
         else:
             lo, a, ca = a, b, cb
             b = lo + g * (hi - lo)
-            cb = _eq9_objective(sp, v_uw, b, slope, u_c, psi_cd)[0]
+            cb = _eq9_objective(sp, v_uw, b, slope, current_speed, psi_cd)[0]
     return (a, ca) if ca < cb else (b, cb)
 
 
 @njit(cache=True)
-def _pitch_for_speed(sp, v_uw, slope, u_c, psi_cd, pitch_limit, theta_prev):
+def _pitch_for_speed(sp, v_uw, slope, current_speed, psi_cd, pitch_limit, theta_prev):
     """Eq. 9 with ``V_uw`` given: the pitch (rad) that minimises :func:`_eq9_objective` under
     9b at this current; NaN if no pitch is feasible.
 
@@ -326,20 +326,20 @@ def _pitch_for_speed(sp, v_uw, slope, u_c, psi_cd, pitch_limit, theta_prev):
     if math.isfinite(theta_prev):
         lo = max(theta_prev - 0.05, -pitch_limit)
         hi = min(theta_prev + 0.05, pitch_limit)
-        th, c = _golden_pitch(sp, v_uw, slope, u_c, psi_cd, lo, hi)
+        th, c = _golden_pitch(sp, v_uw, slope, current_speed, psi_cd, lo, hi)
         if math.isfinite(c):
             return th
     n = 41
     best_th, best_c = math.nan, math.inf
     for j in range(n):
         th = -pitch_limit + 2.0 * pitch_limit * j / (n - 1.0)
-        c = _eq9_objective(sp, v_uw, th, slope, u_c, psi_cd)[0]
+        c = _eq9_objective(sp, v_uw, th, slope, current_speed, psi_cd)[0]
         if c < best_c:
             best_th, best_c = th, c
     if not math.isfinite(best_c):
         return math.nan
     step = 2.0 * pitch_limit / (n - 1.0)
-    th, c = _golden_pitch(sp, v_uw, slope, u_c, psi_cd, max(best_th - step, -pitch_limit),
+    th, c = _golden_pitch(sp, v_uw, slope, current_speed, psi_cd, max(best_th - step, -pitch_limit),
                           min(best_th + step, pitch_limit))
     return th if c < best_c else best_th
 
@@ -351,7 +351,7 @@ def _best_pitch(sp, v_uw, slope, pitch_limit):
 
 
 @njit(cache=True)
-def _scheduled_setpoints(params, v_uw, d_xy, d_z, u_c, psi_cd, pitch_limit, theta_prev):
+def _scheduled_setpoints(params, v_uw, d_xy, d_z, current_speed, psi_cd, pitch_limit, theta_prev):
     """``(u_r, w_r, theta, ok)``: eq. 9 with the horizontal relative speed fixed at ``V_uw``
     (m/s): the pitch by :func:`_pitch_for_speed`, ``u_r, w_r`` from ``(V_uw, theta)`` and 9b.
     As eq. 9 does, the slope of 9b is halved (up to 12 times) while no pitch is feasible;
@@ -361,10 +361,10 @@ def _scheduled_setpoints(params, v_uw, d_xy, d_z, u_c, psi_cd, pitch_limit, thet
     scale = 1.0
     for _ in range(12):
         slope = scale * d_z / d
-        th = _pitch_for_speed(sp, v_uw, slope, u_c, psi_cd, pitch_limit,
+        th = _pitch_for_speed(sp, v_uw, slope, current_speed, psi_cd, pitch_limit,
                               theta_prev if scale == 1.0 else math.nan)
         if math.isfinite(th):
-            c, u_r, w_r, _u_h = _eq9_objective(sp, v_uw, th, slope, u_c, psi_cd)
+            c, u_r, w_r, _u_h = _eq9_objective(sp, v_uw, th, slope, current_speed, psi_cd)
             if math.isfinite(c):
                 return u_r, w_r, th, True
         scale *= 0.5
@@ -422,9 +422,9 @@ def _stage(sp, v_uw, theta, slope, vn, ve, gamma, d_xy):
 
 
 @njit(cache=True)
-def _stage_polar(sp, v_uw, theta, slope, u_c, psi_cd, d_xy):
+def _stage_polar(sp, v_uw, theta, slope, current_speed, psi_cd, d_xy):
     """:func:`_stage` with the current as ``U_c`` (m/s) and ``psi_cd`` (rad) of eq. 8."""
-    c, u_r, _w_r, u_h = _eq9_objective(sp, v_uw, theta, slope, u_c, psi_cd)
+    c, u_r, _w_r, u_h = _eq9_objective(sp, v_uw, theta, slope, current_speed, psi_cd)
     if not math.isfinite(c):
         return math.inf, math.inf, u_r
     return c * d_xy, d_xy / u_h, u_r
@@ -439,13 +439,13 @@ def _dp_station(params, speeds, pitch, slope, gamma, d_xy, current, t0, dt, j_ne
     for j in prange(j_out.shape[0]):
         sp = params[0]
         t = t0 + j * dt
-        u_c = math.hypot(current[j, 0], current[j, 1])
+        current_speed = math.hypot(current[j, 0], current[j, 1])
         psi_cd = math.atan2(current[j, 1], current[j, 0]) - gamma
         best, best_i = math.inf, -1
         for i in range(speeds.shape[0]):
             if not math.isfinite(pitch[i]):
                 continue
-            e, tau, _u_r = _stage_polar(sp, speeds[i], pitch[i], slope, u_c, psi_cd, d_xy)
+            e, tau, _u_r = _stage_polar(sp, speeds[i], pitch[i], slope, current_speed, psi_cd, d_xy)
             if not math.isfinite(e) or e >= best:
                 continue
             total = e + _interp_time(j_next, t0, dt, t + tau, t_max, e_max)
@@ -931,10 +931,10 @@ class ScheduledController(EnergyOptimalController):
             v_uw = self.schedule.speed_at(self.along_path(state, segment))
             if self._leg != leg:  # a new target: search every pitch, as eq. 9 does
                 self._theta = math.nan
-            d_xy, d_z, u_c, psi_cd = current_geometry(state, end, current_ned)
+            d_xy, d_z, current_speed, psi_cd = current_geometry(state, end, current_ned)
             u_s, w_s, th_s, feasible = _scheduled_setpoints(
-                self._steady_params, v_uw, d_xy, d_z, u_c, psi_cd, self.settings.pitch_limit,
-                self._theta)
+                self._steady_params, v_uw, d_xy, d_z, current_speed, psi_cd,
+                self.settings.pitch_limit, self._theta)
             if not feasible:  # this step is eq. 9's own
                 st = _steady_proposed(self._steady_params, self._config, self._memory, state,
                                       current_ned, end)

@@ -310,9 +310,9 @@ def current_geometry(position, target, current_ned):
     course to the target."""
     dx, dy = target[0] - position[0], target[1] - position[1]
     psi_d = math.atan2(dy, dx)
-    u_c = math.hypot(current_ned[0], current_ned[1])
+    current_speed = math.hypot(current_ned[0], current_ned[1])
     psi_c = math.atan2(current_ned[1], current_ned[0])
-    return math.hypot(dx, dy), target[2] - position[2], u_c, psi_c - psi_d
+    return math.hypot(dx, dy), target[2] - position[2], current_speed, psi_c - psi_d
 
 
 @njit(cache=True)
