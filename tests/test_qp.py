@@ -4,9 +4,21 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numba import njit
 from scipy.optimize import lsq_linear, minimize
 
-from auvpf.qp import box_qp, condense, solve_box_qp
+from auvpf.qp import (
+    _cholesky_into,
+    _mv,
+    _mv_into,
+    _tracking_hessian,
+    _tracking_hessian_nu2,
+    box_qp,
+    condense,
+    solve_box_qp,
+)
 
 
 def test_condense_matches_direct_simulation():
@@ -92,3 +104,68 @@ def test_unknown_solver_is_refused():
     H, f, lower, upper = _random_box_qp(0, n=2)
     with pytest.raises(ValueError, match="unknown QP solver"):
         solve_box_qp(H, f, lower, upper, "osqp")
+
+
+# --------------------------------------------------------------------------------------
+# The interleaved kernels (four independent sums at a time) give the one-at-a-time loops'
+# numbers bit for bit: the controllers' thrusts, and so Table I, depend on it.
+
+@njit(cache=False)
+def _cholesky_rowwise(Hf, L, n):
+    """The textbook loop, one entry at a time (the order of :func:`_cholesky_into`'s sums)."""
+    for a in range(n):
+        acc = Hf[a, a]
+        for c in range(a):
+            acc -= L[a, c] * L[a, c]
+        if not acc > 0.0:
+            return False
+        L[a, a] = np.sqrt(acc)
+        for b in range(a + 1, n):
+            acc2 = Hf[b, a]
+            for c in range(a):
+                acc2 -= L[b, c] * L[a, c]
+            L[b, a] = acc2 / L[a, a]
+    return True
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 23), st.integers(1, 23), st.integers(0, 2**32 - 1))
+def test_interleaved_matrix_vector_product_is_the_row_loop(n, k, seed):
+    rng = np.random.default_rng(seed)
+    A, x = rng.normal(size=(n, k)) * 10.0 ** rng.uniform(-3, 3, (n, 1)), rng.normal(size=k)
+    y = np.full(n, np.nan)
+    _mv_into(A, x, y)
+    assert np.array_equal(y, _mv(A, x))
+    np.testing.assert_allclose(y, A @ x, rtol=1e-12, atol=1e-12 * np.abs(A).sum())
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 22), st.integers(0, 2**32 - 1), st.booleans())
+def test_interleaved_cholesky_is_the_textbook_loop(n, seed, spd):
+    rng = np.random.default_rng(seed)
+    G = rng.normal(size=(n, n))
+    Hf = G @ G.T + (n * np.eye(n) if spd else -2.0 * n * np.eye(n))
+    L1, L2 = np.zeros((n, n)), np.zeros((n, n))
+    ok1, ok2 = _cholesky_into(Hf, L1, n), _cholesky_rowwise(Hf, L2, n)
+    assert ok1 == ok2 == spd
+    if spd:
+        assert np.array_equal(L1, L2)
+        np.testing.assert_allclose(np.tril(L1), np.linalg.cholesky(Hf), rtol=1e-9, atol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 15), st.integers(1, 4), st.integers(0, 2**32 - 1))
+def test_two_input_hessian_is_the_general_loop(N, ny, seed):
+    rng = np.random.default_rng(seed)
+    P, weights = rng.normal(size=(N, ny, 2)), rng.uniform(0.01, 5.0, ny)
+    H1, H2 = np.full((2 * N, 2 * N), np.nan), np.full((2 * N, 2 * N), np.nan)
+    _tracking_hessian(P, weights, N, 2, ny, np.empty((2, 2)), H1)
+    _tracking_hessian_nu2(P, weights, N, ny, H2)
+    assert np.array_equal(H1, H2)
+    # and it is 2 S' Q S of the stacked Markov blocks
+    S = np.zeros((N * ny, 2 * N))
+    for k in range(N):
+        for j in range(k + 1):
+            S[k * ny:(k + 1) * ny, 2 * j:2 * j + 2] = P[k - j]
+    Q = np.diag(np.tile(weights, N))
+    np.testing.assert_allclose(H1, 2.0 * S.T @ Q @ S, rtol=1e-10, atol=1e-10)

@@ -94,13 +94,33 @@ def _mm_into(A, B, C):
 
 @njit(cache=True)
 def _mv_into(A, x, y):
-    """``y = A @ x`` in place, by the loop of :func:`_mv`."""
+    """``y = A @ x`` in place: the sums of :func:`_mv`, each in the same order (so the same
+    numbers), four rows at a time. Each row's sum is a chain of dependent additions, which
+    one at a time leave the floating-point unit waiting on the previous one; four
+    independent chains interleave (with the two below, the compiled control step went from
+    about 23.4 to 19.6 us, ``docs/performance.md``). ``tests/test_qp.py`` holds the result
+    equal to :func:`_mv`'s."""
     n, k = A.shape
-    for i in range(n):
+    i = 0
+    while i + 3 < n:
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        s3 = 0.0
+        for p in range(k):
+            xp = x[p]
+            s0 += A[i, p] * xp
+            s1 += A[i + 1, p] * xp
+            s2 += A[i + 2, p] * xp
+            s3 += A[i + 3, p] * xp
+        y[i], y[i + 1], y[i + 2], y[i + 3] = s0, s1, s2, s3
+        i += 4
+    while i < n:
         acc = 0.0
         for p in range(k):
             acc += A[i, p] * x[p]
         y[i] = acc
+        i += 1
 
 
 @njit(cache=True)
@@ -175,6 +195,74 @@ def tracking_qp_size(nx, nu, ny, horizon):
 
 
 @njit(cache=True)
+def _tracking_hessian(P, weights, N, nu, ny, blk, H):
+    """``H = 2 S' Q S`` (without ``rho``) from the Markov blocks ``P`` ``(N, ny, nu)``: block
+    ``(j, j + d)`` is the running sum ``sum_{i=d}^{N-1-j} P_i' Q P_{i-d}`` over ``j``
+    (see :func:`tracking_qp`), accumulated in the scratch ``blk`` ``(nu, nu)``."""
+    for d in range(N):
+        blk[:, :] = 0.0
+        for j in range(N - 1 - d, -1, -1):
+            i_hi = N - 1 - j  # new term i = N-1-j of the running sum
+            for a in range(nu):
+                for b in range(nu):
+                    acc = 0.0
+                    for o in range(ny):
+                        acc += P[i_hi, o, a] * weights[o] * P[i_hi - d, o, b]
+                    blk[a, b] += acc
+            # block (j, j+d) holds P_{k-j}' Q P_{k-j-d}: rows of U_j, columns of U_{j+d}
+            for a in range(nu):
+                for b in range(nu):
+                    H[j * nu + a, (j + d) * nu + b] = 2.0 * blk[a, b]
+                    H[(j + d) * nu + b, j * nu + a] = 2.0 * blk[a, b]
+
+
+@njit(cache=True)
+def _tracking_hessian_nu2(P, weights, N, ny, H):
+    """:func:`_tracking_hessian` for two inputs (both planes of eq. 2's layout): the same
+    products and sums in the same order, and the same writes in the same order (the two
+    off-diagonal entries of a diagonal block are written twice, the second value staying),
+    with the running block sum in four scalars instead of the scratch ``blk``, which the
+    compiler must reload from memory at every term (``tests/test_qp.py`` holds both to the
+    same numbers)."""
+    for d in range(N):
+        b00 = 0.0
+        b01 = 0.0
+        b10 = 0.0
+        b11 = 0.0
+        for j in range(N - 1 - d, -1, -1):
+            i_hi = N - 1 - j
+            i_lo = i_hi - d
+            a00 = 0.0
+            a01 = 0.0
+            a10 = 0.0
+            a11 = 0.0
+            for o in range(ny):
+                w = weights[o]
+                p0 = P[i_hi, o, 0] * w
+                p1 = P[i_hi, o, 1] * w
+                q0 = P[i_lo, o, 0]
+                q1 = P[i_lo, o, 1]
+                a00 += p0 * q0
+                a01 += p0 * q1
+                a10 += p1 * q0
+                a11 += p1 * q1
+            b00 += a00
+            b01 += a01
+            b10 += a10
+            b11 += a11
+            r = 2 * j
+            c = 2 * (j + d)
+            H[r, c] = 2.0 * b00
+            H[c, r] = 2.0 * b00
+            H[r, c + 1] = 2.0 * b01
+            H[c + 1, r] = 2.0 * b01
+            H[r + 1, c] = 2.0 * b10
+            H[c, r + 1] = 2.0 * b10
+            H[r + 1, c + 1] = 2.0 * b11
+            H[c + 1, r + 1] = 2.0 * b11
+
+
+@njit(cache=True)
 def _tracking_qp_into(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight, H, f,
                       ws):
     """:func:`tracking_qp` into ``H`` ``(N nu, N nu)`` and ``f`` ``(N nu,)``, with the
@@ -245,21 +333,10 @@ def _tracking_qp_into(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_w
             e[k, i] = x[outputs[i]] - refs[i]
     m = N * nu
     H[:, :] = 0.0
-    for d in range(N):
-        blk[:, :] = 0.0
-        for j in range(N - 1 - d, -1, -1):
-            i_hi = N - 1 - j  # new term i = N-1-j of the running sum
-            for a in range(nu):
-                for b in range(nu):
-                    acc = 0.0
-                    for o in range(ny):
-                        acc += P[i_hi, o, a] * weights[o] * P[i_hi - d, o, b]
-                    blk[a, b] += acc
-            # block (j, j+d) holds P_{k-j}' Q P_{k-j-d}: rows of U_j, columns of U_{j+d}
-            for a in range(nu):
-                for b in range(nu):
-                    H[j * nu + a, (j + d) * nu + b] = 2.0 * blk[a, b]
-                    H[(j + d) * nu + b, j * nu + a] = 2.0 * blk[a, b]
+    if nu == 2:  # both planes of eq. 2's layout: the loop below with the block in scalars
+        _tracking_hessian_nu2(P, weights, N, ny, H)
+    else:
+        _tracking_hessian(P, weights, N, nu, ny, blk, H)
     for a in range(m):
         H[a, a] += 2.0 * input_weight
     f[:] = 0.0
@@ -298,6 +375,44 @@ def box_qp_size(n):
     """Floats of scratch that :func:`_box_qp_into` needs for ``n`` variables (and ``2 n``
     integers)."""
     return 2 * n * n + 8 * n
+
+
+@njit(cache=True)
+def _cholesky_into(Hf, L, n):
+    """Cholesky factor ``Hf = L L'`` of the leading ``n x n`` block into the lower triangle of
+    ``L``; False if that block is not positive definite (or not finite).
+
+    The textbook column order (each entry's sum over ``c`` in increasing order), with the
+    entries below the diagonal four rows at a time: four independent sums interleaved, as in
+    :func:`_mv_into`, the same numbers (``tests/test_qp.py`` holds it to the one-row-at-a-time
+    loop)."""
+    for a in range(n):
+        acc = Hf[a, a]
+        for c in range(a):
+            acc -= L[a, c] * L[a, c]
+        if not acc > 0.0:
+            return False
+        laa = math.sqrt(acc)
+        L[a, a] = laa
+        b = a + 1
+        while b + 3 < n:
+            s0, s1, s2, s3 = Hf[b, a], Hf[b + 1, a], Hf[b + 2, a], Hf[b + 3, a]
+            for c in range(a):
+                lac = L[a, c]
+                s0 -= L[b, c] * lac
+                s1 -= L[b + 1, c] * lac
+                s2 -= L[b + 2, c] * lac
+                s3 -= L[b + 3, c] * lac
+            L[b, a], L[b + 1, a] = s0 / laa, s1 / laa
+            L[b + 2, a], L[b + 3, a] = s2 / laa, s3 / laa
+            b += 4
+        while b < n:
+            acc2 = Hf[b, a]
+            for c in range(a):
+                acc2 -= L[b, c] * L[a, c]
+            L[b, a] = acc2 / laa
+            b += 1
+    return True
 
 
 @njit(cache=True)
@@ -360,19 +475,8 @@ def _box_qp_into(H, f, lower, upper, max_iter, tol, x_init, x, ws, iws):
             gf[a] = grad[idx[a]]
             for b in range(nfree):
                 Hf[a, b] = H[idx[a], idx[b]]
-        # Cholesky Hf = L L' (lower triangle of the first nfree rows and columns)
-        for a in range(nfree):
-            acc = Hf[a, a]
-            for c in range(a):
-                acc -= L[a, c] * L[a, c]
-            if not acc > 0.0:
-                return -1, it
-            L[a, a] = math.sqrt(acc)
-            for b in range(a + 1, nfree):
-                acc2 = Hf[b, a]
-                for c in range(a):
-                    acc2 -= L[b, c] * L[a, c]
-                L[b, a] = acc2 / L[a, a]
+        if not _cholesky_into(Hf, L, nfree):
+            return -1, it
         for a in range(nfree):
             acc = -gf[a]
             for c in range(a):
@@ -393,11 +497,7 @@ def _box_qp_into(H, f, lower, upper, max_iter, tol, x_init, x, ws, iws):
         for _ in range(30):
             for i in range(n):
                 xc[i] = min(max(x[i] + step * dx[i], lower[i]), upper[i])
-            for i in range(n):
-                acc = 0.0
-                for j in range(n):
-                    acc += H[i, j] * xc[j]
-                Hxc[i] = acc
+            _mv_into(H, xc, Hxc)
             vc = 0.5 * _dot(xc, Hxc) + _dot(f, xc)
             if vc - value <= 0.1 * step * slope or vc < value - 1e-300:
                 accepted = True
