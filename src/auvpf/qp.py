@@ -379,8 +379,9 @@ def box_qp_size(n):
 
 @njit(cache=True)
 def _cholesky_into(Hf, L, n):
-    """Cholesky factor ``Hf = L L'`` of the leading ``n x n`` block into the lower triangle of
-    ``L``; False if that block is not positive definite (or not finite).
+    """Cholesky factor ``Hf = L L'`` of the leading ``n x n`` block (of which it reads the lower
+    triangle only) into the lower triangle of ``L``; False if that block is not positive
+    definite (or not finite).
 
     The textbook column order (each entry's sum over ``c`` in increasing order), with the
     entries below the diagonal four rows at a time: four independent sums interleaved, as in
@@ -473,9 +474,14 @@ def _box_qp_into(H, f, lower, upper, max_iter, tol, x_init, x, ws, iws):
             return 1, it
         for a in range(nfree):
             gf[a] = grad[idx[a]]
-            for b in range(nfree):
-                Hf[a, b] = H[idx[a], idx[b]]
-        if not _cholesky_into(Hf, L, nfree):
+        if nfree == n:  # no bound active: the factor of H itself
+            factored = _cholesky_into(H, L, n)
+        else:  # the free block's lower triangle, which is all the factorisation reads
+            for a in range(nfree):
+                for b in range(a, nfree):
+                    Hf[b, a] = H[idx[b], idx[a]]
+            factored = _cholesky_into(Hf, L, nfree)
+        if not factored:
             return -1, it
         for a in range(nfree):
             acc = -gf[a]
