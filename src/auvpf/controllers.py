@@ -101,6 +101,7 @@ from .turns import (
     TurnSettings,
     all_finite,
     eco_yaw_setpoint,
+    ending_ramp_reference,
     mean_ramp_reference,
     same_point,
 )
@@ -397,6 +398,7 @@ MEMORY_DTYPE = np.dtype([
     ("eco_turn_sign", np.float64),  # the way round of the turn in progress (+1, -1; 0 none)
     ("eco_rate_limit", np.float64),  # the yaw setpoint's rate limit (rad/s)
     ("eco_yaw_rate", np.float64),  # the yaw setpoint's rate at the last step (rad/s)
+    ("eco_ramp_left", np.float64),  # heading change (rad) left to the LOS heading after it
     ("eco_lead", np.float64),  # lead distance L of the coming corner (m)
     ("eco_next_speed", np.float64),  # eq. 9's horizontal relative speed on the next leg (m/s)
     ("eco_closest", np.float64),  # closest 3D distance to the corner since the latch (m)
@@ -721,7 +723,8 @@ def _layout_step(method, sp, cfg, mem, lay, hp, vp, warm_h, warm_v, thrusts, sta
     if method == METHOD_ECO:
         yaw_weight = c.yaw_input_weight
         if c.turn_feedforward:
-            psi_ref = mean_ramp_reference(psi_ref, mem[0].eco_yaw_rate, c.horizon, c.dt)
+            psi_ref = ending_ramp_reference(psi_ref, mem[0].eco_yaw_rate, mem[0].eco_ramp_left,
+                                            c.horizon, c.dt)
     failed = layout_track(lay, hp, vp, state, u_s, w_s, th_s, psi_ref, c.horizon, c.dt,
                           c.surge_weight, c.heave_weight, c.input_weight, yaw_weight, warm_h,
                           warm_v, thrusts)

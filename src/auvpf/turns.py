@@ -309,6 +309,22 @@ def mean_ramp_reference(psi_s, yaw_rate, horizon, dt):
 
 
 @njit(cache=True)
+def ending_ramp_reference(psi_s, yaw_rate, remaining, horizon, dt):
+    """``psi_s + (1/N) sum_k min(|r_s| k dt, |Delta|)`` signed (rad): the mean over the predicted
+    steps ``k = 1..N`` of eq. 10 of the ramp ``psi_s + r_s k dt`` that stops at the heading it
+    moves to, ``remaining = Delta`` (rad) past ``psi_s``. A ramp moving away from it, or none,
+    is the present point ``psi_s``; a ramp that does not end within the horizon is
+    :func:`mean_ramp_reference`."""
+    if yaw_rate * remaining <= 0.0:
+        return psi_s
+    step, left = abs(yaw_rate) * dt, abs(remaining)
+    total = 0.0
+    for k in range(1, horizon + 1):
+        total += min(step * k, left)
+    return psi_s + math.copysign(total / horizon, yaw_rate)
+
+
+@njit(cache=True)
 def _turn_displacement(relative_speed, sign, sin_0, cos_0, psi, turned, current_x, current_y):
     """``Q = (U_r / s) (sin psi - sin psi_0, cos psi_0 - cos psi) + V_c |psi - psi_0|`` (m/s
     times rad): ``r`` times the ground displacement of a turn at the rate ``r`` from the
@@ -609,20 +625,28 @@ def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_n
             lead, r_turn = math.nan, math.nan
             if c.turn_trochoid:
                 # the shorter way round first (a crab that flips across a strong current turns
-                # through the current, not with the course), the other if it has no plan
+                # through the current, not with the course), the other if it has no plan; a
+                # layout other than eq. 2's plans both and flies the one of less energy
                 other = dpsi - math.copysign(2.0 * math.pi, dpsi)
+                both = p.n_thr > 0
+                best = math.inf
+                chosen = dpsi
                 for way in range(2):
                     dpsi_way = dpsi if (way == 0) == (abs(dpsi) <= math.pi) else other
-                    planned, lead, r_turn, _energy = trochoid_plan(
+                    ok, lead_way, rate_way, energy = trochoid_plan(
                         gamma, gamma2, gamma - beta, dpsi_way, 0.5 * (v + v2), current_ned[0],
                         current_ned[1], u_g1, u_g2,
                         min(c.turn_leg_fraction * len1, c.turn_max_lead),
                         min(c.turn_leg_fraction * len2, c.turn_max_lead), p0,
                         c.turn_thrust_per_rate, p.alpha, c.turn_miss_distance,
                         c.turn_deviation_distance, c.turn_max_rate)
-                    if planned:
-                        dpsi = dpsi_way
-                        break
+                    if ok and (not planned or energy < best):
+                        planned, lead, r_turn, best, chosen = ok, lead_way, rate_way, energy, \
+                            dpsi_way
+                        if not both:
+                            break
+                if planned:
+                    dpsi = chosen
             if not planned:
                 lead, r_turn = turn_plan(dchi, dpsi, 0.5 * (u_g1 + u_g2), rate,
                                          c.turn_miss_distance,
@@ -672,4 +696,5 @@ def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_n
                                             m.eco_turn_sign)
     m.eco_turning = saturated
     m.eco_yaw_rate = (psi_s - previous) / c.dt
+    m.eco_ramp_left = committed_change(psi_s, psi_los, m.eco_turn_sign)
     return psi_s
