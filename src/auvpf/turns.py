@@ -469,6 +469,45 @@ def trochoid_plan(course_1, course_2, heading_1, heading_change, relative_speed,
     return True, lead_1 / rate, rate, a * rate + b / rate
 
 
+@njit(cache=True)
+def corner_plan(course_1, course_2, heading_1, heading_change, relative_speed, current_x,
+                current_y, ground_speed_1, ground_speed_2, max_lead, max_along, steady_power,
+                thrust_per_rate, alpha, miss_distance, deviation_distance, max_rate, cheapest):
+    """:func:`trochoid_plan` of a corner, one way round or the other (compiled).
+
+    ``heading_change`` is ``Delta psi`` (rad, signed), ``Delta psi -+ 2 pi`` the other way
+    round. Without ``cheapest`` (eq. 2's layout: the paper's vehicle, Table I unchanged) the
+    shorter way is planned first (a crab that flips across a strong current turns through the
+    current, not with the course) and the other only if it has no plan. With ``cheapest`` (any
+    other layout) both are planned and the one of less energy ``E(r)`` is flown: where the
+    crabs of the two legs make ``|Delta psi|`` near pi, the shorter way flips with every small
+    change of the legs' speeds, and a fast turn one way may be planned where a slow one the
+    other way costs less. The other arguments are :func:`trochoid_plan`'s.
+
+    Returns
+    -------
+    planned : bool
+        Either way has a plan.
+    lead, turn_rate : float
+        ``L`` (m) and ``r`` (rad/s) of the plan flown; NaN if none.
+    heading_change : float
+        ``Delta psi`` of the plan flown (rad, signed; the given one if none).
+    """
+    other = heading_change - math.copysign(2.0 * math.pi, heading_change)
+    planned, lead, rate, best, chosen = False, math.nan, math.nan, math.inf, heading_change
+    for way in range(2):
+        dpsi_way = heading_change if (way == 0) == (abs(heading_change) <= math.pi) else other
+        ok, lead_way, rate_way, energy = trochoid_plan(
+            course_1, course_2, heading_1, dpsi_way, relative_speed, current_x, current_y,
+            ground_speed_1, ground_speed_2, max_lead, max_along, steady_power, thrust_per_rate,
+            alpha, miss_distance, deviation_distance, max_rate)
+        if ok and (not planned or energy < best):
+            planned, lead, rate, best, chosen = True, lead_way, rate_way, energy, dpsi_way
+            if not cheapest:
+                break
+    return planned, lead, rate, chosen
+
+
 #: Points at which :func:`landing_rate` samples the rest of a turn.
 LANDING_SAMPLES = 12
 
@@ -569,8 +608,8 @@ def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_n
       eq. 9 on the next leg from the corner (once per corner) gives its relative speed
       ``v_2``; ``chi_1, chi_2``, the steady crabs ``beta_1`` (at ``v_1``, this leg's) and
       ``beta_2`` (at ``v_2``), ``Delta chi``, ``Delta psi`` and the ground speeds along the
-      two courses; :func:`auvpf.turns.trochoid_plan` (at ``(v_1 + v_2) / 2``, the shorter way
-      round first) gives the lead ``L`` and the turn's rate ``r_turn``, or
+      two courses; :func:`auvpf.turns.trochoid_plan` (at ``(v_1 + v_2) / 2``; which way
+      round: :func:`corner_plan`) gives the lead ``L`` and the turn's rate ``r_turn``, or
       :func:`auvpf.turns.turn_plan` if it has none. Once the along-track distance to the
       target is at most ``L`` the guidance switches to the next leg (latched for this corner)
       and the rate limit is ``r_turn`` until the setpoint has caught up with the LOS heading;
@@ -582,7 +621,9 @@ def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_n
       crabs), then ``psi_s`` moves towards it at most at the rate limit, which is never below
       :func:`auvpf.turns.landing_rate` for the heading change still to come.
 
-    Updates the eco fields of ``mem[0]``; the previous setpoint is ``mem[0].psi_s``.
+    Updates the eco fields of ``mem[0]`` (``eco_ramp_left``: the heading change from ``psi_s``
+    to ``psi_LOS`` the way the turn goes, for :func:`ending_ramp_reference`); the previous
+    setpoint is ``mem[0].psi_s``.
     """
     m = mem[0]
     c = cfg[0]
@@ -624,29 +665,14 @@ def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_n
             planned = False
             lead, r_turn = math.nan, math.nan
             if c.turn_trochoid:
-                # the shorter way round first (a crab that flips across a strong current turns
-                # through the current, not with the course), the other if it has no plan; a
-                # layout other than eq. 2's plans both and flies the one of less energy
-                other = dpsi - math.copysign(2.0 * math.pi, dpsi)
-                both = p.n_thr > 0
-                best = math.inf
-                chosen = dpsi
-                for way in range(2):
-                    dpsi_way = dpsi if (way == 0) == (abs(dpsi) <= math.pi) else other
-                    ok, lead_way, rate_way, energy = trochoid_plan(
-                        gamma, gamma2, gamma - beta, dpsi_way, 0.5 * (v + v2), current_ned[0],
-                        current_ned[1], u_g1, u_g2,
-                        min(c.turn_leg_fraction * len1, c.turn_max_lead),
-                        min(c.turn_leg_fraction * len2, c.turn_max_lead), p0,
-                        c.turn_thrust_per_rate, p.alpha, c.turn_miss_distance,
-                        c.turn_deviation_distance, c.turn_max_rate)
-                    if ok and (not planned or energy < best):
-                        planned, lead, r_turn, best, chosen = ok, lead_way, rate_way, energy, \
-                            dpsi_way
-                        if not both:
-                            break
-                if planned:
-                    dpsi = chosen
+                # eq. 2's layout: the shorter way round first; another: the cheaper way
+                planned, lead, r_turn, dpsi = corner_plan(
+                    gamma, gamma2, gamma - beta, dpsi, 0.5 * (v + v2), current_ned[0],
+                    current_ned[1], u_g1, u_g2,
+                    min(c.turn_leg_fraction * len1, c.turn_max_lead),
+                    min(c.turn_leg_fraction * len2, c.turn_max_lead), p0,
+                    c.turn_thrust_per_rate, p.alpha, c.turn_miss_distance,
+                    c.turn_deviation_distance, c.turn_max_rate, p.n_thr > 0)
             if not planned:
                 lead, r_turn = turn_plan(dchi, dpsi, 0.5 * (u_g1 + u_g2), rate,
                                          c.turn_miss_distance,
