@@ -1,0 +1,131 @@
+"""Eco on a thruster layout other than eq. 2's (the BlueROV2 Heavy): the yaw feedforward of a
+ramp that ends at the LOS heading, and the corner plan that flies the cheaper way round.
+
+Eq. 2's layout (DROP-Sphere) keeps the paper-era behaviour (Table I is bit-identical,
+``tests/test_table1_regression.py``); the comparisons below pin both.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from auvpf.controllers import ControllerSettings, Segment, kernel_config, make_controller
+from auvpf.guidance import crab_angle
+from auvpf.turns import (
+    corner_plan,
+    course_ground_speed,
+    ending_ramp_reference,
+    mean_ramp_reference,
+    trochoid_plan,
+)
+from auvpf.vehicle import shipped_vehicle, thruster_power
+
+HEAVY = shipped_vehicle("bluerov2_heavy")
+
+
+# ---------------------------------------------------------------------- the ending ramp
+@settings(max_examples=200, deadline=None)
+@given(psi=st.floats(-4.0, 4.0), rate=st.floats(-6.0, 6.0), left=st.floats(-4.0, 4.0),
+       horizon=st.integers(1, 20), dt=st.sampled_from([0.05, 0.1, 0.2]))
+def test_ending_ramp_is_the_mean_of_the_ramp_stopped_at_its_heading(psi, rate, left, horizon,
+                                                                    dt):
+    got = ending_ramp_reference(psi, rate, left, horizon, dt)
+    k = np.arange(1, horizon + 1)
+    if rate * left > 0.0:  # brute force: the ramp, stopped where it reaches psi + left
+        want = psi + math.copysign(np.mean(np.minimum(abs(rate) * k * dt, abs(left))), rate)
+    else:  # moving away from its heading, or still: the present point
+        want = psi
+    assert got == pytest.approx(want, abs=1e-12)
+    # it never passes the heading the ramp moves to, and is the unbounded ramp's mean
+    # (auvpf.turns.mean_ramp_reference) when the ramp does not end within the horizon
+    assert abs(got - psi) <= abs(left) + 1e-12
+    if rate * left > 0.0 and abs(left) >= abs(rate) * horizon * dt:
+        assert got == pytest.approx(mean_ramp_reference(psi, rate, horizon, dt), abs=1e-12)
+
+
+def test_ending_ramp_by_hand():
+    # 0.3 rad left at 1 rad/s, 10 steps of 0.1 s: 0.1, 0.2, 0.3 x 8 -> mean 0.27
+    assert ending_ramp_reference(1.0, 1.0, 0.3, 10, 0.1) == pytest.approx(1.27)
+    assert ending_ramp_reference(1.0, -1.0, -0.3, 10, 0.1) == pytest.approx(0.73)
+    assert mean_ramp_reference(1.0, 1.0, 10, 0.1) == pytest.approx(1.55)  # overshoots 1.3
+
+
+def test_heavy_eco_first_step_does_not_overshoot_the_los_heading():
+    """A start 0.8 rad off eco's heading: the straight-leg rate limit r* (4 rad/s on the
+    Heavy, whose yaw damping is small) lets the setpoint jump 0.4 rad in one step, and the
+    unbounded ramp's mean had handed the MPC a reference 2.6 rad past it: 1664 W at the first
+    step against the proposed method's 678 W (the Heavy's inspection at [0.0417, 0.0963],
+    487 J more on its first leg)."""
+    state = np.zeros(12)
+    state[0], state[5] = 7.0, math.radians(30.0)
+    seg = Segment([7.0, 0.0, 0.0], [13.06217783, 3.5, 2.0], [13.06217783, 10.5, 4.0])
+    current = np.array([0.0417, 0.0963, 0.0])
+    power = {}
+    for method in ("proposed", "eco"):
+        ctrl = make_controller(method, HEAVY)
+        out = ctrl.step(state, current, seg)
+        power[method] = float(np.sum(thruster_power(HEAVY, np.asarray(out.thrusts))))
+    assert power["eco"] <= 1.01 * power["proposed"]
+
+
+# ---------------------------------------------------------------------- which way round
+CFG = kernel_config(ControllerSettings(), HEAVY)[0]
+
+
+def _corner(v1, v2=0.127, current=(0.0417, 0.0963), courses=(0.5 * math.pi, 0.0)):
+    """The arguments of corner_plan for a corner of the Heavy's lawnmower (north, then east)."""
+    cur = np.array([*current, 0.0])
+    g1, g2 = courses
+    b1, b2 = crab_angle(cur, g1, v1), crab_angle(cur, g2, v2)
+    dchi = math.remainder(g2 - g1, 2.0 * math.pi)
+    dpsi = dchi - math.remainder(b2 - b1, 2.0 * math.pi)
+    return (g1, g2, g1 - b1, dpsi, 0.5 * (v1 + v2), cur[0], cur[1],
+            course_ground_speed(cur, g1, v1, b1), course_ground_speed(cur, g2, v2, b2), 5.0,
+            5.0, 12.0, CFG["turn_thrust_per_rate"], HEAVY.alpha, 1.5, 1.5, CFG["turn_max_rate"])
+
+
+def _both_ways(args):
+    dpsi = args[3]
+    other = dpsi - math.copysign(2.0 * math.pi, dpsi)
+    shorter, longer = (dpsi, other) if abs(dpsi) <= math.pi else (other, dpsi)
+    return [(d, trochoid_plan(*args[:3], d, *args[4:])) for d in (shorter, longer)]
+
+
+def test_corner_plan_flies_the_cheaper_way_on_a_layout_the_shorter_on_eq_2s():
+    """The lawnmower's corner at (0, 20) in [0.0417, 0.0963] at 0.060 m/s on leg 1: the crabs
+    make Delta psi = -3.200 rad. The shorter way (+3.083 rad) is a fast turn of +14 J, the
+    other a slow one that cuts the corner, -255 J (the run had flown the +14 J one when its
+    speed drifted to this, a 4-rad turn at 3 rad/s: 209 J more than the proposed method)."""
+    args = _corner(0.060)
+    (short, (ok_s, _, _, e_short)), (long_, (ok_l, _, _, e_long)) = _both_ways(args)
+    assert ok_s and ok_l and abs(short) < math.pi < abs(long_) and e_long < e_short
+    planned, _lead, _rate, dpsi = corner_plan(*args, False)  # eq. 2's layout
+    assert planned and dpsi == short
+    planned, lead, rate, dpsi = corner_plan(*args, True)  # any other layout
+    assert planned and dpsi == long_
+    assert (lead, rate) == trochoid_plan(*args[:3], long_, *args[4:])[1:3]
+
+
+@settings(max_examples=100, deadline=None)
+@given(v1=st.floats(0.03, 0.3), v2=st.floats(0.03, 0.3), cx=st.floats(-0.15, 0.15),
+       cy=st.floats(-0.15, 0.15), g1=st.floats(-math.pi, math.pi),
+       turn=st.floats(0.3, 2.8), port=st.booleans())
+def test_corner_plan_is_the_least_energy_of_the_two_ways(v1, v2, cx, cy, g1, turn, port):
+    g2 = g1 + (-turn if port else turn)
+    args = _corner(v1, v2, (cx, cy), (g1, g2))
+    plans = [(d, p) for d, p in _both_ways(args) if p[0]]
+    planned, lead, rate, dpsi = corner_plan(*args, True)
+    assert planned == bool(plans)
+    if plans:
+        best = min(p[3] for _, p in plans)
+        d, p = next((d, p) for d, p in plans if p[3] == best)
+        assert (dpsi, lead, rate) == (d, p[1], p[2])
+    # eq. 2's layout: the shorter way if it has a plan, else the other
+    planned, lead, rate, dpsi = corner_plan(*args, False)
+    if plans:
+        assert (dpsi, lead, rate) == (plans[0][0], plans[0][1][1], plans[0][1][2])
