@@ -56,11 +56,11 @@ def test_ending_ramp_by_hand():
 
 
 def test_heavy_eco_first_step_does_not_overshoot_the_los_heading():
-    """A start 0.8 rad off eco's heading: the straight-leg rate limit r* (4 rad/s on the
-    Heavy, whose yaw damping is small) lets the setpoint jump 0.4 rad in one step, and the
-    unbounded ramp's mean had handed the MPC a reference 2.6 rad past it: 1664 W at the first
-    step against the proposed method's 678 W (the Heavy's inspection at [0.0417, 0.0963],
-    487 J more on its first leg)."""
+    """A start 0.8 rad off eco's heading: the straight-leg rate limit r* (about 5 rad/s on the
+    Heavy, whose yaw damping is small) lets the setpoint jump 0.5 rad in one step, and the
+    unbounded ramp's mean had handed the MPC a reference 2.4 rad past the LOS heading: 1664 W
+    at the first step against the proposed method's 678 W (the Heavy's inspection at
+    [0.0417, 0.0963], 487 J more on its first leg)."""
     state = np.zeros(12)
     state[0], state[5] = 7.0, math.radians(30.0)
     seg = Segment([7.0, 0.0, 0.0], [13.06217783, 3.5, 2.0], [13.06217783, 10.5, 4.0])

@@ -712,9 +712,9 @@ def _layout_step(method, sp, cfg, mem, lay, hp, vp, warm_h, warm_v, thrusts, sta
     :func:`_stage1`, then :func:`auvpf.mpc.layout_track` with eco's yaw price and ramp
     feedforward: the mean over the horizon of the yaw setpoint's ramp that stops at the LOS
     heading (:func:`auvpf.turns.ending_ramp_reference`; eq. 2's layout keeps the unbounded ramp
-    of :func:`auvpf.turns.mean_ramp_reference`, Table I unchanged). ``thrusts`` (n,) holds the previous thrusts on entry and the new ones on exit;
-    returns ``(copy of thrusts, u_s, w_s, theta_s, psi_s, feasible, fallbacks)``, a plane whose
-    QP failed counted as a fallback."""
+    of :func:`auvpf.turns.mean_ramp_reference`, Table I unchanged). ``thrusts`` (n,) holds the
+    previous thrusts on entry and the new ones on exit; returns ``(copy of thrusts, u_s, w_s,
+    theta_s, psi_s, feasible, fallbacks)``, a plane whose QP failed counted as a fallback."""
     u_s, w_s, th_s, psi_s, feasible, fallbacks = _stage1(method, sp, cfg, mem, state,
                                                          current_ned, seg_start, seg_end,
                                                          seg_next)
