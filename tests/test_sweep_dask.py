@@ -164,3 +164,20 @@ def test_without_dask_the_line_says_how_to_install_it(spec, tmp_path, monkeypatc
     err = capsys.readouterr().err
     assert err.startswith("error: --dask: needs Dask distributed") and err.count("\n") == 1
     assert "pip install '.[cluster]' in a clone" in err and "'auvpf[cluster]'" not in err
+
+
+def test_local_workers_log_nothing_to_the_terminal(tmp_path):
+    """A local cluster's workers share the command's stderr: an error a worker logs (as at a
+    Ctrl-C's shutdown, "Failed to communicate with scheduler during heartbeat" with its
+    traceback) must not reach it; the parent reports failures itself."""
+    script = (
+        "import logging\n"
+        "from auvpf.parallel import DaskEngine\n"
+        "engine = DaskEngine(len, None, 'local', 1)\n"
+        "engine.client.run(lambda: logging.getLogger('distributed.worker').error('w-probe'))\n"
+        "engine.close()\n"
+        "print('done')\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=180, env={**os.environ, "PYTHONPATH": SRC})
+    assert proc.returncode == 0 and proc.stdout.strip() == "done", proc.stderr
+    assert "w-probe" not in proc.stderr, proc.stderr

@@ -175,9 +175,15 @@ class PoolEngine:
 
 # ---------------------------------------------------------------------- Dask
 def _dask_worker_setup(local: bool, warm_up: Callable[[], object] | None) -> int:
-    """On each Dask worker: die with the parent (local cluster only), load the kernels."""
+    """On each Dask worker: die with the parent and keep Dask's own log lines off the terminal
+    (local cluster only: its workers share this command's stderr, where a Ctrl-C's shutdown
+    made a worker log "Failed to communicate with scheduler during heartbeat" with its
+    traceback; a failed batch still reaches the parent through its future), load the
+    kernels."""
     if local:
         die_with_parent(os.getppid())
+        for name in ("distributed", "tornado", "asyncio"):
+            logging.getLogger(name).setLevel(logging.CRITICAL + 1)
     if warm_up is not None:
         warm_up()
     return os.getpid()
