@@ -3,10 +3,62 @@
 Hypothesis runs derandomized: the examples are a fixed function of each test, so a CI run is
 reproducible and cannot fail by the luck of a seed. For a fresh random search, run
 ``pytest --hypothesis-profile=explore``.
+
+With pytest-xdist on two or more workers (``make test``), two things keep both cores busy:
+
+* the numba kernels are compiled first, in two processes side by side
+  (``tests/_warm_kernels.py``), so that the workers load them from the on-disk cache instead
+  of each compiling the same kernels at the same time on a fresh clone;
+* tests marked ``slow`` (whole missions, seconds each) run first, so that the run does not
+  end with one worker busy on a long test while the other has nothing left.
 """
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 from hypothesis import settings
 
 settings.register_profile("default", derandomize=True, deadline=None)
 settings.register_profile("explore", derandomize=False, deadline=None, max_examples=500)
 settings.load_profile("default")
+
+WARM_KERNELS = Path(__file__).with_name("_warm_kernels.py")
+
+
+def _parallel_workers(config) -> int:
+    """The number of xdist workers this session starts (0 without xdist or in a worker)."""
+    if hasattr(config, "workerinput"):
+        return 0
+    n = getattr(config.option, "numprocesses", None)
+    return n if isinstance(n, int) else 0
+
+
+def pytest_sessionstart(session):
+    """Compile the kernels in two processes before xdist's workers start."""
+    if _parallel_workers(session.config) < 2:
+        return
+    start = time.perf_counter()
+    env = dict(os.environ, MPLBACKEND="Agg")
+    procs = {group: subprocess.Popen([sys.executable, str(WARM_KERNELS), group], env=env,
+                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                     text=True)
+             for group in ("drop", "layout")}
+    failed = []
+    for group, proc in procs.items():
+        output, _ = proc.communicate()
+        if proc.returncode != 0:
+            failed.append(f"{group} (exit {proc.returncode}):\n{output}")
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    if reporter is not None:
+        reporter.write_line(f"numba kernels ready in {time.perf_counter() - start:.0f} s "
+                            f"(tests/_warm_kernels.py, two processes)")
+        for text in failed:  # the tests that need those kernels then fail on their own
+            reporter.write_line(f"warning: kernel warm-up failed: {text}")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests marked ``slow`` first, each group in its collection order."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)

@@ -198,6 +198,39 @@ def test_run_replaces_previous_outputs(tmp_path, mission_file, plots, capsys):
     assert notes == [f"note: replaced the previous outputs in {out} (summary.json)"]
 
 
+def test_no_figures_writes_the_rest_and_removes_an_earlier_runs_figures(tmp_path, mission_file,
+                                                                          plots, capsys):
+    out = tmp_path / "out"
+    args = ["run", "--mission", str(mission_file), "--method", "los", "--out", str(out),
+            "--max-time", "0.5"]
+    assert cli.main(args) == 3
+    assert set(cli.RUN_OUTPUTS) <= {p.name for p in out.iterdir()}
+    first = json.loads((out / "summary.json").read_text())
+    capsys.readouterr()
+    assert cli.main(args + ["--no-figures"]) == 3
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["summary.json", "trajectory.csv"]
+    assert json.loads((out / "summary.json").read_text()) == first  # the same run
+    notes = [line for line in capsys.readouterr().err.splitlines() if line.startswith("note:")]
+    assert notes == [f"note: replaced the previous outputs in {out} (summary.json, "
+                     f"trajectory.csv)",
+                     f"note: removed the previous run's figures in {out} (trajectory.png, "
+                     f"trajectory_views.png, time_series.png): --no-figures"]
+    # and a first run without figures says nothing about figures
+    fresh = tmp_path / "fresh"
+    assert cli.main(["run", "--mission", str(mission_file), "--method", "los", "--out",
+                     str(fresh), "--max-time", "0.5", "--no-figures"]) == 3
+    assert sorted(p.name for p in fresh.iterdir()) == ["summary.json", "trajectory.csv"]
+    assert "note:" not in capsys.readouterr().err
+
+
+def test_the_cli_names_the_figures_that_plots_writes():
+    from auvpf import plots
+    from auvpf.cli.run import RUN_FIGURE_NAMES
+
+    assert RUN_FIGURE_NAMES == plots.RUN_FIGURES
+
+
 def test_run_failing_after_validation_writes_nothing(tmp_path, mission_file, plots,
                                                      monkeypatch):
     def broken_plot(result, path_for, **_kwargs):

@@ -170,7 +170,7 @@ def constant_runs(tmp_path_factory):
     for mission, method in CASES:
         out = folder / f"c-{mission}-{method}"
         code = cli.main(["run", "--mission", mission, "--method", method, "--current",
-                         f"{UNIFORM[0]},{UNIFORM[1]}", "--out", str(out)])
+                         f"{UNIFORM[0]},{UNIFORM[1]}", "--out", str(out), "--no-figures"])
         summaries[mission, method] = code, _summary(out)
     return summaries
 
@@ -185,7 +185,7 @@ def test_uniform_netcdf_current_matches_the_constant_current(layout, constant_ru
         b = tmp_path / f"f-{mission}-{method}"
         assert cli.main(["run", "--mission", mission, "--method", method,
                          "--current-field", str(path), "--origin", origin,
-                         "--out", str(b)]) == 0
+                         "--out", str(b), "--no-figures"]) == 0
         sb = _summary(b)
         for key in ("energy_J", "travel_time_s"):
             assert sb[key] == pytest.approx(sa[key], rel=5e-3), (mission, method, key)

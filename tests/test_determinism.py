@@ -36,7 +36,7 @@ def mission_file(tmp_path):
 
 def _run_argv(mission_file, method, out):
     return ["run", "--mission", str(mission_file), "--method", method, "--current", CURRENT,
-            "--out", str(out), "--max-time", MAX_TIME]
+            "--out", str(out), "--max-time", MAX_TIME, "--no-figures"]
 
 
 def _outputs(out):
@@ -101,7 +101,7 @@ def test_table1_is_identical_across_jobs(tmp_path, small_table1, mission_file, c
         current = f"{case.current_xy[0]!r},{case.current_xy[1]!r}"
         assert cli.main(["run", "--mission", str(mission_file), "--method", case.method,
                          "--current", current, "--out", str(out),
-                         "--max-time", MAX_TIME]) in (0, 3)
+                         "--max-time", MAX_TIME, "--no-figures"]) in (0, 3)
         summary = json.loads((out / "summary.json").read_text())
         for key in ("energy_J", "cross_track_m", "steps", "energy_by_dof_J", "termination"):
             assert summary[key] == to_jsonable(row[key]), (case, key)

@@ -66,7 +66,7 @@ def _run(tmp_path: Path, field: Path, capsys) -> dict:
     mission.write_text(TINY_MISSION)
     out = tmp_path / "out"
     code = cli.main(["run", "--mission", str(mission), "--method", "proposed",
-                     "--current-field", str(field), "--out", str(out)])
+                     "--current-field", str(field), "--out", str(out), "--no-figures"])
     captured = capsys.readouterr()
     assert code == 0, captured.err
     assert "internal error" not in captured.err

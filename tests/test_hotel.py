@@ -14,7 +14,7 @@ pytestmark = pytest.mark.slow
 def _run(tmp_path, name, *extra):
     out = tmp_path / name
     code = cli.main(["run", "--mission", "lawnmower", "--method", "proposed", "--out",
-                     str(out), *extra])
+                     str(out), "--no-figures", *extra])
     return code, json.loads((out / "summary.json").read_text())
 
 

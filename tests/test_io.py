@@ -191,6 +191,45 @@ def test_output_set_rolls_back_when_a_rename_fails(tmp_path, monkeypatch):
     assert (out / "a.md").read_text() == "old a"
 
 
+def test_output_set_removes_declared_files_at_commit_and_puts_them_back_on_failure(
+        tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    out.mkdir()
+    for name in ("a.md", "old.png", "mine.txt"):
+        (out / name).write_text(f"old {name}")
+    # a failed commit: the new file rolled back, the removed one put back
+    real_replace = os.replace
+
+    def flaky_replace(src, dst):
+        if os.path.basename(dst) == "b.md":
+            raise PermissionError(13, "Permission denied")
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(aio.os, "replace", flaky_replace)
+    with pytest.raises(aio.OutputError, match="nothing written"):
+        with aio.OutputSet(out) as outputs:
+            outputs.write_text("a.md", "new a")
+            outputs.remove("old.png")
+            outputs.remove("never.png")
+            outputs.write_text("b.md", "new b")
+    monkeypatch.undo()
+    assert _listing(tmp_path) == ["out", "out/a.md", "out/mine.txt", "out/old.png"]
+    assert (out / "old.png").read_text() == "old old.png"
+    assert (out / "a.md").read_text() == "old a.md"
+    # a good commit: written, removed, the rest untouched
+    with aio.OutputSet(out) as outputs:
+        outputs.write_text("a.md", "new a")
+        outputs.remove("old.png")
+        outputs.remove("never.png")
+    assert _listing(tmp_path) == ["out", "out/a.md", "out/mine.txt"]
+    assert (out / "a.md").read_text() == "new a"
+    with pytest.raises(ValueError, match="cannot also be removed"):
+        with aio.OutputSet(out) as outputs:
+            outputs.write_text("a.md", "x")
+            outputs.remove("a.md")
+    assert (out / "a.md").read_text() == "new a"
+
+
 def test_output_set_refuses_a_file_as_folder(tmp_path):
     (tmp_path / "f").write_text("x")
     with pytest.raises(aio.OutputError, match="not a folder"):

@@ -186,7 +186,8 @@ def test_scheduled_run_reports_predicted_next_to_flown(tmp_path, capsys):
     out = tmp_path / "run"
     assert cli.main(["run", "--mission", mission, "--method", "proposed", "--current-field",
                      str(tmp_path / "tide.yaml"), "--vehicle", str(tmp_path / "vehicle.yaml"),
-                     "--schedule", str(plan_dir / "schedule.csv"), "--out", str(out)]) == 0
+                     "--schedule", str(plan_dir / "schedule.csv"), "--out", str(out),
+                     "--no-figures"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["completed"]
     assert summary["start_time_s"] == plan["departure_s"]

@@ -172,7 +172,8 @@ def test_sensors_perfect_is_the_run_without_sensors(tmp_path, mission_file, caps
     for extra in ([], ["--sensors", "perfect"]):
         out = tmp_path / f"out{len(extra)}"
         rc, cap = _run(["--mission", str(mission_file), "--method", "proposed", "--current",
-                        "0.03,0.02", "--out", str(out), "--max-time", "60", *extra], capsys)
+                        "0.03,0.02", "--out", str(out), "--max-time", "60", "--no-figures",
+                        *extra], capsys)
         assert rc == 0, cap.err
         summaries.append((json.loads((out / "summary.json").read_text()),
                           (out / "trajectory.csv").read_bytes()))

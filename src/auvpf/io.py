@@ -462,6 +462,7 @@ class OutputSet:
         self.directory = Path(directory)
         self._staging: Path | None = None
         self._names: list[str] = []
+        self._removals: list[str] = []
         self.committed: list[Path] = []
 
     # -------------------------------------------------------------- context manager
@@ -494,6 +495,7 @@ class OutputSet:
         except OSError as exc:
             raise OutputError(f"{base}: cannot write here ({exc.strerror or exc})") from None
         self._names = []
+        self._removals = []
         self.committed = []
 
     # -------------------------------------------------------------- staging
@@ -510,6 +512,22 @@ class OutputSet:
         if name not in self._names:
             self._names.append(name)
         return self._staging / name
+
+    def remove(self, name: str) -> None:
+        """Declare that the output folder's file ``name`` (an earlier run's) goes at commit.
+
+        For an output this set does not write any more: e.g. ``auvpf run --no-figures`` over
+        a folder that holds an earlier run's figures. The file is removed with the commit,
+        all or nothing: a failed commit puts it back. A file that does not exist is no error.
+        """
+        if self._staging is None:
+            raise RuntimeError("OutputSet is not open; use it in a 'with' block")
+        if not name or Path(name).name != name or name.startswith("."):
+            raise ValueError(f"output name must be a plain file name, got {name!r}")
+        if name in self._names:
+            raise ValueError(f"{name!r} is written by this set, it cannot also be removed")
+        if name not in self._removals:
+            self._removals.append(name)
 
     def write_text(self, name: str, text: str) -> Path:
         """Stage a text file (UTF-8); returns its final path."""
@@ -597,10 +615,12 @@ class OutputSet:
         return created
 
     def _move_all(self, staging: Path) -> list[Path]:
-        """Rename each staged file into place, rolling back all of them if one fails."""
+        """Rename each staged file into place and the removed files out (into the staging
+        folder, deleted with it), rolling back all of them if one fails."""
         backups = staging / ".previous"
         backups.mkdir()
         done: list[tuple[Path, Path | None]] = []
+        removed: list[tuple[Path, Path]] = []
         try:
             for name in self._names:
                 final = self.directory / name
@@ -612,7 +632,17 @@ class OutputSet:
                     _keep_copy(final, backup)
                 os.replace(staging / name, final)
                 done.append((final, backup))
+            for name in self._removals:  # an earlier run's file this set no longer writes
+                final = self.directory / name
+                if final.is_file():
+                    os.replace(final, backups / name)
+                    removed.append((final, backups / name))
         except BaseException as exc:
+            for final, backup in reversed(removed):
+                try:
+                    os.replace(backup, final)
+                except OSError:
+                    pass
             for final, backup in reversed(done):
                 try:
                     if backup is None:

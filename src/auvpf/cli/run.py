@@ -28,6 +28,9 @@ from .common import (
 #: The files ``auvpf run`` writes into ``--out``.
 RUN_OUTPUTS = ("summary.json", "trajectory.csv", "trajectory.png", "trajectory_views.png",
                "time_series.png")
+#: Its figures (:data:`auvpf.plots.RUN_FIGURES`, named here without importing matplotlib),
+#: which ``--no-figures`` leaves out.
+RUN_FIGURE_NAMES = RUN_OUTPUTS[2:]
 
 
 def add_parser(sub) -> None:
@@ -86,6 +89,9 @@ def add_parser(sub) -> None:
     run.add_argument("--max-time", default=None, metavar="S", dest="max_time",
                      help="stop the run after S seconds of simulated time "
                           "(default: from the path length)")
+    run.add_argument("--no-figures", action="store_true", dest="no_figures",
+                     help="do not draw the three figures (a batch of runs: about half of a "
+                          "run's time); an earlier run's figures in --out are removed")
     run.add_argument("--formats", default=None, metavar="LIST",
                      help="trajectory files, comma-separated: csv (trajectory.csv), mcap "
                           "(trajectory.mcap, Foxglove; needs the extra 'logs'), netcdf "
@@ -129,9 +135,11 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     chosen = list(output_names(formats))  # the trajectory files, in the run's usual order
     names = [n for n in RUN_OUTPUTS if n != "trajectory.csv" or n in chosen] + \
         [n for n in chosen if n not in RUN_OUTPUTS]
-    out_dir = prepare_output(args.out, names=names)  # checked, probed and locked
-    replaced = previous_outputs(out_dir, names)
-    write_run_figures = _import_plots()[2]
+    dropped = [n for n in names if n in RUN_FIGURE_NAMES] if args.no_figures else []
+    names = [n for n in names if n not in dropped]
+    out_dir = prepare_output(args.out, names=names + dropped)  # checked, probed and locked
+    replaced, removed = previous_outputs(out_dir, names), previous_outputs(out_dir, dropped)
+    write_run_figures = None if args.no_figures else _import_plots()[2]
 
     from ..simulation import warm_up
 
@@ -158,8 +166,15 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     with OutputSet(out_dir) as out:
         out.write_json("summary.json", summary)
         write_formats(out, result, formats)
-        write_run_figures(result, out.path)
+        if write_run_figures is None:
+            for name in dropped:
+                out.remove(name)
+        else:
+            write_run_figures(result, out.path)
     _note_replaced(sys.stderr, out_dir, replaced)
+    if removed:
+        _note(sys.stderr, f"removed the previous run's figures in {out_dir} "
+                          f"({', '.join(removed)}): --no-figures")
     stdout.write(format_run_summary(summary, out_dir))
     if not result.completed:
         sys.stderr.write(f"error: {incomplete_reason(result)}; the outputs are in {out_dir}\n")
