@@ -51,7 +51,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, replace
-from typing import ClassVar, Literal
+from typing import ClassVar, Literal, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -185,6 +185,35 @@ class ControlOutput:
 
     thrusts: np.ndarray
     setpoints: Setpoints
+
+
+class StageOne(NamedTuple):
+    """Stage 1 of one control step inside the compiled code (:func:`_stage1`).
+
+    The compiled kernels pass it on by value (no cost); the kernels called from Python
+    (:func:`_control_step_kernel`, :func:`_layout_step_kernel`) return its fields flat,
+    because numba boxes a returned NamedTuple through its Python class: 3.3 us more per call
+    than a flat tuple for a step's nested result (measured), a tenth of a control step.
+
+    Attributes
+    ----------
+    u_r, w_r : float
+        Relative surge and heave velocity setpoints (m/s).
+    theta, psi : float
+        Pitch and yaw setpoints (rad).
+    feasible : bool
+        Whether the setpoint problem was feasible.
+    fallbacks : int
+        Fallbacks of this step: 1 if stage 1 held its previous setpoints; the step kernels
+        add one per plane whose QP failed.
+    """
+
+    u_r: float
+    w_r: float
+    theta: float
+    psi: float
+    feasible: bool
+    fallbacks: int
 
 
 _new_object = object.__new__
@@ -596,8 +625,8 @@ def _stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_ne
     if none; only eco reads it); ilos and alos: :func:`_compensated_stage1` (its states advance one
     period; not on a fallback step). A non-finite measurement or current
     estimate, or non-finite setpoints, fall back to the previous setpoints (or level, still,
-    heading held, flagged infeasible). Returns ``(u_r_s, w_r_s, theta_s, psi_s, feasible,
-    fallbacks)`` and keeps them in the memory record ``mem[0]``.
+    heading held, flagged infeasible). Returns them as a :class:`StageOne` and keeps them in
+    the memory record ``mem[0]``.
     """
     m = mem[0]
     u_s, w_s, th_s, psi_s, feasible = math.nan, math.nan, math.nan, math.nan, False
@@ -632,7 +661,7 @@ def _stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_ne
     m.has_setpoints = True
     m.u_r_s, m.w_r_s, m.theta_s, m.psi_s = u_s, w_s, th_s, psi_s
     m.setpoints_feasible = feasible
-    return u_s, w_s, th_s, psi_s, feasible, fallbacks
+    return StageOne(u_s, w_s, th_s, psi_s, feasible, fallbacks)
 
 
 @njit(cache=True)
@@ -644,12 +673,13 @@ def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_n
     thrusts. Eco's eq. 10 adds ``rho_d sum (T1 - T2)^2``
     (:func:`auvpf.mpc.eco_horizontal_plan`) and, with ``turn_feedforward``, tracks the
     ramp's mean over the horizon (:func:`auvpf.turns.mean_ramp_reference`). Returns
-    ``(thrusts, u_s, w_s, theta_s, psi_s, feasible, fallbacks)``; ``mem``, ``warm_h`` and
-    ``warm_v`` are updated in place.
+    ``(thrusts, s)``: the four thrusts (N) and the :class:`StageOne` ``s``, its
+    ``fallbacks`` including the planes whose QP failed; ``mem``, ``warm_h`` and ``warm_v`` are
+    updated in place.
     """
-    u_s, w_s, th_s, psi_s, feasible, fallbacks = _stage1(method, sp, cfg, mem, state,
-                                                         current_ned, seg_start, seg_end,
-                                                         seg_next)
+    s1 = _stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_next)
+    u_s, w_s, th_s, psi_s = s1.u_r, s1.w_r, s1.theta, s1.psi
+    fallbacks = s1.fallbacks
     m = mem[0]
     c = cfg[0]
     horizon = c.horizon
@@ -693,16 +723,19 @@ def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_n
     for i in range(4):  # fossen.sat, in place
         thrusts[i] = min(max(thrusts[i], -t_max), t_max)
     m.thrusts[:] = thrusts
-    return thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks
+    return thrusts, StageOne(u_s, w_s, th_s, psi_s, s1.feasible, fallbacks)
 
 
 @njit(cache=True)
 def _control_step_kernel(method, k, warm_h, warm_v, state, current_ned, points):
     """:func:`_control_step` with the one :data:`KERNEL_DTYPE` record ``k`` as the steady-state,
     plane, settings and memory records and the segment's ``(3, 3)`` points (rows start, end,
-    next end): the same kernel, fewer arguments to type and wrap per call."""
-    return _control_step(method, k, k, k, k, k, warm_h, warm_v, state, current_ned, points[0],
-                         points[1], points[2])
+    next end): the same kernel, fewer arguments to type and wrap per call. Returns
+    ``(thrusts, u_r, w_r, theta, psi, feasible, fallbacks)``: the :class:`StageOne` flat,
+    which Python unpacks without boxing a NamedTuple."""
+    thrusts, s = _control_step(method, k, k, k, k, k, warm_h, warm_v, state, current_ned,
+                               points[0], points[1], points[2])
+    return thrusts, s.u_r, s.w_r, s.theta, s.psi, s.feasible, s.fallbacks
 
 
 @njit(cache=True)
@@ -713,11 +746,10 @@ def _layout_step(method, sp, cfg, mem, lay, hp, vp, warm_h, warm_v, thrusts, sta
     feedforward: the mean over the horizon of the yaw setpoint's ramp that stops at the LOS
     heading (:func:`auvpf.turns.ending_ramp_reference`; eq. 2's layout keeps the unbounded ramp
     of :func:`auvpf.turns.mean_ramp_reference`, Table I unchanged). ``thrusts`` (n,) holds the
-    previous thrusts on entry and the new ones on exit; returns ``(copy of thrusts, u_s, w_s,
-    theta_s, psi_s, feasible, fallbacks)``, a plane whose QP failed counted as a fallback."""
-    u_s, w_s, th_s, psi_s, feasible, fallbacks = _stage1(method, sp, cfg, mem, state,
-                                                         current_ned, seg_start, seg_end,
-                                                         seg_next)
+    previous thrusts on entry and the new ones on exit; returns ``(copy of thrusts, s)``, the
+    :class:`StageOne` ``s`` with a plane whose QP failed counted as a fallback."""
+    s1 = _stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_next)
+    u_s, w_s, th_s, psi_s = s1.u_r, s1.w_r, s1.theta, s1.psi
     c = cfg[0]
     psi = state[5]
     psi_ref = psi + ssa(psi_s - psi)
@@ -730,15 +762,17 @@ def _layout_step(method, sp, cfg, mem, lay, hp, vp, warm_h, warm_v, thrusts, sta
     failed = layout_track(lay, hp, vp, state, u_s, w_s, th_s, psi_ref, c.horizon, c.dt,
                           c.surge_weight, c.heave_weight, c.input_weight, yaw_weight, warm_h,
                           warm_v, thrusts)
-    return thrusts.copy(), u_s, w_s, th_s, psi_s, feasible, fallbacks + failed
+    return thrusts.copy(), StageOne(u_s, w_s, th_s, psi_s, s1.feasible, s1.fallbacks + failed)
 
 
 @njit(cache=True)
 def _layout_step_kernel(method, k, lay, warm_h, warm_v, thrusts, state, current_ned, points):
     """:func:`_layout_step` with the one :data:`KERNEL_DTYPE` record ``k`` as the steady-state,
-    settings, memory and both planes' records (as :func:`_control_step_kernel`)."""
-    return _layout_step(method, k, k, k, lay, k, k, warm_h, warm_v, thrusts, state,
-                        current_ned, points[0], points[1], points[2])
+    settings, memory and both planes' records (as :func:`_control_step_kernel`; its result
+    flat, as there)."""
+    out, s = _layout_step(method, k, k, k, lay, k, k, warm_h, warm_v, thrusts, state,
+                          current_ned, points[0], points[1], points[2])
+    return out, s.u_r, s.w_r, s.theta, s.psi, s.feasible, s.fallbacks
 
 
 class PathFollowingController:
@@ -847,12 +881,11 @@ class PathFollowingController:
     def _stage1_setpoints(self, state, current_ned, segment) -> Setpoints:
         """Stage 1 exactly as :meth:`step` runs it (one compiled call, the memory moves): the
         :meth:`setpoints` of the methods whose yaw law keeps state of its own."""
-        u_s, w_s, th_s, psi_s, feasible, _fallbacks = _stage1(
-            self._method, self._steady_params, self._config, self._memory,
-            np.asarray(state, dtype=float), np.asarray(current_ned, dtype=float),
-            np.asarray(segment.start, dtype=float), np.asarray(segment.end, dtype=float),
-            _next_end(segment))
-        return Setpoints(u_s, w_s, th_s, psi_s, feasible)
+        s = _stage1(self._method, self._steady_params, self._config, self._memory,
+                    np.asarray(state, dtype=float), np.asarray(current_ned, dtype=float),
+                    np.asarray(segment.start, dtype=float), np.asarray(segment.end, dtype=float),
+                    _next_end(segment))
+        return Setpoints(s.u_r, s.w_r, s.theta, s.psi, s.feasible)
 
     # ------------------------------------------------------------------ both stages
     def step(self, state: np.ndarray, current_ned: np.ndarray,
@@ -902,10 +935,11 @@ class PathFollowingController:
                 segment._points)
         else:  # no kernel record, or MPC parameters replaced since: the five records apart
             after = _next_end(segment)
-            thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _control_step(
+            thrusts, s = _control_step(
                 self._method, self._steady_params, hmpc.params, vmpc.params, self._config,
                 self._memory, hmpc.warm_start, vmpc.warm_start, state, current_ned,
                 segment.start, segment.end, after)
+            u_s, w_s, th_s, psi_s, feasible, fallbacks = s
         if fallbacks:
             self.solver_fallbacks += fallbacks
         if not feasible:
@@ -927,12 +961,13 @@ class PathFollowingController:
         since construction: :func:`_layout_step` with the records apart (stage 1 as for any
         vehicle, the layout's steady state of :mod:`auvpf.setpoints`; stage 2 by
         :func:`auvpf.mpc.layout_track`, one thrust per thruster)."""
-        thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _layout_step(
+        thrusts, s = _layout_step(
             self._method, self._steady_params, self._config, self._memory, self._layout,
             self.horizontal_mpc.params, self.vertical_mpc.params, self._layout_warm_h,
             self._layout_warm_v, self._layout_thrusts, state, current_ned, segment.start,
             segment.end, _next_end(segment))
-        return self._output(thrusts, Setpoints(u_s, w_s, th_s, psi_s, feasible), fallbacks)
+        return self._output(thrusts, Setpoints(s.u_r, s.w_r, s.theta, s.psi, s.feasible),
+                            s.fallbacks)
 
     def _output(self, thrusts, setpoints: Setpoints, fallbacks: int) -> ControlOutput:
         self.solver_fallbacks += fallbacks
@@ -943,12 +978,11 @@ class PathFollowingController:
     def _step_composed(self, state, current_ned, start, end, after) -> ControlOutput:
         """:meth:`step` with user-supplied stage-2 objects (stage 1 and fallbacks shared;
         eco's stage-2 terms are not added to a user's MPC)."""
-        u_s, w_s, th_s, psi_s, feasible, fallbacks = _stage1(
-            self._method, self._steady_params, self._config, self._memory, state, current_ned,
-            start, end, after)
-        thrusts, failed = self._track(state, u_s, w_s, th_s, psi_s)
-        return self._output(thrusts, Setpoints(u_s, w_s, th_s, psi_s, feasible),
-                            fallbacks + failed)
+        s = _stage1(self._method, self._steady_params, self._config, self._memory, state,
+                    current_ned, start, end, after)
+        thrusts, failed = self._track(state, s.u_r, s.w_r, s.theta, s.psi)
+        return self._output(thrusts, Setpoints(s.u_r, s.w_r, s.theta, s.psi, s.feasible),
+                            s.fallbacks + failed)
 
     def _track(self, state, u_s, w_s, th_s, psi_s) -> tuple[np.ndarray, int]:
         """Stage 2 through the ``horizontal_mpc`` / ``vertical_mpc`` objects, in Python: the
