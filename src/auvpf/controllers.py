@@ -403,6 +403,8 @@ MEMORY_DTYPE = np.dtype([
     ("eco_next_speed", np.float64),  # eq. 9's horizontal relative speed on the next leg (m/s)
     ("eco_closest", np.float64),  # closest 3D distance to the corner since the latch (m)
     ("eco_aborted", np.bool_),  # the early turn missed its corner: guide to it on leg 1
+    ("eco_corner_speed", np.float64),  # relative speed U_r of the planned turn (m/s) ...
+    ("eco_turn_speed", np.float64),  # ... and the one the present rate limit is for (m/s)
     # ilos and alos only: the states of the laws, zeroed when the segment changes
     ("comp_has_segment", np.bool_),  # the states belong to this segment:
     ("comp_start", np.float64, (3,)), ("comp_end", np.float64, (3,)),  # (m)

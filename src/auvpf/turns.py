@@ -590,12 +590,35 @@ def course_ground_speed(current_ned, course, relative_speed, crab):
 
 @njit(cache=True)
 def begin_turn(mem, turn_rate, sign):
-    """Start a planned turn in the memory record ``mem[0]``: its rate limit and its way
-    round."""
+    """Start a planned turn in the memory record ``mem[0]``: its rate limit, its way round,
+    and the relative speed its rate was planned at (:func:`speed_held_rate`)."""
     m = mem[0]
     m.eco_turning = True
     m.eco_rate_limit = turn_rate
     m.eco_turn_sign = sign
+    m.eco_turn_speed = m.eco_corner_speed
+
+
+@njit(cache=True)
+def speed_held_rate(rate, planned_speed, speed):
+    """``r U / U_plan`` (rad/s): a turn's heading rate for the relative speed ``U`` (m/s)
+    that stage 1 commands now, the turn planned at ``r`` (rad/s) for ``U_plan`` (m/s).
+
+    A turn of heading rate ``r`` flown at the relative speed ``U`` has the radius ``U / r``
+    through the water (over ground in still water; in a current the trochoid of
+    :func:`trochoid_plan`, whose distances all scale with ``U / r`` to first order in
+    ``|V_c| / U``). The plan fixes that geometry (its lead ``L`` is where the turn begins);
+    scaling the rate with the commanded speed keeps it when the speed differs from the
+    plan's, ``U_plan = (v_1 + v_2) / 2`` with ``v_2`` eq. 9 on leg 2 solved from the corner
+    (once per corner): stage 1 solves it again from the vehicle's position once the target
+    switches, and where eq. 9's optimum is flat in speed the two differ (BlueROV2 Heavy,
+    still-water inspection: ``v_2`` 0.0933 m/s from the corner, 0.0981 m/s flown, so the
+    arc's radius was 2.5 % wider than planned). Returns ``rate`` unchanged if either speed
+    is not a finite number > 0.
+    """
+    if planned_speed > 0.0 and speed > 0.0 and math.isfinite(planned_speed + speed):
+        return rate * speed / planned_speed
+    return rate
 
 
 @njit(cache=True)
@@ -681,6 +704,7 @@ def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_n
                                          c.turn_drift_distance)
             m.eco_lead = lead
             m.eco_corner_rate = r_turn
+            m.eco_corner_speed = 0.5 * (v + v2)  # the turn's relative speed in the plan
             m.eco_corner_sign = 1.0 if dpsi >= 0.0 else -1.0
         remaining = (seg_end[0] - state[0]) * math.cos(gamma) \
             + (seg_end[1] - state[1]) * math.sin(gamma)
@@ -706,6 +730,10 @@ def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_n
     if not m.eco_turning:
         m.eco_rate_limit = rate
         m.eco_turn_sign = 0.0
+        m.eco_turn_speed = v
+    elif p.n_thr > 0:  # a layout: the turn keeps its planned radius at the speed flown now
+        m.eco_rate_limit = speed_held_rate(m.eco_rate_limit, m.eco_turn_speed, v)
+        m.eco_turn_speed = v
     y_e = horizontal_cross_track_error(state, guide_start, gamma)
     if c.course_sideslip:  # the crab for the LOS course on the guided leg (sideslip "course")
         beta = crab_angle(current_ned, los_course(gamma, y_e, c.lookahead), v_guided)
