@@ -1,5 +1,6 @@
 """Eco on a thruster layout other than eq. 2's (the BlueROV2 Heavy): the yaw feedforward of a
-ramp that ends at the LOS heading, and the corner plan that flies the cheaper way round.
+ramp that ends at the LOS heading, the corner plan that flies the cheaper way round, and the
+planned turn's radius held at the speed flown.
 
 Eq. 2's layout (DROP-Sphere) keeps the paper-era behaviour (Table I is bit-identical,
 ``tests/test_table1_regression.py``); the comparisons below pin both.
@@ -15,12 +16,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from auvpf.controllers import ControllerSettings, Segment, kernel_config, make_controller
+from auvpf.experiments import table1_cases
 from auvpf.guidance import crab_angle
+from auvpf.simulation import SimulationSettings, simulate
 from auvpf.turns import (
     corner_plan,
     course_ground_speed,
     ending_ramp_reference,
     mean_ramp_reference,
+    speed_held_rate,
     trochoid_plan,
 )
 from auvpf.vehicle import shipped_vehicle, thruster_power
@@ -129,3 +133,48 @@ def test_corner_plan_is_the_least_energy_of_the_two_ways(v1, v2, cx, cy, g1, tur
     planned, lead, rate, dpsi = corner_plan(*args, False)
     if plans:
         assert (dpsi, lead, rate) == (plans[0][0], plans[0][1][1], plans[0][1][2])
+
+
+# ---------------------------------------------------------------------- the planned radius
+@settings(max_examples=200, deadline=None)
+@given(rate=st.floats(1e-3, 5.0), planned=st.floats(0.01, 2.0), speed=st.floats(0.01, 2.0))
+def test_speed_held_rate_keeps_the_planned_radius(rate, planned, speed):
+    held = speed_held_rate(rate, planned, speed)
+    assert speed / held == pytest.approx(planned / rate, rel=1e-12)  # radius U / r
+    assert speed_held_rate(rate, planned, planned) == rate
+    for bad in (0.0, -0.1, math.nan, math.inf):  # no speed to scale by: the rate as it is
+        assert speed_held_rate(rate, bad, speed) == rate
+        assert speed_held_rate(rate, planned, bad) == rate
+
+
+def test_heavy_still_water_inspection_turn_flies_its_planned_radius():
+    """The Heavy's inspection in still water: the corner at WP1 is planned at
+    ``(v_1 + v_2) / 2`` with ``v_2`` eq. 9 from the corner (0.0933 m/s), but once the target
+    has switched stage 1 commands 0.0981 m/s; at the planned heading rate the arc through the
+    water was wider than planned (before :func:`speed_held_rate`: radius 6.39 m against
+    6.06 m), and eco flew 1.7 m more than the proposed method over the mission. The radius
+    flown after the switch, ``U / r`` from the log, is now the plan's ``U_plan / r_plan``."""
+    case = table1_cases([(0.0, 0.0)], missions=["inspection"], methods=["eco"],
+                        figure_current=None)[0]
+    ctrl = make_controller("eco", HEAVY, mission=case.mission)
+    plans, step = [], ctrl.step
+
+    def recording(state, current, segment):
+        out = step(state, current, segment)
+        m = ctrl._memory[0]
+        plans.append((float(m["eco_corner_speed"]), float(m["eco_corner_rate"])))
+        return out
+
+    ctrl.step = recording
+    result = simulate(HEAVY, case.mission, ctrl, case.current,
+                      settings=SimulationSettings(max_time_s=90.0))
+    log = result.log
+    n = min(len(log), len(plans))
+    target = log["target"][:n]
+    switch = int(np.argmax(target == 2))  # the first step guided to WP2 (past WP1)
+    assert switch > 0
+    u_plan, r_plan = plans[switch - 1]  # WP1's plan (the next step plans WP2's corner)
+    u_h = np.cos(log["theta"]) * log["u_r"] + np.sin(log["theta"]) * log["w_r"]
+    window = slice(switch + 50, switch + 250)  # 5 s after the switch, 20 s of the turn
+    radius = np.median(u_h[window] / log["r"][window])
+    assert radius == pytest.approx(u_plan / r_plan, rel=0.01)

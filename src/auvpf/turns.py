@@ -612,9 +612,9 @@ def speed_held_rate(rate, planned_speed, speed):
     plan's, ``U_plan = (v_1 + v_2) / 2`` with ``v_2`` eq. 9 on leg 2 solved from the corner
     (once per corner): stage 1 solves it again from the vehicle's position once the target
     switches, and where eq. 9's optimum is flat in speed the two differ (BlueROV2 Heavy,
-    still-water inspection: ``v_2`` 0.0933 m/s from the corner, 0.0981 m/s flown, so the
-    arc's radius was 2.5 % wider than planned). Returns ``rate`` unchanged if either speed
-    is not a finite number > 0.
+    still-water inspection: ``v_2`` 0.0933 m/s from the corner, 0.0981 m/s flown; past the
+    switch the arc through the water had a radius of 6.39 m against the plan's 6.06 m).
+    Returns ``rate`` unchanged if either speed is not a finite number > 0.
     """
     if planned_speed > 0.0 and speed > 0.0 and math.isfinite(planned_speed + speed):
         return rate * speed / planned_speed
