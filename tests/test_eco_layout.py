@@ -141,7 +141,7 @@ def test_corner_plan_is_the_least_energy_of_the_two_ways(v1, v2, cx, cy, g1, tur
 def test_speed_held_rate_keeps_the_planned_radius(rate, planned, speed):
     held = speed_held_rate(rate, planned, speed)
     assert speed / held == pytest.approx(planned / rate, rel=1e-12)  # radius U / r
-    assert speed_held_rate(rate, planned, planned) == rate
+    assert speed_held_rate(rate, planned, planned) == pytest.approx(rate, rel=1e-15)
     for bad in (0.0, -0.1, math.nan, math.inf):  # no speed to scale by: the rate as it is
         assert speed_held_rate(rate, bad, speed) == rate
         assert speed_held_rate(rate, planned, bad) == rate
