@@ -20,12 +20,15 @@ from auvpf.experiments import table1_cases
 from auvpf.guidance import crab_angle
 from auvpf.simulation import SimulationSettings, simulate
 from auvpf.turns import (
+    TurnCorner,
+    TurnCost,
     corner_plan,
     course_ground_speed,
     ending_ramp_reference,
     mean_ramp_reference,
     speed_held_rate,
     trochoid_plan,
+    turned_corner,
 )
 from auvpf.vehicle import shipped_vehicle, thruster_power
 
@@ -82,22 +85,31 @@ CFG = kernel_config(ControllerSettings(), HEAVY)[0]
 
 
 def _corner(v1, v2=0.127, current=(0.0417, 0.0963), courses=(0.5 * math.pi, 0.0)):
-    """The arguments of corner_plan for a corner of the Heavy's lawnmower (north, then east)."""
+    """The corner and cost of corner_plan for a corner of the Heavy's lawnmower (north, then
+    east)."""
     cur = np.array([*current, 0.0])
     g1, g2 = courses
     b1, b2 = crab_angle(cur, g1, v1), crab_angle(cur, g2, v2)
     dchi = math.remainder(g2 - g1, 2.0 * math.pi)
     dpsi = dchi - math.remainder(b2 - b1, 2.0 * math.pi)
-    return (g1, g2, g1 - b1, dpsi, 0.5 * (v1 + v2), cur[0], cur[1],
-            course_ground_speed(cur, g1, v1, b1), course_ground_speed(cur, g2, v2, b2), 5.0,
-            5.0, 12.0, CFG["turn_thrust_per_rate"], HEAVY.alpha, 1.5, 1.5, CFG["turn_max_rate"])
+    return (TurnCorner(g1, g2, g1 - b1, dpsi, 0.5 * (v1 + v2), cur[0], cur[1],
+                       course_ground_speed(cur, g1, v1, b1),
+                       course_ground_speed(cur, g2, v2, b2), 5.0, 5.0),
+            TurnCost(12.0, CFG["turn_thrust_per_rate"], HEAVY.alpha, 1.5, 1.5,
+                     CFG["turn_max_rate"]))
 
 
 def _both_ways(args):
-    dpsi = args[3]
+    corner, cost = args
+    dpsi = corner.heading_change
     other = dpsi - math.copysign(2.0 * math.pi, dpsi)
     shorter, longer = (dpsi, other) if abs(dpsi) <= math.pi else (other, dpsi)
-    return [(d, trochoid_plan(*args[:3], d, *args[4:])) for d in (shorter, longer)]
+    return [(d, trochoid_plan(turned_corner(corner, d), cost)) for d in (shorter, longer)]
+
+
+def _corner_plan(args, cheapest):
+    plan = corner_plan(*args, cheapest)
+    return plan.feasible, plan.lead, plan.turn_rate, plan.heading_change
 
 
 def test_corner_plan_flies_the_cheaper_way_on_a_layout_the_shorter_on_eq_2s():
@@ -106,13 +118,13 @@ def test_corner_plan_flies_the_cheaper_way_on_a_layout_the_shorter_on_eq_2s():
     other a slow one that cuts the corner, -255 J (the run had flown the +14 J one when its
     speed drifted to this, a 4-rad turn at 3 rad/s: 209 J more than the proposed method)."""
     args = _corner(0.060)
-    (short, (ok_s, _, _, e_short)), (long_, (ok_l, _, _, e_long)) = _both_ways(args)
+    (short, (ok_s, _, _, e_short, _)), (long_, (ok_l, _, _, e_long, _)) = _both_ways(args)
     assert ok_s and ok_l and abs(short) < math.pi < abs(long_) and e_long < e_short
-    planned, _lead, _rate, dpsi = corner_plan(*args, False)  # eq. 2's layout
+    planned, _lead, _rate, dpsi = _corner_plan(args, False)  # eq. 2's layout
     assert planned and dpsi == short
-    planned, lead, rate, dpsi = corner_plan(*args, True)  # any other layout
+    planned, lead, rate, dpsi = _corner_plan(args, True)  # any other layout
     assert planned and dpsi == long_
-    assert (lead, rate) == trochoid_plan(*args[:3], long_, *args[4:])[1:3]
+    assert (lead, rate) == trochoid_plan(turned_corner(args[0], long_), args[1])[1:3]
 
 
 @settings(max_examples=100, deadline=None)
@@ -123,14 +135,14 @@ def test_corner_plan_is_the_least_energy_of_the_two_ways(v1, v2, cx, cy, g1, tur
     g2 = g1 + (-turn if port else turn)
     args = _corner(v1, v2, (cx, cy), (g1, g2))
     plans = [(d, p) for d, p in _both_ways(args) if p[0]]
-    planned, lead, rate, dpsi = corner_plan(*args, True)
+    planned, lead, rate, dpsi = _corner_plan(args, True)
     assert planned == bool(plans)
     if plans:
         best = min(p[3] for _, p in plans)
         d, p = next((d, p) for d, p in plans if p[3] == best)
         assert (dpsi, lead, rate) == (d, p[1], p[2])
     # eq. 2's layout: the shorter way if it has a plan, else the other
-    planned, lead, rate, dpsi = corner_plan(*args, False)
+    planned, lead, rate, dpsi = _corner_plan(args, False)
     if plans:
         assert (dpsi, lead, rate) == (plans[0][0], plans[0][1][1], plans[0][1][2])
 

@@ -18,7 +18,7 @@ from auvpf.experiments import TABLE1_CURRENTS, table1_cases
 from auvpf.metrics import summarize
 from auvpf.missions import load_mission, make_mission
 from auvpf.simulation import simulate
-from auvpf.turns import landing_rate, trochoid_plan
+from auvpf.turns import TurnCorner, TurnCost, landing_rate, trochoid_plan
 from auvpf.vehicle import default_vehicle
 
 V = default_vehicle()
@@ -31,8 +31,11 @@ def _plan(course_1, course_2, heading_1, dpsi, u, cx=0.0, cy=0.0, ug1=None, ug2=
           max_lead=5.0, max_along=5.0, p0=2.0, d_miss=1.5, d_dev=1.5):
     ug1 = u if ug1 is None else ug1
     ug2 = u if ug2 is None else ug2
-    return trochoid_plan(course_1, course_2, heading_1, dpsi, u, cx, cy, ug1, ug2, max_lead,
-                         max_along, p0, K, V.alpha, d_miss, d_dev, R_MAX)
+    plan = trochoid_plan(TurnCorner(course_1, course_2, heading_1, dpsi, u, cx, cy, ug1, ug2,
+                                    max_lead, max_along),
+                         TurnCost(p0, K, V.alpha, d_miss, d_dev, R_MAX))
+    assert plan.heading_change == dpsi
+    return plan.feasible, plan.lead, plan.turn_rate, plan.energy
 
 
 # ---------------------------------------------------------------------- the plan, by hand

@@ -86,6 +86,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from numba import njit
 
@@ -350,10 +351,89 @@ def _ray_distance(px, py, ex, ey):
     return math.hypot(px - t * ex, py - t * ey)
 
 
+class TurnCorner(NamedTuple):
+    """A corner between two legs, and the motion along them, as :func:`trochoid_plan` plans a
+    turn through it (the symbols are its docstring's).
+
+    Attributes
+    ----------
+    course_1, course_2 : float
+        ``chi_1, chi_2`` (rad), the courses of the two legs.
+    heading_1, heading_change : float
+        ``psi_1`` (rad), the steady heading on leg 1, and ``Delta psi`` (rad, signed).
+    relative_speed : float
+        ``U_r`` (m/s), the horizontal speed through the water.
+    current_x, current_y : float
+        ``V_c`` (m/s, NED).
+    ground_speed_1, ground_speed_2 : float
+        ``U_g1, U_g2`` (m/s), the steady ground speeds along the legs (floored at
+        :data:`MIN_GROUND_SPEED`).
+    max_lead, max_along : float
+        ``L_max`` and ``a_max`` (m): the longest lead on leg 1, and the farthest along leg 2
+        the turn may end.
+    """
+
+    course_1: float
+    course_2: float
+    heading_1: float
+    heading_change: float
+    relative_speed: float
+    current_x: float
+    current_y: float
+    ground_speed_1: float
+    ground_speed_2: float
+    max_lead: float
+    max_along: float
+
+
+class TurnCost(NamedTuple):
+    """What a turn costs, and how near the legs it must stay (:func:`trochoid_plan`).
+
+    Attributes
+    ----------
+    steady_power : float
+        ``P_0 = P_cruise + P_hotel`` (W).
+    thrust_per_rate, alpha : float
+        ``K = N_r / l_2`` (N s/rad) and the power ratio of eq. 3 (W/N^2).
+    miss_distance, deviation_distance : float
+        ``d_miss`` and ``d_dev`` (m).
+    max_rate : float
+        ``r_max`` (rad/s).
+    """
+
+    steady_power: float
+    thrust_per_rate: float
+    alpha: float
+    miss_distance: float
+    deviation_distance: float
+    max_rate: float
+
+
+class TurnPlan(NamedTuple):
+    """A planned turn (:func:`trochoid_plan`, :func:`corner_plan`).
+
+    Attributes
+    ----------
+    feasible : bool
+        A turn of this shape fits (:func:`corner_plan`: either way round).
+    lead, turn_rate : float
+        ``L`` (m) and ``r`` (rad/s); NaN when not feasible.
+    energy : float
+        ``E(r)`` (J, relative to flying the two legs); ``inf`` when not feasible.
+    heading_change : float
+        ``Delta psi`` (rad, signed) of the turn planned (:func:`corner_plan`: the way round
+        flown; the corner's if none).
+    """
+
+    feasible: bool
+    lead: float
+    turn_rate: float
+    energy: float
+    heading_change: float
+
+
 @njit(cache=True)
-def trochoid_plan(course_1, course_2, heading_1, heading_change, relative_speed, current_x,
-                  current_y, ground_speed_1, ground_speed_2, max_lead, max_along, steady_power,
-                  thrust_per_rate, alpha, miss_distance, deviation_distance, max_rate):
+def trochoid_plan(corner, cost):
     """The energy-optimal turn between two legs, drawn over ground in the current (compiled).
 
     The heading turns at a constant rate ``r`` from the steady heading of leg 1, ``psi_1``,
@@ -395,48 +475,31 @@ def trochoid_plan(course_1, course_2, heading_1, heading_change, relative_speed,
 
     Parameters
     ----------
-    course_1, course_2 : float
-        ``chi_1, chi_2`` (rad), the courses of the two legs.
-    heading_1, heading_change : float
-        ``psi_1`` (rad), the steady heading on leg 1, and ``Delta psi`` (rad, signed).
-    relative_speed : float
-        ``U_r`` (m/s), the horizontal speed through the water.
-    current_x, current_y : float
-        ``V_c`` (m/s, NED).
-    ground_speed_1, ground_speed_2 : float
-        ``U_g1, U_g2`` (m/s), the steady ground speeds along the legs (floored at
-        :data:`MIN_GROUND_SPEED`).
-    max_lead, max_along : float
-        ``L_max`` and ``a_max`` (m): the longest lead on leg 1, and the farthest along leg 2
-        the turn may end.
-    steady_power : float
-        ``P_0 = P_cruise + P_hotel`` (W).
-    thrust_per_rate, alpha : float
-        ``K = N_r / l_2`` (N s/rad) and the power ratio of eq. 3 (W/N^2).
-    miss_distance, deviation_distance : float
-        ``d_miss`` and ``d_dev`` (m).
-    max_rate : float
-        ``r_max`` (rad/s).
+    corner : TurnCorner
+        The two legs and the motion along them.
+    cost : TurnCost
+        ``P_0``, ``K``, ``alpha``, ``d_miss``, ``d_dev`` and ``r_max``.
 
     Returns
     -------
-    feasible : bool
-        False when no turn of this shape fits (parallel legs, or ``r_lo > r_max``); the
-        caller then uses :func:`turn_plan`. A turn that would land on leg 2 only if begun
-        past the corner (``L_1 < 0``) begins at the corner (``L_1 = 0``), and its landing
-        offset counts in the deviation.
-    lead, turn_rate : float
-        ``L = L_1 / r`` (m) and ``r`` (rad/s); NaN when not feasible.
-    energy : float
-        ``E(r)`` (J, relative to flying the two legs); ``inf`` when not feasible.
+    TurnPlan
+        ``feasible`` False when no turn of this shape fits (parallel legs, or
+        ``r_lo > r_max``); the caller then uses :func:`turn_plan`. A turn that would land on
+        leg 2 only if begun past the corner (``L_1 < 0``) begins at the corner
+        (``L_1 = 0``), and its landing offset counts in the deviation. Else ``lead``
+        ``L = L_1 / r`` (m), ``turn_rate`` ``r`` (rad/s) and ``energy`` ``E(r)`` (J);
+        ``heading_change`` is the corner's.
     """
+    course_1, course_2, heading_1 = corner.course_1, corner.course_2, corner.heading_1
+    heading_change, relative_speed = corner.heading_change, corner.relative_speed
+    current_x, current_y = corner.current_x, corner.current_y
     c1, s1 = math.cos(course_1), math.sin(course_1)
     c2, s2 = math.cos(course_2), math.sin(course_2)
     n_dot_e1 = -s2 * c1 + c2 * s1
     dpsi = abs(heading_change)
     if abs(n_dot_e1) < MIN_CORNER_SINE or dpsi < STRAIGHT_COURSE_CHANGE \
             or not math.isfinite(heading_1 + heading_change + relative_speed):
-        return False, math.nan, math.nan, math.inf
+        return TurnPlan(False, math.nan, math.nan, math.inf, heading_change)
     sign = 1.0 if heading_change >= 0.0 else -1.0
     sin_1, cos_1 = math.sin(heading_1), math.cos(heading_1)
     heading_2 = heading_1 + heading_change
@@ -457,55 +520,59 @@ def trochoid_plan(course_1, course_2, heading_1, heading_change, relative_speed,
         passing = min(passing, math.hypot(gx, gy))
         deviation = max(deviation, min(_ray_distance(gx, gy, -c1, -s1),
                                        _ray_distance(gx, gy, c2, s2)))
-    r_lo = max(MIN_TURN_RATE, passing / miss_distance, deviation / deviation_distance,
-               lead_1 / max_lead, along_2 / max_along)
-    if not r_lo <= max_rate:
-        return False, math.nan, math.nan, math.inf
-    a = 0.5 * alpha * thrust_per_rate * thrust_per_rate * dpsi
-    b = steady_power * (dpsi - lead_1 / max(ground_speed_1, MIN_GROUND_SPEED)
-                        - along_2 / max(ground_speed_2, MIN_GROUND_SPEED))
+    r_lo = max(MIN_TURN_RATE, passing / cost.miss_distance,
+               deviation / cost.deviation_distance, lead_1 / corner.max_lead,
+               along_2 / corner.max_along)
+    if not r_lo <= cost.max_rate:
+        return TurnPlan(False, math.nan, math.nan, math.inf, heading_change)
+    a = 0.5 * cost.alpha * cost.thrust_per_rate * cost.thrust_per_rate * dpsi
+    b = cost.steady_power * (dpsi - lead_1 / max(corner.ground_speed_1, MIN_GROUND_SPEED)
+                             - along_2 / max(corner.ground_speed_2, MIN_GROUND_SPEED))
     rate = math.sqrt(b / a) if b > 0.0 else r_lo
-    rate = min(max(rate, r_lo), max_rate)
-    return True, lead_1 / rate, rate, a * rate + b / rate
+    rate = min(max(rate, r_lo), cost.max_rate)
+    return TurnPlan(True, lead_1 / rate, rate, a * rate + b / rate, heading_change)
 
 
 @njit(cache=True)
-def corner_plan(course_1, course_2, heading_1, heading_change, relative_speed, current_x,
-                current_y, ground_speed_1, ground_speed_2, max_lead, max_along, steady_power,
-                thrust_per_rate, alpha, miss_distance, deviation_distance, max_rate, cheapest):
+def turned_corner(corner, heading_change):
+    """``corner`` (a :class:`TurnCorner`) with the heading change ``heading_change`` (rad,
+    signed): the same corner, turned the other way round."""
+    return TurnCorner(corner.course_1, corner.course_2, corner.heading_1, heading_change,
+                      corner.relative_speed, corner.current_x, corner.current_y,
+                      corner.ground_speed_1, corner.ground_speed_2, corner.max_lead,
+                      corner.max_along)
+
+
+@njit(cache=True)
+def corner_plan(corner, cost, cheapest):
     """:func:`trochoid_plan` of a corner, one way round or the other (compiled).
 
-    ``heading_change`` is ``Delta psi`` (rad, signed), ``Delta psi -+ 2 pi`` the other way
-    round. Without ``cheapest`` (eq. 2's layout: the paper's vehicle, Table I unchanged) the
-    shorter way is planned first (a crab that flips across a strong current turns through the
-    current, not with the course) and the other only if it has no plan. With ``cheapest`` (any
-    other layout) both are planned and the one of less energy ``E(r)`` is flown: where the
-    crabs of the two legs make ``|Delta psi|`` near pi, the shorter way flips with every small
-    change of the legs' speeds, and a fast turn one way may be planned where a slow one the
-    other way costs less. The other arguments are :func:`trochoid_plan`'s.
+    The corner's ``heading_change`` is ``Delta psi`` (rad, signed), ``Delta psi -+ 2 pi`` the
+    other way round. Without ``cheapest`` (eq. 2's layout: the paper's vehicle, Table I
+    unchanged) the shorter way is planned first (a crab that flips across a strong current
+    turns through the current, not with the course) and the other only if it has no plan.
+    With ``cheapest`` (any other layout) both are planned and the one of less energy ``E(r)``
+    is flown: where the crabs of the two legs make ``|Delta psi|`` near pi, the shorter way
+    flips with every small change of the legs' speeds, and a fast turn one way may be planned
+    where a slow one the other way costs less. ``corner`` and ``cost`` are :func:`trochoid_plan`'s.
 
     Returns
     -------
-    planned : bool
-        Either way has a plan.
-    lead, turn_rate : float
-        ``L`` (m) and ``r`` (rad/s) of the plan flown; NaN if none.
-    heading_change : float
-        ``Delta psi`` of the plan flown (rad, signed; the given one if none).
+    TurnPlan
+        The plan flown (``feasible``: either way has a plan; its ``heading_change`` is the
+        way round flown); if neither way has one, the plan of the corner as given.
     """
+    heading_change = corner.heading_change
     other = heading_change - math.copysign(2.0 * math.pi, heading_change)
-    planned, lead, rate, best, chosen = False, math.nan, math.nan, math.inf, heading_change
+    chosen = TurnPlan(False, math.nan, math.nan, math.inf, heading_change)
     for way in range(2):
         dpsi_way = heading_change if (way == 0) == (abs(heading_change) <= math.pi) else other
-        ok, lead_way, rate_way, energy = trochoid_plan(
-            course_1, course_2, heading_1, dpsi_way, relative_speed, current_x, current_y,
-            ground_speed_1, ground_speed_2, max_lead, max_along, steady_power, thrust_per_rate,
-            alpha, miss_distance, deviation_distance, max_rate)
-        if ok and (not planned or energy < best):
-            planned, lead, rate, best, chosen = True, lead_way, rate_way, energy, dpsi_way
+        plan = trochoid_plan(turned_corner(corner, dpsi_way), cost)
+        if plan.feasible and (not chosen.feasible or plan.energy < chosen.energy):
+            chosen = plan
             if not cheapest:
                 break
-    return planned, lead, rate, chosen
+    return chosen
 
 
 #: Points at which :func:`landing_rate` samples the rest of a turn.
@@ -689,13 +756,15 @@ def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_n
             lead, r_turn = math.nan, math.nan
             if c.turn_trochoid:
                 # eq. 2's layout: the shorter way round first; another: the cheaper way
-                planned, lead, r_turn, dpsi = corner_plan(
-                    gamma, gamma2, gamma - beta, dpsi, 0.5 * (v + v2), current_ned[0],
-                    current_ned[1], u_g1, u_g2,
-                    min(c.turn_leg_fraction * len1, c.turn_max_lead),
-                    min(c.turn_leg_fraction * len2, c.turn_max_lead), p0,
-                    c.turn_thrust_per_rate, p.alpha, c.turn_miss_distance,
-                    c.turn_deviation_distance, c.turn_max_rate, p.n_thr > 0)
+                plan = corner_plan(
+                    TurnCorner(gamma, gamma2, gamma - beta, dpsi, 0.5 * (v + v2),
+                               current_ned[0], current_ned[1], u_g1, u_g2,
+                               min(c.turn_leg_fraction * len1, c.turn_max_lead),
+                               min(c.turn_leg_fraction * len2, c.turn_max_lead)),
+                    TurnCost(p0, c.turn_thrust_per_rate, p.alpha, c.turn_miss_distance,
+                             c.turn_deviation_distance, c.turn_max_rate), p.n_thr > 0)
+                planned, lead, r_turn, dpsi = plan.feasible, plan.lead, plan.turn_rate, \
+                    plan.heading_change
             if not planned:
                 lead, r_turn = turn_plan(dchi, dpsi, 0.5 * (u_g1 + u_g2), rate,
                                          c.turn_miss_distance,
