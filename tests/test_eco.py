@@ -28,7 +28,7 @@ from auvpf.currents import ConstantCurrent
 from auvpf.inputs import InputError
 from auvpf.metrics import summarize
 from auvpf.missions import make_mission
-from auvpf.mpc import eco_horizontal_plan, horizontal_params, horizontal_plan
+from auvpf.mpc import PlaneProblem, eco_horizontal_plan, horizontal_params, horizontal_plan
 from auvpf.simulation import simulate
 from auvpf.turns import (
     TurnSettings,
@@ -120,13 +120,14 @@ def test_rate_limit_by_hand():
 def test_eco_plan_without_the_yaw_weight_is_eq_10():
     hp = horizontal_params(V)
     x0 = np.array([0.12, 0.01, 0.02, 0.3])
-    a = horizontal_plan(hp, x0, 0.05, 0.15, 0.8, 10, 0.1, 50.0, 1e-4, V.T_max, np.zeros(20))
-    b = eco_horizontal_plan(hp, x0, 0.05, 0.15, 0.8, 10, 0.1, 50.0, 1e-4, 0.0, V.T_max,
-                            np.zeros(20))
+    a = horizontal_plan(hp, x0, 0.05, PlaneProblem(0.15, 0.8, 10, 0.1, 50.0, 1e-4, 0.0,
+                                                   V.T_max), np.zeros(20))
+    b = eco_horizontal_plan(hp, x0, 0.05, PlaneProblem(0.15, 0.8, 10, 0.1, 50.0, 1e-4, 0.0,
+                                                       V.T_max), np.zeros(20))
     assert np.array_equal(a[0], b[0])
     # a price on T1 - T2 shrinks the differential of the first move
-    c = eco_horizontal_plan(hp, x0, 0.05, 0.15, 0.8, 10, 0.1, 50.0, 1e-4, 0.05, V.T_max,
-                            np.zeros(20))
+    c = eco_horizontal_plan(hp, x0, 0.05, PlaneProblem(0.15, 0.8, 10, 0.1, 50.0, 1e-4, 0.05,
+                                                       V.T_max), np.zeros(20))
     assert abs(c[0][0] - c[0][1]) < abs(a[0][0] - a[0][1])
 
 

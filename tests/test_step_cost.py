@@ -18,6 +18,7 @@ from auvpf.controllers import (
 )
 from auvpf.mpc import (
     MPCSettings,
+    PlaneProblem,
     eco_horizontal_plan,
     horizontal_params,
     horizontal_plan,
@@ -162,23 +163,22 @@ def test_plans_into_a_dirty_scratch_equal_the_fresh_ones(plane):
         iws = rng.integers(-5, 5, 2 + 4 * n)
         if plane == "vertical":
             x0 = np.array([rng.normal(0, 0.05), rng.normal(0, 0.05), rng.normal(0, 0.1)])
-            args = (vertical_params(V), x0, 0.5, 0.05, 0.1, n, m.dt, m.heave_weight,
-                    m.input_weight, V.T_max)
+            args = (vertical_params(V), x0, 0.5, PlaneProblem(0.05, 0.1, n, m.dt, m.heave_weight,
+                                                              m.input_weight, 0.0, V.T_max))
             U_ref, status_ref, it_ref = vertical_plan(*args, warm_a)
             status, it = vertical_plan_into(*args, warm_b, U, ws, iws)
         else:
             x0 = np.array([0.4 + rng.normal(0, 0.05), rng.normal(0, 0.02), rng.normal(0, 0.02),
                            rng.normal(0, 0.5)])
-            args = (horizontal_params(V), x0, 0.03, 0.5, x0[3] + 0.4, n, m.dt,
-                    m.surge_weight, m.input_weight)
-            if plane == "eco":
-                U_ref, status_ref, it_ref = eco_horizontal_plan(*args, 2e-3, V.T_max, warm_a)
-                status, it = horizontal_plan_into(*args, True, 2e-3, V.T_max, warm_b, U, ws,
-                                                  iws)
+            eco = plane == "eco"
+            args = (horizontal_params(V), x0, 0.03,
+                    PlaneProblem(0.5, x0[3] + 0.4, n, m.dt, m.surge_weight, m.input_weight,
+                                 2e-3 if eco else 0.0, V.T_max))
+            if eco:
+                U_ref, status_ref, it_ref = eco_horizontal_plan(*args, warm_a)
             else:
-                U_ref, status_ref, it_ref = horizontal_plan(*args, V.T_max, warm_a)
-                status, it = horizontal_plan_into(*args, False, 0.0, V.T_max, warm_b, U, ws,
-                                                  iws)
+                U_ref, status_ref, it_ref = horizontal_plan(*args, warm_a)
+            status, it = horizontal_plan_into(*args, eco, warm_b, U, ws, iws)
         assert (status, it) == (status_ref, it_ref) and status >= 1
         np.testing.assert_array_equal(U, U_ref)
         np.testing.assert_array_equal(warm_b, warm_a)

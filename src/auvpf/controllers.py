@@ -80,6 +80,7 @@ from .mpc import (
     VERTICAL_DTYPE,
     HorizontalMPC,
     MPCSettings,
+    PlaneProblem,
     VerticalMPC,
     horizontal_plan_into,
     layout_params,
@@ -696,26 +697,22 @@ def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_n
     psi = state[5]
     psi_ref = psi + ssa(psi_s - psi)
     xh[0], xh[1], xh[2], xh[3] = state[6], state[7], state[11], psi
-    if method == METHOD_ECO:
-        if c.turn_feedforward:
-            psi_ref = mean_ramp_reference(psi_ref, m.eco_yaw_rate, horizon, c.dt)
-        status, _it = horizontal_plan_into(hp, xh, state[4], u_s, psi_ref, horizon, c.dt,
-                                           c.surge_weight, c.input_weight, True,
-                                           c.yaw_input_weight, c.T_max, warm_h, U, ws_plane,
-                                           iws)
-    else:
-        status, _it = horizontal_plan_into(hp, xh, state[4], u_s, psi_ref, horizon, c.dt,
-                                           c.surge_weight, c.input_weight, False, 0.0,
-                                           c.T_max, warm_h, U, ws_plane, iws)
+    eco = method == METHOD_ECO
+    if eco and c.turn_feedforward:
+        psi_ref = mean_ramp_reference(psi_ref, m.eco_yaw_rate, horizon, c.dt)
+    status, _it = horizontal_plan_into(
+        hp, xh, state[4], PlaneProblem(u_s, psi_ref, horizon, c.dt, c.surge_weight,
+                                       c.input_weight, c.yaw_input_weight if eco else 0.0,
+                                       c.T_max), eco, warm_h, U, ws_plane, iws)
     if status >= 1:
         thrusts[0], thrusts[1] = U[0], U[1]
     else:
         fallbacks += 1
         warm_h[:] = 0.0
     xv[0], xv[1], xv[2] = state[8], state[10], state[4]
-    status, _it = vertical_plan_into(vp, xv, state[6], w_s, th_s, horizon, c.dt,
-                                     c.heave_weight, c.input_weight, c.T_max, warm_v, U,
-                                     ws_plane, iws)
+    status, _it = vertical_plan_into(
+        vp, xv, state[6], PlaneProblem(w_s, th_s, horizon, c.dt, c.heave_weight,
+                                       c.input_weight, 0.0, c.T_max), warm_v, U, ws_plane, iws)
     if status >= 1:
         thrusts[2], thrusts[3] = U[0], U[1]
     else:

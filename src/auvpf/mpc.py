@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -257,15 +257,48 @@ def plane_workspace_size(horizon):
     return 28 + m * m + 5 * m + 4 + tracking_qp_size(4, 2, 2, horizon) + box_qp_size(m)
 
 
+class PlaneProblem(NamedTuple):
+    """One plane's tracking problem, eq. 10 or 11, besides its model and measured state.
+
+    Attributes
+    ----------
+    speed_ref, angle_ref : float
+        The setpoints: ``u_r,s`` (m/s) and ``psi`` (rad, unwrapped to within pi of the
+        measured yaw) for eq. 10; ``w_r,s`` (m/s) and ``theta_s`` (rad) for eq. 11.
+    horizon : int
+        ``N``, steps.
+    dt : float
+        Step (s).
+    speed_weight : float
+        ``lambda_h`` or ``lambda_v``, the weight of the speed error against the angle's.
+    input_weight : float
+        The weight of the thrusts (1/N^2 in the cost's units).
+    yaw_input_weight : float
+        Eco's ``rho_d`` (on ``(T1 - T2)^2``), read only by :func:`eco_horizontal_plan` (and
+        :func:`horizontal_plan_into` with ``yaw``); 0 elsewhere.
+    t_max : float
+        The thrust bound ``T_max`` (N), each thrust in ``[-T_max, T_max]``.
+    """
+
+    speed_ref: float
+    angle_ref: float
+    horizon: int
+    dt: float
+    speed_weight: float
+    input_weight: float
+    yaw_input_weight: float
+    t_max: float
+
+
 @njit(cache=True)
-def _plane_solve_into(f0, A, B, x0, angle_index, speed_ref, angle_ref, horizon, dt,
-                      speed_weight, input_weight, yaw, yaw_input_weight, t_max, warm, U, ws,
-                      iws):
-    """The QP of one plane's affine model (``yaw``: eco's ``rho_d sum (T1 - T2)^2`` added to
-    its Hessian, :func:`eco_horizontal_plan`), solved from ``warm`` into ``U``,
+def _plane_solve_into(f0, A, B, x0, angle_index, problem, yaw, warm, U, ws, iws):
+    """The QP of one plane's affine model and ``problem`` (a :class:`PlaneProblem`; ``yaw``:
+    eco's ``rho_d sum (T1 - T2)^2`` added to its Hessian, :func:`eco_horizontal_plan`),
+    solved from ``warm`` into ``U``,
     the next warm start written; the scratch ``ws`` and ``iws`` replace the fresh arrays of
     :func:`_plane_qp` and :func:`auvpf.qp.box_qp` (the same operations in the same order).
     Returns ``(status, iterations)``."""
+    horizon = problem.horizon
     m = 2 * horizon
     off = 0
     H = ws[off:off + m * m].reshape((m, m))
@@ -285,18 +318,19 @@ def _plane_solve_into(f0, A, B, x0, angle_index, speed_ref, angle_ref, horizon, 
     outputs = iws[0:2]
     iws_box = iws[2:2 + 2 * m]
     outputs[0], outputs[1] = 0, angle_index
-    weights[0], weights[1] = speed_weight, 1.0
-    refs[0], refs[1] = speed_ref, angle_ref
-    _tracking_qp_into(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight, H, f,
-                      ws_tq)
+    weights[0], weights[1] = problem.speed_weight, 1.0
+    refs[0], refs[1] = problem.speed_ref, problem.angle_ref
+    _tracking_qp_into(f0, A, B, x0, outputs, weights, refs, horizon, problem.dt,
+                      problem.input_weight, H, f, ws_tq)
     if yaw:
-        w = 2.0 * yaw_input_weight
+        w = 2.0 * problem.yaw_input_weight
         for j in range(horizon):
             a = 2 * j
             H[a, a] += w
             H[a + 1, a + 1] += w
             H[a, a + 1] -= w
             H[a + 1, a] -= w
+    t_max = problem.t_max
     for i in range(m):
         upper[i] = t_max
         lower[i] = -t_max
@@ -306,31 +340,27 @@ def _plane_solve_into(f0, A, B, x0, angle_index, speed_ref, angle_ref, horizon, 
 
 
 @njit(cache=True)
-def horizontal_plan_into(hp, x0, theta, speed_ref, angle_ref, horizon, dt, speed_weight,
-                         input_weight, yaw, yaw_input_weight, t_max, warm, U, ws, iws):
+def horizontal_plan_into(hp, x0, theta, problem, yaw, warm, U, ws, iws):
     """:func:`horizontal_plan` (``yaw`` False) or :func:`eco_horizontal_plan`
-    (``yaw`` True) into ``U`` (2N,), with the scratch ``ws`` (:func:`plane_workspace_size`
-    floats) and ``iws`` (``2 + 4 N`` int64) instead of ~50 fresh arrays: the same numbers.
-    Returns ``(status, iterations)``."""
+    (``yaw`` True) of ``problem`` (a :class:`PlaneProblem`) into ``U`` (2N,), with the
+    scratch ``ws`` (:func:`plane_workspace_size` floats) and ``iws`` (``2 + 4 N`` int64)
+    instead of ~50 fresh arrays: the same numbers. Returns ``(status, iterations)``."""
     f0 = ws[0:4]
     A = ws[4:20].reshape((4, 4))
     B = ws[20:28].reshape((4, 2))
     _horizontal_model_into(hp, x0, theta, f0, A, B)
-    return _plane_solve_into(f0, A, B, x0, 3, speed_ref, angle_ref, horizon, dt, speed_weight,
-                             input_weight, yaw, yaw_input_weight, t_max, warm, U, ws[28:], iws)
+    return _plane_solve_into(f0, A, B, x0, 3, problem, yaw, warm, U, ws[28:], iws)
 
 
 @njit(cache=True)
-def vertical_plan_into(vp, x0, u_r, speed_ref, angle_ref, horizon, dt, speed_weight,
-                       input_weight, t_max, warm, U, ws, iws):
-    """:func:`vertical_plan` into ``U`` (2N,), with the scratch of
-    :func:`horizontal_plan_into`. Returns ``(status, iterations)``."""
+def vertical_plan_into(vp, x0, u_r, problem, warm, U, ws, iws):
+    """:func:`vertical_plan` of ``problem`` (a :class:`PlaneProblem`) into ``U`` (2N,), with
+    the scratch of :func:`horizontal_plan_into`. Returns ``(status, iterations)``."""
     f0 = ws[0:3]
     A = ws[4:13].reshape((3, 3))
     B = ws[20:26].reshape((3, 2))
     _vertical_model_into(vp, x0, u_r, f0, A, B)
-    return _plane_solve_into(f0, A, B, x0, 2, speed_ref, angle_ref, horizon, dt, speed_weight,
-                             input_weight, False, 0.0, t_max, warm, U, ws[28:], iws)
+    return _plane_solve_into(f0, A, B, x0, 2, problem, False, warm, U, ws[28:], iws)
 
 
 @njit(cache=True)
@@ -341,45 +371,40 @@ def _scratch(horizon):
 
 
 @njit(cache=True)
-def horizontal_plan(hp, x0, theta, speed_ref, angle_ref, horizon, dt, speed_weight,
-                    input_weight, t_max, warm):
-    """Eq. 10 at the measured horizontal state ``x0 = [u_r, v_r, r, psi]`` (compiled).
+def horizontal_plan(hp, x0, theta, problem, warm):
+    """Eq. 10 at the measured horizontal state ``x0 = [u_r, v_r, r, psi]`` and pitch ``theta``
+    (rad) for ``problem`` (a :class:`PlaneProblem`), from the warm start ``warm`` (compiled).
 
     Returns ``(U, status, iterations)``: the plan ``[T1(0), T2(0), ..., T2(N-1)]`` (N).
     """
-    U, ws, iws = _scratch(horizon)
-    status, iterations = horizontal_plan_into(hp, x0, theta, speed_ref, angle_ref, horizon, dt,
-                                              speed_weight, input_weight, False, 0.0, t_max,
-                                              warm, U, ws, iws)
+    U, ws, iws = _scratch(problem.horizon)
+    status, iterations = horizontal_plan_into(hp, x0, theta, problem, False, warm, U, ws, iws)
     return U, status, iterations
 
 
 @njit(cache=True)
-def eco_horizontal_plan(hp, x0, theta, speed_ref, angle_ref, horizon, dt, speed_weight,
-                        input_weight, yaw_input_weight, t_max, warm):
-    """Eq. 10 plus ``rho_d sum_{j=0}^{N-1} (T1(j) - T2(j))^2`` (compiled).
+def eco_horizontal_plan(hp, x0, theta, problem, warm):
+    """Eq. 10 plus ``rho_d sum_{j=0}^{N-1} (T1(j) - T2(j))^2`` (compiled), ``rho_d`` the
+    problem's ``yaw_input_weight``.
 
     The condensed QP of :func:`horizontal_plan` with ``2 rho_d [[1, -1], [-1, 1]]``
     added to each input block of the Hessian; solved and warm-started the same way. Returns
     ``(U, status, iterations)``.
     """
-    U, ws, iws = _scratch(horizon)
-    status, iterations = horizontal_plan_into(hp, x0, theta, speed_ref, angle_ref, horizon, dt,
-                                              speed_weight, input_weight, True,
-                                              yaw_input_weight, t_max, warm, U, ws, iws)
+    U, ws, iws = _scratch(problem.horizon)
+    status, iterations = horizontal_plan_into(hp, x0, theta, problem, True, warm, U, ws, iws)
     return U, status, iterations
 
 
 @njit(cache=True)
-def vertical_plan(vp, x0, u_r, speed_ref, angle_ref, horizon, dt, speed_weight, input_weight,
-                  t_max, warm):
-    """Eq. 11 at the measured vertical state ``x0 = [w_r, q, theta]`` (compiled).
+def vertical_plan(vp, x0, u_r, problem, warm):
+    """Eq. 11 at the measured vertical state ``x0 = [w_r, q, theta]`` and relative surge
+    ``u_r`` (m/s) for ``problem`` (a :class:`PlaneProblem`), from ``warm`` (compiled).
 
     Returns ``(U, status, iterations)``: the plan ``[T3(0), T4(0), ..., T4(N-1)]`` (N).
     """
-    U, ws, iws = _scratch(horizon)
-    status, iterations = vertical_plan_into(vp, x0, u_r, speed_ref, angle_ref, horizon, dt,
-                                            speed_weight, input_weight, t_max, warm, U, ws, iws)
+    U, ws, iws = _scratch(problem.horizon)
+    status, iterations = vertical_plan_into(vp, x0, u_r, problem, warm, U, ws, iws)
     return U, status, iterations
 
 
@@ -494,9 +519,10 @@ class HorizontalMPC(PlaneMPC):
 
     def _compiled_plan(self, x0, parameter, speed_ref, angle_ref):
         s = self.settings
-        return horizontal_plan(self.params, x0, parameter, speed_ref, angle_ref, s.horizon,
-                               s.dt, s.surge_weight, s.input_weight, self.vehicle.T_max,
-                               self.warm_start)
+        return horizontal_plan(self.params, x0, parameter,
+                               PlaneProblem(speed_ref, angle_ref, s.horizon, s.dt,
+                                            s.surge_weight, s.input_weight, 0.0,
+                                            self.vehicle.T_max), self.warm_start)
 
     def solve(self, u_r: float, v_r: float, r: float, psi: float, theta: float,
               u_r_setpoint: float, psi_setpoint: float) -> np.ndarray:
@@ -533,9 +559,10 @@ class VerticalMPC(PlaneMPC):
 
     def _compiled_plan(self, x0, parameter, speed_ref, angle_ref):
         s = self.settings
-        return vertical_plan(self.params, x0, parameter, speed_ref, angle_ref, s.horizon, s.dt,
-                             s.heave_weight, s.input_weight, self.vehicle.T_max,
-                             self.warm_start)
+        return vertical_plan(self.params, x0, parameter,
+                             PlaneProblem(speed_ref, angle_ref, s.horizon, s.dt,
+                                          s.heave_weight, s.input_weight, 0.0,
+                                          self.vehicle.T_max), self.warm_start)
 
     def solve(self, u_r: float, w_r: float, q: float, theta: float,
               w_r_setpoint: float, theta_setpoint: float) -> np.ndarray:
