@@ -14,8 +14,8 @@ from auvpf.metrics import summarize
 from auvpf.missions import inspection, make_mission
 from auvpf.runlog import LOG_COLUMNS
 from auvpf.setpoints import steady_state_thrusts
-from auvpf.simulation import SimulationSettings, plant_step, simulate
-from auvpf.vehicle import default_vehicle
+from auvpf.simulation import SimulationSettings, fly, plant_step, simulate
+from auvpf.vehicle import default_vehicle, shipped_vehicle
 
 V = default_vehicle()
 REFERENCE = Path(__file__).parent / "data" / "reference_inspection.json"
@@ -158,3 +158,20 @@ def test_general_current_fields_use_the_same_plant():
     assert field.calls > 4 * a["steps"]  # asked at every RK4 stage
     for key in ("energy_J", "travel_time_s", "cross_track_m"):
         assert a[key] == pytest.approx(b[key], rel=1e-9)
+
+
+@pytest.mark.parametrize("method", ["proposed", "eco"])
+def test_fly_is_the_controller_for_the_mission_then_simulate(method):
+    """``fly`` is the run every caller wrote out: the controller built for the mission (its
+    lookahead and turn settings), then ``simulate``; the same log, bit for bit."""
+    settings = SimulationSettings(max_time_s=20.0)
+    mission = inspection()
+    current = ConstantCurrent(0.0417, 0.0963)
+    for vehicle in (default_vehicle(), shipped_vehicle("bluerov2_heavy")):
+        by_hand = simulate(vehicle, mission, make_controller(method, vehicle, mission=mission),
+                           current, settings=settings)
+        flown = fly(method, vehicle, mission, current, settings=settings)
+        assert flown.steps == by_hand.steps > 100
+        assert flown.method == method and flown.vehicle is vehicle
+        for name in LOG_COLUMNS:
+            np.testing.assert_array_equal(flown.log[name], by_hand.log[name], err_msg=name)

@@ -819,6 +819,38 @@ def _check_arguments(vehicle, mission, controller, current, current_estimate, se
 
 
 #: Waypoints (m, NED) of the mission :func:`warm_up` flies a few steps of.
+def fly(method: str, vehicle: Vehicle, mission: Mission, current: CurrentField, *,
+        settings: SimulationSettings | None = None) -> SimulationResult:
+    """One closed-loop run of ``method``: the controller built for ``mission`` with the
+    vehicle's own settings (:func:`auvpf.controllers.make_controller`), then :func:`simulate`.
+
+    The one place where a method name, a vehicle, a mission and a current become a run:
+    Table I's cases and the benchmarks' closed loops go through it. A run whose controller has
+    other settings, a controller vehicle, sensors or faults (``auvpf run``, the studies) builds
+    its controller and calls :func:`simulate` itself.
+
+    Parameters
+    ----------
+    method : str
+        A key of :data:`auvpf.controllers.CONTROLLERS` (``proposed``, ``los``, ``eco``,
+        ``ilos``, ``alos``).
+    vehicle : Vehicle
+        The plant, and the controller's model of it.
+    mission : Mission
+        The path; the controller's lookahead and turn settings follow it.
+    current : CurrentField
+        The current the plant moves in (and the controller knows, as in the paper).
+    settings : SimulationSettings or None
+        Closed-loop settings (time limit, current knowledge ...).
+
+    Returns
+    -------
+    SimulationResult
+    """
+    controller = make_controller(method, vehicle, mission=mission)
+    return simulate(vehicle, mission, controller, current, settings=settings)
+
+
 WARM_UP_WAYPOINTS = ((0.0, 0.0, 0.0), (3.0, 0.0, 0.5), (3.0, 3.0, 1.0))
 #: Control steps of each method in :func:`warm_up`.
 WARM_UP_STEPS = 3

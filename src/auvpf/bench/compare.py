@@ -19,12 +19,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..controllers import make_controller
 from ..currents import CurrentField
 from ..metrics import summarize
 from ..missions import get_mission
 from ..mpc import MPCSettings
-from ..simulation import SimulationResult, simulate
+from ..simulation import SimulationResult, fly, simulate
 from ..vehicle import Vehicle
 from .problems import PlaneProblem, our_plan, plan_cost
 from .reference import DoMPCPlaneMPC, NonlinearPlaneMPC, nmpc_controller, optional_module
@@ -210,8 +209,7 @@ def nmpc_loop(vehicle: Vehicle, mission_name: str, current: CurrentField,
     """
     mission = get_mission(mission_name)
     if ours is None:
-        ours = simulate(vehicle, mission, make_controller(method, vehicle, mission=mission),
-                        current)
+        ours = fly(method, vehicle, mission, current)
     controller = nmpc_controller(method, vehicle, rk4_substeps=rk4_substeps, mission=mission)
     start = time.perf_counter()
     nmpc = simulate(vehicle, mission, controller, current)

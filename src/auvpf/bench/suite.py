@@ -18,14 +18,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
-from ..controllers import make_controller
 from ..currents import ConstantCurrent, SumCurrent
 from ..inputs import InputError, check_path_text
 from ..io import OutputError, nearest_existing_ancestor, write_json_atomic
 from ..metrics import summarize
 from ..missions import get_mission
 from ..mpc import MPCSettings
-from ..simulation import SimulationResult, simulate
+from ..simulation import SimulationResult, fly
 from ..vehicle import Vehicle, default_vehicle, shipped_vehicle
 from .command import DEFAULT_OUT, out_file
 from .compare import nmpc_loop, side_by_side
@@ -226,8 +225,7 @@ def run_benchmarks(out_path: Path | str = DEFAULT_OUT, quick: bool = False,
     data["controller_step_us"] = {}
     for method in BENCH_METHODS:
         say(f"[bench] closed loop: {BENCH_MISSION} / {method} ...")
-        runs[method] = simulate(vehicle, mission, make_controller(method, vehicle, mission=mission),
-                                  current)
+        runs[method] = fly(method, vehicle, mission, current)
         say(f"[bench] controller step: replaying {runs[method].steps} steps of {method} ...")
         data["controller_step_us"][method] = time_controller_steps(vehicle, runs[method],
                                                                    current)
@@ -239,7 +237,7 @@ def run_benchmarks(out_path: Path | str = DEFAULT_OUT, quick: bool = False,
     data["controller_step_us_bluerov2_heavy"] = {}
     for method in BENCH_METHODS:
         say(f"[bench] BlueROV2 Heavy: {BENCH_MISSION} / {method} and its step replay ...")
-        run = simulate(heavy, mission, make_controller(method, heavy, mission=mission), current)
+        run = fly(method, heavy, mission, current)
         data["controller_step_us_bluerov2_heavy"][method] = time_controller_steps(heavy, run,
                                                                                   current)
     res.checkpoint()

@@ -32,7 +32,7 @@ from ..currents import ConstantCurrent, CurrentField
 from ..metrics import summarize
 from ..missions import Mission, make_mission
 from ..runlog import STATE_COLUMNS, THRUST_COLUMNS, thrust_columns
-from ..simulation import SimulationResult, SimulationSettings, plant_step, simulate
+from ..simulation import SimulationResult, SimulationSettings, fly, plant_step, simulate
 from ..vehicle import Vehicle
 
 #: Waypoint counts of :func:`time_waypoint_scaling` in the full suite (1, 999, 9,999 segments).
@@ -324,8 +324,7 @@ def time_waypoint_scaling(vehicle: Vehicle, counts: Sequence[int] = WAYPOINT_COU
         raise ValueError("no waypoint counts given")
     current = ConstantCurrent(0.0, 0.0)
     warm_up = line_mission(counts[0], line_m)
-    summarize(simulate(vehicle, warm_up, make_controller(method, vehicle, mission=warm_up),
-                       current, settings=SimulationSettings(max_time_s=1.0)))
+    summarize(fly(method, vehicle, warm_up, current, settings=SimulationSettings(max_time_s=1.0)))
     runs = []
     clock = time.perf_counter
     for count in counts:

@@ -18,14 +18,13 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from ..controllers import make_controller
 from ..currents import ConstantCurrent
 from ..inputs import default_jobs
 from ..io import OutputError
 from ..metrics import summarize
 from ..missions import Mission
 from ..parallel import WorkerLost, batches_of, make_engine
-from ..simulation import SimulationResult, SimulationSettings, simulate, warm_up
+from ..simulation import SimulationResult, SimulationSettings, fly, warm_up
 from ..vehicle import Vehicle, default_vehicle
 from .cases import FIGURE_CURRENT, Case, distinct_missions, table1_cases
 
@@ -58,8 +57,7 @@ def run_case(case: Case, vehicle: Vehicle | None = None,
         The run with its log.
     """
     vehicle = default_vehicle() if vehicle is None else vehicle
-    controller = make_controller(case.method, vehicle, mission=case.mission)
-    result = simulate(vehicle, case.mission, controller, case.current, settings=settings)
+    result = fly(case.method, vehicle, case.mission, case.current, settings=settings)
     return summarize(result), result
 
 
