@@ -252,3 +252,14 @@ def test_table_power_is_np_interp_to_rounding():
         thrust = np.concatenate([rng.uniform(xs[0] - 5.0, xs[-1] + 5.0, 2000), xs])
         ours = np.array([table_power(float(f), len(xs), xs, ys) for f in thrust])
         np.testing.assert_allclose(ours, np.interp(thrust, xs, ys), rtol=1e-13, atol=1e-12)
+
+
+def test_named_state_indices_are_the_log_columns():
+    """``fossen.I_*`` index the 12-state vector in the order of the log's state columns."""
+    from auvpf import fossen
+    from auvpf.runlog import STATE_COLUMNS
+
+    names = ("I_X", "I_Y", "I_Z", "I_PHI", "I_THETA", "I_PSI", "I_U", "I_V", "I_W", "I_P",
+             "I_Q", "I_R")
+    assert [getattr(fossen, n) for n in names] == list(range(12))
+    assert [n[2:].lower() for n in names] == [c.removesuffix("_r") for c in STATE_COLUMNS]

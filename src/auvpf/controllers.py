@@ -56,7 +56,7 @@ from typing import ClassVar, Literal, NamedTuple
 import numpy as np
 from numba import njit
 
-from .fossen import Rzyx, sat, ssa
+from .fossen import I_PHI, I_PSI, I_Q, I_R, I_THETA, I_U, I_V, I_W, Rzyx, sat, ssa
 from .guidance import (
     alos_estimate_rate,
     attack_angle,
@@ -489,7 +489,7 @@ METHOD_PROPOSED, METHOD_LOS, METHOD_ECO, METHOD_ILOS, METHOD_ALOS = 0, 1, 2, 3, 
 @njit(cache=True)
 def _ground_velocity_body(state, current_ned):
     """Velocity over ground in {b}: ``nu_r[0:3] + R(Theta)^T V_c`` (m/s)."""
-    R = Rzyx(state[3], state[4], state[5])
+    R = Rzyx(state[I_PHI], state[I_THETA], state[I_PSI])
     out = np.empty(3)
     for i in range(3):
         out[i] = state[6 + i] + R[0, i] * current_ned[0] + R[1, i] * current_ned[1] \
@@ -534,7 +534,7 @@ def _yaw_setpoint(cfg, mem, state, current_ned, seg_start, seg_end, relative_spe
     gamma_h = horizontal_path_angle(seg_start, seg_end)
     y_e = horizontal_cross_track_error(state, seg_start, gamma_h)
     if cfg[0].measured_sideslip:
-        beta = sideslip_angle(_ground_velocity_body(state, current_ned), state[4])
+        beta = sideslip_angle(_ground_velocity_body(state, current_ned), state[I_THETA])
     else:
         # the crab for the path (eq. 4 as the paper flies it) or for the LOS course
         course = los_course(gamma_h, y_e, cfg[0].lookahead) if cfg[0].course_sideslip \
@@ -660,7 +660,7 @@ def _stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_ne
             u_s, w_s, th_s, psi_s = m.u_r_s, m.w_r_s, m.theta_s, m.psi_s
             feasible = m.setpoints_feasible
         else:
-            u_s, w_s, th_s, psi_s, feasible = 0.0, 0.0, 0.0, state[5], False
+            u_s, w_s, th_s, psi_s, feasible = 0.0, 0.0, 0.0, state[I_PSI], False
     m.has_setpoints = True
     m.u_r_s, m.w_r_s, m.theta_s, m.psi_s = u_s, w_s, th_s, psi_s
     m.setpoints_feasible = feasible
@@ -694,25 +694,25 @@ def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_n
     xh = ws[2 * horizon:2 * horizon + 4]
     xv = ws[2 * horizon + 4:2 * horizon + 7]
     ws_plane = ws[2 * horizon + 7:]
-    psi = state[5]
+    psi = state[I_PSI]
     psi_ref = psi + ssa(psi_s - psi)
-    xh[0], xh[1], xh[2], xh[3] = state[6], state[7], state[11], psi
+    xh[0], xh[1], xh[2], xh[3] = state[I_U], state[I_V], state[I_R], psi
     eco = method == METHOD_ECO
     if eco and c.turn_feedforward:
         psi_ref = mean_ramp_reference(psi_ref, m.eco_yaw_rate, horizon, c.dt)
-    status, _it = horizontal_plan_into(
-        hp, xh, state[4], PlaneProblem(u_s, psi_ref, horizon, c.dt, c.surge_weight,
-                                       c.input_weight, c.yaw_input_weight if eco else 0.0,
-                                       c.T_max), eco, warm_h, U, ws_plane, iws)
+    horizontal = PlaneProblem(u_s, psi_ref, horizon, c.dt, c.surge_weight, c.input_weight,
+                              c.yaw_input_weight if eco else 0.0, c.T_max)
+    status, _it = horizontal_plan_into(hp, xh, state[I_THETA], horizontal, eco, warm_h, U,
+                                       ws_plane, iws)
     if status >= 1:
         thrusts[0], thrusts[1] = U[0], U[1]
     else:
         fallbacks += 1
         warm_h[:] = 0.0
-    xv[0], xv[1], xv[2] = state[8], state[10], state[4]
-    status, _it = vertical_plan_into(
-        vp, xv, state[6], PlaneProblem(w_s, th_s, horizon, c.dt, c.heave_weight,
-                                       c.input_weight, 0.0, c.T_max), warm_v, U, ws_plane, iws)
+    xv[0], xv[1], xv[2] = state[I_W], state[I_Q], state[I_THETA]
+    vertical = PlaneProblem(w_s, th_s, horizon, c.dt, c.heave_weight, c.input_weight, 0.0,
+                            c.T_max)
+    status, _it = vertical_plan_into(vp, xv, state[I_U], vertical, warm_v, U, ws_plane, iws)
     if status >= 1:
         thrusts[2], thrusts[3] = U[0], U[1]
     else:
@@ -750,7 +750,7 @@ def _layout_step(method, sp, cfg, mem, lay, hp, vp, warm_h, warm_v, thrusts, sta
     s1 = _stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_next)
     u_s, w_s, th_s, psi_s = s1.u_r, s1.w_r, s1.theta, s1.psi
     c = cfg[0]
-    psi = state[5]
+    psi = state[I_PSI]
     psi_ref = psi + ssa(psi_s - psi)
     yaw_weight = 0.0
     if method == METHOD_ECO:
@@ -990,7 +990,7 @@ class PathFollowingController:
         m = self._memory[0]
         thrusts = np.array(m["thrusts"])
         u_r, v_r, w_r, _p, q, r = state[6:12]
-        theta, psi = state[4], state[5]
+        theta, psi = state[I_THETA], state[I_PSI]
         failed = 0
         try:
             thrusts[0:2] = self.horizontal_mpc.solve(u_r, v_r, r, psi, theta, u_s, psi_s)

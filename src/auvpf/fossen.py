@@ -19,6 +19,13 @@ import math
 import numpy as np
 from numba import njit
 
+#: Indices into the 12-state vector ``x = [eta; nu_r]`` of the plant and the controllers:
+#: ``eta = [x, y, z, phi, theta, psi]`` (NED position, m; Euler angles, rad) and
+#: ``nu_r = [u_r, v_r, w_r, p, q, r]`` (body-frame velocity relative to the water, m/s, and
+#: angular velocity, rad/s), Fossen's eq. 2.19 order; :data:`auvpf.runlog.STATE_COLUMNS` names
+#: the same entries. numba reads them as compile-time constants.
+I_X, I_Y, I_Z, I_PHI, I_THETA, I_PSI, I_U, I_V, I_W, I_P, I_Q, I_R = range(12)
+
 
 @njit(cache=True)
 def Smtrx(a: np.ndarray) -> np.ndarray:  # noqa: N802 (Fossen's name)

@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit
 
 from .allocation import solve_spd
-from .fossen import ssa
+from .fossen import I_PSI, I_Q, I_R, I_THETA, I_U, I_V, I_W, ssa
 from .qp import (
     BOX_QP_MAX_ITER,
     BOX_QP_TOL,
@@ -763,8 +763,8 @@ def layout_track(lay, hp, vp, state, u_s, w_s, th_s, psi_ref, horizon, dt, surge
     planes whose QP failed. ``psi_ref`` is already unwrapped to within pi of ``psi``."""
     p = lay[0]
     failed = 0
-    u_r, v_r, w_r, q, r = state[6], state[7], state[8], state[10], state[11]
-    theta, psi = state[4], state[5]
+    u_r, v_r, w_r, q, r = state[I_U], state[I_V], state[I_W], state[I_Q], state[I_R]
+    theta, psi = state[I_THETA], state[I_PSI]
     hrec = hp[0]
     vrec = vp[0]
     if p.n_h > 0:

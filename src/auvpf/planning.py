@@ -83,6 +83,7 @@ from .controllers import (
     _yaw_setpoint,
 )
 from .currents.grid import grid_current
+from .fossen import I_PSI
 from .headway import forecast_span
 from .inputs import InputError, describe
 from .setpoints import (
@@ -952,7 +953,7 @@ class ScheduledController(EnergyOptimalController):
                 u_s, w_s, th_s, psi_s = m["u_r_s"], m["w_r_s"], m["theta_s"], m["psi_s"]
                 feasible = bool(m["setpoints_feasible"])
             else:
-                u_s, w_s, th_s, psi_s, feasible = 0.0, 0.0, 0.0, state[5], False
+                u_s, w_s, th_s, psi_s, feasible = 0.0, 0.0, 0.0, state[I_PSI], False
         m["has_setpoints"] = True
         m["u_r_s"], m["w_r_s"], m["theta_s"], m["psi_s"] = u_s, w_s, th_s, psi_s
         m["setpoints_feasible"] = feasible

@@ -90,7 +90,7 @@ from typing import NamedTuple
 
 from numba import njit
 
-from .fossen import ssa
+from .fossen import I_PSI, I_X, I_Y, I_Z, ssa
 from .guidance import (
     crab_angle,
     horizontal_cross_track_error,
@@ -775,10 +775,10 @@ def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_n
             m.eco_corner_rate = r_turn
             m.eco_corner_speed = 0.5 * (v + v2)  # the turn's relative speed in the plan
             m.eco_corner_sign = 1.0 if dpsi >= 0.0 else -1.0
-        remaining = (seg_end[0] - state[0]) * math.cos(gamma) \
-            + (seg_end[1] - state[1]) * math.sin(gamma)
-        distance = math.sqrt((seg_end[0] - state[0]) ** 2 + (seg_end[1] - state[1]) ** 2
-                             + (seg_end[2] - state[2]) ** 2)
+        remaining = (seg_end[0] - state[I_X]) * math.cos(gamma) \
+            + (seg_end[1] - state[I_Y]) * math.sin(gamma)
+        distance = math.sqrt((seg_end[0] - state[I_X]) ** 2 + (seg_end[1] - state[I_Y]) ** 2
+                             + (seg_end[2] - state[I_Z]) ** 2)
         if not m.eco_latched and not m.eco_aborted and remaining <= m.eco_lead:
             m.eco_latched = True
             m.eco_closest = distance
@@ -807,7 +807,7 @@ def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_n
     if c.course_sideslip:  # the crab for the LOS course on the guided leg (sideslip "course")
         beta = crab_angle(current_ned, los_course(gamma, y_e, c.lookahead), v_guided)
     psi_los = los_yaw_setpoint(gamma, y_e, c.lookahead, beta)
-    previous = m.psi_s if m.has_setpoints else state[5]
+    previous = m.psi_s if m.has_setpoints else state[I_PSI]
     if c.turn_landing:
         # never slower than the rate that lands the heading change on the guided leg
         remaining = committed_change(previous, gamma - beta, m.eco_turn_sign)
