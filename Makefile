@@ -10,12 +10,10 @@ TEST_JOBS ?= 2
 
 .PHONY: reproduce test bench study lint clean
 
-# --no-compile: Python writes each module's bytecode on its first import instead of pip
-# byte-compiling every installed file up front (measured: the install 60.5 s -> 21.9 s)
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet --no-compile -e '.[dev,cluster,logs]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,cluster,logs]'
 	touch $(STAMP)
 
 ## The paper's Table I and figures, written to $(OUT)/
@@ -31,7 +29,7 @@ test: $(STAMP)
 BENCH_STAMP := $(VENV)/.auvpf-bench-installed
 
 $(BENCH_STAMP): $(STAMP) pyproject.toml
-	$(BIN)/python -m pip install --quiet --no-compile -e '.[dev,bench]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
 	touch $(BENCH_STAMP)
 
 ## Benchmark suite (installs the optional `bench` extra: CasADi, do-mpc): bench/results.json
