@@ -20,11 +20,14 @@ $(STAMP): pyproject.toml
 reproduce: $(STAMP)
 	$(BIN)/auvpf table1 --out $(OUT) --jobs $(JOBS)
 
-## Lint, the import layers (pyproject.toml) and the whole test suite
+## Lint, the import layers (pyproject.toml) and the whole test suite. The suite starts many
+## Python processes; where the environment sets PYTHONDONTWRITEBYTECODE, each would compile
+## auvpf's modules from source again, so the test run writes their bytecode (into the checkout's
+## __pycache__ folders, as with the variable unset)
 test: $(STAMP)
 	$(BIN)/ruff check src tests examples tools
 	$(BIN)/lint-imports
-	$(BIN)/python -m pytest -q -n $(TEST_JOBS) --dist worksteal
+	PYTHONDONTWRITEBYTECODE= $(BIN)/python -m pytest -q -n $(TEST_JOBS) --dist worksteal
 
 BENCH_STAMP := $(VENV)/.auvpf-bench-installed
 
