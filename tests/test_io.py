@@ -169,18 +169,23 @@ def test_failing_output_set_keeps_previous_outputs(tmp_path):
     assert (out / "a.md").read_text() == "old"
 
 
-def test_output_set_rolls_back_when_a_rename_fails(tmp_path, monkeypatch):
-    out = tmp_path / "out"
-    out.mkdir()
-    (out / "a.md").write_text("old a")
+def _fail_renames_to(monkeypatch, name):
+    """Make ``os.replace`` in :mod:`auvpf.io` fail (EACCES) for a destination named ``name``."""
     real_replace = os.replace
 
     def flaky_replace(src, dst):
-        if os.path.basename(dst) == "b.md":
+        if os.path.basename(dst) == name:
             raise PermissionError(13, "Permission denied")
         return real_replace(src, dst)
 
     monkeypatch.setattr(aio.os, "replace", flaky_replace)
+
+
+def test_output_set_rolls_back_when_a_rename_fails(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "a.md").write_text("old a")
+    _fail_renames_to(monkeypatch, "b.md")
     with pytest.raises(aio.OutputError, match="nothing written"):
         with aio.OutputSet(out) as outputs:
             outputs.write_text("c.md", "new c")
@@ -198,14 +203,7 @@ def test_output_set_removes_declared_files_at_commit_and_puts_them_back_on_failu
     for name in ("a.md", "old.png", "mine.txt"):
         (out / name).write_text(f"old {name}")
     # a failed commit: the new file rolled back, the removed one put back
-    real_replace = os.replace
-
-    def flaky_replace(src, dst):
-        if os.path.basename(dst) == "b.md":
-            raise PermissionError(13, "Permission denied")
-        return real_replace(src, dst)
-
-    monkeypatch.setattr(aio.os, "replace", flaky_replace)
+    _fail_renames_to(monkeypatch, "b.md")
     with pytest.raises(aio.OutputError, match="nothing written"):
         with aio.OutputSet(out) as outputs:
             outputs.write_text("a.md", "new a")

@@ -492,7 +492,7 @@ def _ground_velocity_body(state, current_ned):
     R = Rzyx(state[I_PHI], state[I_THETA], state[I_PSI])
     out = np.empty(3)
     for i in range(3):
-        out[i] = state[6 + i] + R[0, i] * current_ned[0] + R[1, i] * current_ned[1] \
+        out[i] = state[I_U + i] + R[0, i] * current_ned[0] + R[1, i] * current_ned[1] \
             + R[2, i] * current_ned[2]
     return out
 

@@ -461,6 +461,12 @@ class PlaneMPC:
     def _compiled_plan(self, x0, parameter, speed_ref, angle_ref):
         raise NotImplementedError
 
+    def _problem(self, speed_ref: float, angle_ref: float) -> PlaneProblem:
+        """This plane's :class:`PlaneProblem` for the setpoints (no eco term)."""
+        s = self.settings
+        return PlaneProblem(speed_ref, angle_ref, s.horizon, s.dt, self.speed_weight,
+                            s.input_weight, 0.0, self.vehicle.T_max)
+
     def plan(self, x0: np.ndarray, parameter: float, speed_ref: float, angle_ref: float
              ) -> np.ndarray:
         """The optimal thrust plan ``U`` (2N,) from the plane state ``x0`` (the one solve path).
@@ -518,11 +524,8 @@ class HorizontalMPC(PlaneMPC):
         return _horizontal_model(self.params, np.asarray(x0, dtype=float), float(parameter))
 
     def _compiled_plan(self, x0, parameter, speed_ref, angle_ref):
-        s = self.settings
-        return horizontal_plan(self.params, x0, parameter,
-                               PlaneProblem(speed_ref, angle_ref, s.horizon, s.dt,
-                                            s.surge_weight, s.input_weight, 0.0,
-                                            self.vehicle.T_max), self.warm_start)
+        return horizontal_plan(self.params, x0, parameter, self._problem(speed_ref, angle_ref),
+                               self.warm_start)
 
     def solve(self, u_r: float, v_r: float, r: float, psi: float, theta: float,
               u_r_setpoint: float, psi_setpoint: float) -> np.ndarray:
@@ -558,11 +561,8 @@ class VerticalMPC(PlaneMPC):
         return _vertical_model(self.params, np.asarray(x0, dtype=float), float(parameter))
 
     def _compiled_plan(self, x0, parameter, speed_ref, angle_ref):
-        s = self.settings
-        return vertical_plan(self.params, x0, parameter,
-                             PlaneProblem(speed_ref, angle_ref, s.horizon, s.dt,
-                                          s.heave_weight, s.input_weight, 0.0,
-                                          self.vehicle.T_max), self.warm_start)
+        return vertical_plan(self.params, x0, parameter, self._problem(speed_ref, angle_ref),
+                             self.warm_start)
 
     def solve(self, u_r: float, w_r: float, q: float, theta: float,
               w_r_setpoint: float, theta_setpoint: float) -> np.ndarray:

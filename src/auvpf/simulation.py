@@ -818,7 +818,6 @@ def _check_arguments(vehicle, mission, controller, current, current_estimate, se
                          f"ControllerSettings().for_mission(mission)")
 
 
-#: Waypoints (m, NED) of the mission :func:`warm_up` flies a few steps of.
 def fly(method: str, vehicle: Vehicle, mission: Mission, current: CurrentField, *,
         settings: SimulationSettings | None = None) -> SimulationResult:
     """One closed-loop run of ``method``: the controller built for ``mission`` with the
@@ -851,6 +850,7 @@ def fly(method: str, vehicle: Vehicle, mission: Mission, current: CurrentField, 
     return simulate(vehicle, mission, controller, current, settings=settings)
 
 
+#: Waypoints (m, NED) of the mission :func:`warm_up` flies a few steps of.
 WARM_UP_WAYPOINTS = ((0.0, 0.0, 0.0), (3.0, 0.0, 0.5), (3.0, 3.0, 1.0))
 #: Control steps of each method in :func:`warm_up`.
 WARM_UP_STEPS = 3

@@ -135,11 +135,11 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     chosen = list(output_names(formats))  # the trajectory files, in the run's usual order
     names = [n for n in RUN_OUTPUTS if n != "trajectory.csv" or n in chosen] + \
         [n for n in chosen if n not in RUN_OUTPUTS]
-    dropped = [n for n in names if n in RUN_FIGURE_NAMES] if args.no_figures else []
+    dropped = list(RUN_FIGURE_NAMES) if args.no_figures else []
     names = [n for n in names if n not in dropped]
     out_dir = prepare_output(args.out, names=names + dropped)  # checked, probed and locked
     replaced, removed = previous_outputs(out_dir, names), previous_outputs(out_dir, dropped)
-    write_run_figures = None if args.no_figures else _import_plots()[2]
+    write_run_figures = None if args.no_figures else _import_plots()[2]  # no matplotlib import
 
     from ..simulation import warm_up
 
@@ -166,7 +166,7 @@ def cmd_run(args: argparse.Namespace, stdout: TextIO) -> int:
     with OutputSet(out_dir) as out:
         out.write_json("summary.json", summary)
         write_formats(out, result, formats)
-        if write_run_figures is None:
+        if args.no_figures:
             for name in dropped:
                 out.remove(name)
         else:
