@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from auvpf import io as aio
 
@@ -112,6 +114,32 @@ def test_csv_from_rows_of_mappings_and_sequences():
     text = aio.csv_text([{"a": 1, "b": None, "extra": 9}, {"a": "x,y", "b": 2.5}], ["a", "b"])
     assert text == 'a,b\n1,\n"x,y",2.5\n'
     assert aio.csv_text([(1, 2)], ["a", "b"]) == "a,b\n1,2\n"
+
+
+@settings(max_examples=60)
+@given(rows=st.integers(0, 6), seed=st.integers(0, 2**32 - 1),
+       kinds=st.lists(st.sampled_from(["f8", "f4", "i8", "u2", "?"]), min_size=1, max_size=5))
+def test_csv_numeric_tables_match_the_cell_by_cell_format(rows, seed, kinds):
+    """The column-wise writer of numeric tables gives the cells of ``_csv_cell`` one by one."""
+    rng = np.random.default_rng(seed)
+    names = [f"c{j}" for j in range(len(kinds))]
+    arr = np.zeros(rows, dtype=[(n, k) for n, k in zip(names, kinds, strict=True)])
+    specials = np.array([math.nan, math.inf, -math.inf, 0.0, -0.0, 1e-300, 1e300, 0.1])
+    for n, k in zip(names, kinds, strict=True):
+        if k.startswith("f"):
+            values = rng.standard_normal(rows) * 10.0 ** rng.integers(-8, 8, rows)
+            pick = rng.random(rows) < 0.3
+            values[pick] = rng.choice(specials, pick.sum())
+            arr[n] = values
+        else:
+            arr[n] = rng.integers(0, 2 if k == "?" else 60000, rows)
+    order = list(reversed(names))
+    one_by_one = [[rec[c] for c in order] for rec in arr]  # a list: the cell-by-cell path
+    assert aio.csv_text(arr, order) == aio.csv_text(one_by_one, order)
+    flat = rng.standard_normal((rows, 3))
+    flat[rng.random((rows, 3)) < 0.2] = math.nan
+    assert aio.csv_text(flat, ["a", "b", "c"]) == aio.csv_text([list(r) for r in flat],
+                                                              ["a", "b", "c"])
 
 
 def test_csv_bad_rows_raise_and_write_nothing(tmp_path):

@@ -315,9 +315,55 @@ def csv_text(data, columns: Sequence[str]) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(columns)
-    for row in _records(data, columns):
-        writer.writerow([_csv_cell(v) for v in row])
+    cells = _numeric_columns(data, columns)
+    if cells is not None and len(cells) > 1:
+        # numeric cells never need quoting; the writer would quote a lone empty cell
+        buf.writelines(",".join(row) + "\n" for row in zip(*cells, strict=True))
+    elif cells is not None:
+        writer.writerows(zip(*cells, strict=True))
+    else:
+        for row in _records(data, columns):
+            writer.writerow([_csv_cell(v) for v in row])
     return buf.getvalue()
+
+
+def _numeric_columns(data, columns: Sequence[str]) -> list[list[str]] | None:
+    """The cells of a numeric NumPy table, column by column; None for any other ``data``.
+
+    The same cells as :func:`_csv_cell` gives one by one, about 15x faster: a run's log has a
+    quarter of a million of them, and a lawnmower's CSV took seconds to write.
+    """
+    import numpy as np
+
+    if not isinstance(data, np.ndarray) or data.ndim not in (1, 2) or not columns:
+        return None
+    if data.dtype.names is None:
+        if data.ndim != 2 or data.shape[1] != len(columns):
+            return None
+        arrays = [data[:, j] for j in range(data.shape[1])]
+    else:
+        if data.ndim != 1 or any(c not in data.dtype.names for c in columns):
+            return None
+        arrays = [data[c] for c in columns]
+    if any(a.ndim != 1 or a.dtype.kind not in "biuf" for a in arrays):
+        return None
+    return [_column_cells(a) for a in arrays]
+
+
+def _column_cells(array) -> list[str]:
+    """One numeric column's CSV cells (format: :func:`_csv_cell`)."""
+    import numpy as np
+
+    kind = array.dtype.kind
+    if kind == "b":
+        return ["true" if v else "false" for v in array.tolist()]
+    if kind in "iu":
+        return list(map(str, array.tolist()))
+    values = array.astype(float, copy=False)
+    cells = list(map(repr, values.tolist()))
+    for i in np.flatnonzero(~np.isfinite(values)).tolist():
+        cells[i] = ""
+    return cells
 
 
 def write_csv_atomic(path: Path | str, data, columns: Sequence[str]) -> Path:
