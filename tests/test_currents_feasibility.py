@@ -249,7 +249,7 @@ def test_a_sweep_records_the_run_that_cannot_make_headway(tmp_path, capsys):
 def test_allow_infeasible_flies_and_exits_3(tmp_path, capsys):
     out = tmp_path / "out"
     rc = cli.main(["run", "--mission", "lawnmower", "--method", "los", "--current", "0,0.45",
-                   "--allow-infeasible", "--out", str(out)])
+                   "--allow-infeasible", "--out", str(out), "--no-figures"])
     err = capsys.readouterr().err
     assert rc == 3, err
     summary = json.loads((out / "summary.json").read_text())

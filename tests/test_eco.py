@@ -199,7 +199,7 @@ def test_cli_run_method_eco(tmp_path, capsys):
     mission.write_text("waypoints:\n  - [0, 0, 0]\n  - [6, 0, 1]\n  - [6, 5, 1]\n")
     out = tmp_path / "res"
     rc = cli.main(["run", "--mission", str(mission), "--method", "eco", "--current",
-                   "0.02,0.01", "--out", str(out)])
+                   "0.02,0.01", "--out", str(out), "--no-figures"])
     assert rc == 0, capsys.readouterr().err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["method"] == "eco" and summary["completed"]

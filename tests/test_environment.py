@@ -29,8 +29,10 @@ import pytest
 
 from auvpf import cli, controllers, simulation
 from auvpf import io as aio
+from auvpf.cli.run import RUN_FIGURE_NAMES
 
 OUTPUTS = sorted(cli.RUN_OUTPUTS)  # summary.json, trajectory.csv and the three figures
+DATA_OUTPUTS = sorted(set(cli.RUN_OUTPUTS) - set(RUN_FIGURE_NAMES))  # with --no-figures
 UNICODE_NAME = "Tauchgang ü 潜水"
 
 
@@ -59,9 +61,11 @@ def mission_file(tmp_path):
     return path
 
 
-def _run_argv(mission_file, out, max_time="30"):
+def _run_argv(mission_file, out, max_time="30", figures=False):
+    """``auvpf run`` of ``mission_file``; without figures (they cost half a run's time)
+    unless the test is about the whole output set."""
     return ["run", "--mission", str(mission_file), "--method", "los", "--out", str(out),
-            "--max-time", max_time]
+            "--max-time", max_time, *(() if figures else ("--no-figures",))]
 
 
 @pytest.fixture
@@ -109,7 +113,7 @@ def readonly_tmpfs(tmp_path):
 
 # ---------------------------------------------------------------------- full disk
 def test_run_on_a_full_disk_is_one_error_line(tiny_tmpfs, mission_file, capsys):
-    rc = cli.main(_run_argv(mission_file, tiny_tmpfs / "out", max_time="20"))
+    rc = cli.main(_run_argv(mission_file, tiny_tmpfs / "out", max_time="20", figures=True))
     captured = capsys.readouterr()
     assert rc == 1
     _assert_one_error_line(captured.err, "No space left on device", "nothing written",
@@ -159,8 +163,8 @@ def test_stdout_that_cannot_be_written(how, tmp_path, mission_file, env):
     line = _assert_one_error_line(err, "cannot write to stdout", f"outputs are in {out}")
     reason = {"closed": "closed", "dev-full": "No space left", "broken-pipe": "Broken pipe"}
     assert reason[how] in line
-    # the outputs were written, whole
-    assert sorted(os.listdir(out)) == OUTPUTS
+    # the outputs were written, whole (the figures: test_broken_stdout_in_process)
+    assert sorted(os.listdir(out)) == DATA_OUTPUTS
     assert json.loads((out / "summary.json").read_text())["completed"] is True
 
 
@@ -172,7 +176,7 @@ class _BrokenStream(io.StringIO):
 def test_broken_stdout_in_process(tmp_path, mission_file, monkeypatch, capsys):
     out = tmp_path / "out"
     monkeypatch.setattr(sys, "stdout", _BrokenStream())
-    rc = cli.main(_run_argv(mission_file, out))
+    rc = cli.main(_run_argv(mission_file, out, figures=True))
     err = capsys.readouterr().err
     assert rc == 1
     _assert_one_error_line(err, "cannot write to stdout (Broken pipe)", str(out))
@@ -220,7 +224,7 @@ def test_unencodable_text_is_escaped_in_process(tmp_path, monkeypatch):
     stdout, stderr = _ascii_stream(), _ascii_stream()
     monkeypatch.setattr(sys, "stdout", stdout)
     monkeypatch.setattr(sys, "stderr", stderr)
-    assert cli.main(_run_argv(mission, tmp_path / "out")) == 0
+    assert cli.main(_run_argv(mission, tmp_path / "out", figures=True)) == 0
     stdout.flush()
     assert stdout.buffer.getvalue().startswith(b"Tauchgang \\xfc \\u6f5c\\u6c34 / los")
     assert cli.main(_run_argv(mission, tmp_path / "out2", max_time="soon")) == 2
@@ -381,7 +385,7 @@ def test_run_releases_the_lock_and_leaves_no_lock_file(tmp_path, mission_file, c
     assert cli.main(_run_argv(mission_file, out)) == 0
     assert cli.main(_run_argv(mission_file, out)) == 0
     capsys.readouterr()
-    assert _listing(tmp_path) == ["out"] + [f"out/{n}" for n in OUTPUTS] + ["short.yaml"]
+    assert _listing(tmp_path) == ["out"] + [f"out/{n}" for n in DATA_OUTPUTS] + ["short.yaml"]
 
 
 HOLD_WRAPPER = textwrap.dedent('''
@@ -434,7 +438,7 @@ def test_two_runs_on_the_same_out(tmp_path, mission_file, env, capsys):
     # the lock of a killed run is gone with it; its hidden lock file blocks nobody
     assert cli.main(_run_argv(mission_file, out)) == 0
     capsys.readouterr()
-    assert sorted(os.listdir(out)) == OUTPUTS
+    assert sorted(os.listdir(out)) == DATA_OUTPUTS
     assert not list(tmp_path.glob(".*.auvpf.lock"))
 
 

@@ -362,7 +362,7 @@ def test_run_writes_the_chosen_formats(tmp_path, capsys):
     out = tmp_path / "out"
     assert cli.main(["run", "--mission", str(mission), "--method", "proposed", "--current",
                      "0.03,0.02", "--out", str(out), "--max-time", "3",
-                     "--formats", "mcap,netcdf"]) == 3
+                     "--formats", "mcap,netcdf", "--no-figures"]) == 3
     names = set(os.listdir(out))
     assert {"trajectory.mcap", "trajectory.nc", "summary.json"} <= names
     assert "trajectory.csv" not in names

@@ -111,7 +111,7 @@ def test_a_constant_field_file_gives_the_same_run_as_the_current_option(tmp_path
     mission = tmp_path / "a" / "tiny.yaml"
     out = tmp_path / "b"
     assert cli.main(["run", "--mission", str(mission), "--method", "proposed",
-                     "--current", "0.02,0.03", "--out", str(out)]) == 0
+                     "--current", "0.02,0.03", "--out", str(out), "--no-figures"]) == 0
     capsys.readouterr()
     option = json.loads((out / "summary.json").read_text())
     assert from_file["energy_J"] == option["energy_J"]

@@ -234,7 +234,7 @@ def test_cli_run_ilos_completes(tmp_path, capsys):
     mission.write_text("name: tiny\nwaypoints:\n  - [0, 0, 0]\n  - [3, 0, 0.5]\n  - [3, 3, 1]\n")
     out = tmp_path / "run"
     rc = cli.main(["run", "--mission", str(mission), "--method", "ilos", "--current",
-                   "0.0,0.05", "--out", str(out), "--max-time", "300"])
+                   "0.0,0.05", "--out", str(out), "--max-time", "300", "--no-figures"])
     assert rc == 0, capsys.readouterr().err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["completed"] is True and summary["method"] == "ilos"

@@ -356,7 +356,7 @@ def test_load_run_reads_back_a_run(tmp_path):
     mission.write_text("waypoints: [[0, 0, 0], [3, 0, 0]]\n")
     out = tmp_path / "run"
     assert cli.main(["run", "--mission", str(mission), "--method", "los", "--out",
-                     str(out)]) == 0
+                     str(out), "--no-figures"]) == 0
     df = auvpf.load_run(out)
     summary = df.attrs["summary"]
     # the control steps and the final state; the CSV's column names (with units)

@@ -155,7 +155,7 @@ def test_start_time_in_seconds_reads_the_field_later(inputs, tmp_path, capsys):
     out = tmp_path / "run"
     rc = cli.main(["run", "--mission", inputs["mission"], "--method", "proposed",
                    "--current-field", inputs["field"], "--start-time", "11178.5",
-                   "--max-time", "0.3", "--out", str(out)])
+                   "--max-time", "0.3", "--out", str(out), "--no-figures"])
     assert rc == cli.EXIT_INCOMPLETE
     summary = json.loads((out / "summary.json").read_text())
     assert summary["start_time_s"] == 11178.5

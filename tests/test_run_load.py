@@ -25,7 +25,7 @@ def run_folder(tmp_path_factory):
     mission.write_text("waypoints: [[0, 0, 0], [3, 0, 0]]\n")
     out = base / "run"
     assert cli.main(["run", "--mission", str(mission), "--method", "los", "--out",
-                     str(out)]) == 0
+                     str(out), "--no-figures"]) == 0
     return out
 
 

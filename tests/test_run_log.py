@@ -75,7 +75,7 @@ def test_trajectory_csv_ends_with_the_final_state(tmp_path, capsys):
     mission.write_text("name: tiny\nwaypoints:\n" + "".join(f"  - {w}\n" for w in WAYPOINTS))
     out = tmp_path / "out"
     rc = cli.main(["run", "--mission", str(mission), "--method", "proposed", "--out", str(out),
-                   "--max-time", "200"])
+                   "--max-time", "200", "--no-figures"])
     assert rc == 0, capsys.readouterr().err
     summary = json.loads((out / "summary.json").read_text())
     with open(out / "trajectory.csv", newline="") as fh:

@@ -19,9 +19,9 @@ def mission_file(tmp_path):
     return path
 
 
-def _run(mission_file, out, max_time="0.5"):
+def _run(mission_file, out, max_time="0.5", figures=False):
     return cli.main(["run", "--mission", str(mission_file), "--method", "los", "--out",
-                     str(out), "--max-time", max_time])
+                     str(out), "--max-time", max_time, *(() if figures else ("--no-figures",))])
 
 
 def test_an_incomplete_run_says_so_without_a_unit_after_n_a(tmp_path, mission_file, capsys):
@@ -45,10 +45,10 @@ def test_format_run_summary_units_only_with_numbers():
 def test_a_second_run_on_the_same_out_says_it_replaced_the_first(tmp_path, mission_file,
                                                                  capsys):
     out = tmp_path / "out"
-    assert _run(mission_file, out) == cli.EXIT_INCOMPLETE
+    assert _run(mission_file, out, figures=True) == cli.EXIT_INCOMPLETE
     first = capsys.readouterr().err
     assert "note:" not in first  # nothing was there
-    assert _run(mission_file, out, max_time="0.3") == cli.EXIT_INCOMPLETE
+    assert _run(mission_file, out, max_time="0.3", figures=True) == cli.EXIT_INCOMPLETE
     lines = capsys.readouterr().err.splitlines()
     assert lines[0] == (f"note: replaced the previous outputs in {out} "
                         f"({', '.join(cli.RUN_OUTPUTS)})")

@@ -26,7 +26,8 @@ def _run(tmp_path, mission_file, vehicle_text, name="heavy.yaml"):
     vehicle.write_text(vehicle_text)
     out = tmp_path / "out"
     rc = cli.main(["run", "--mission", str(mission_file), "--method", "los",
-                   "--vehicle", str(vehicle), "--out", str(out), "--max-time", "0.3"])
+                   "--vehicle", str(vehicle), "--out", str(out), "--max-time", "0.3",
+                   "--no-figures"])
     return rc, out
 
 

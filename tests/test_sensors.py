@@ -185,7 +185,7 @@ def test_filter_run_reports_the_navigation_errors(tmp_path, mission_file, capsys
     out = tmp_path / "f"
     rc, cap = _run(["--mission", str(mission_file), "--method", "los", "--current", "0.05,0",
                     "--sensors", "typical", "--current-knowledge", "filter", "--out", str(out),
-                    "--max-time", "80"], capsys)
+                    "--max-time", "80", "--no-figures"], capsys)
     assert rc in (0, 3), cap.err
     summary = json.loads((out / "summary.json").read_text())
     for key in ("navigation_error_rms_m", "navigation_error_max_m",
@@ -229,7 +229,8 @@ def test_diverging_filter_exit_3(tmp_path, mission_file, capsys):
                     "ahrs: {}\nfilter: {acceleration_psd: 1.0e+300}\n")
     out = tmp_path / "d"
     rc, cap = _run(["--mission", str(mission_file), "--method", "los", "--sensors", str(wild),
-                    "--current-knowledge", "filter", "--out", str(out), "--max-time", "20"],
+                    "--current-knowledge", "filter", "--out", str(out), "--max-time", "20",
+                    "--no-figures"],
                    capsys)
     assert rc == 3
     summary = json.loads((out / "summary.json").read_text())
