@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from auvpf.controllers import ControllerSettings, make_controller
 from auvpf.currents import ConstantCurrent
-from auvpf.experiments import TABLE1_CURRENTS, table1_cases
+from auvpf.experiments import TABLE1_CURRENTS
 from auvpf.metrics import summarize
 from auvpf.missions import load_mission, make_mission
 from auvpf.simulation import simulate
@@ -182,23 +182,5 @@ def test_eco_never_uses_more_energy_than_proposed_on_sharp_turns(name):
         assert out["eco"]["energy_J"] < out["proposed"]["energy_J"], (name, current)
 
 
-@pytest.mark.slow
-def test_eco_meets_the_table1_targets():
-    """Summed energy at most 0.8x proposed; per case less energy, every waypoint, 3D
-    cross-track at most 0.5 m, travel time at most 1.25x (measured: 0.775, 0.404 m, 1.032)."""
-    rows = {}
-    for case in table1_cases(methods=("proposed", "eco"), figure_current=None):
-        ctrl = make_controller(case.method, V, ControllerSettings().for_mission(case.mission))
-        rows[(case.key.mission, case.key.current, case.method)] = summarize(
-            simulate(V, case.mission, ctrl, case.current))
-    keys = {(m, c) for m, c, _ in rows}
-    assert len(keys) == 10
-    total = {meth: sum(rows[(m, c, meth)]["energy_J"] for m, c in keys)
-             for meth in ("proposed", "eco")}
-    assert total["eco"] <= 0.8 * total["proposed"]
-    for m, c in keys:
-        eco, prop = rows[(m, c, "eco")], rows[(m, c, "proposed")]
-        assert eco["completed"] and eco["missed_waypoints"] == 0, (m, c)
-        assert eco["energy_J"] < prop["energy_J"], (m, c)
-        assert eco["cross_track_m"] <= 0.5, (m, c)
-        assert eco["travel_time_s"] <= 1.25 * prop["travel_time_s"], (m, c)
+# Eco against proposed on the ten cases of Table I: tests/test_table1_regression.py, on the
+# Table I run itself (it flies both methods on those cases).

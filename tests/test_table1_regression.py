@@ -37,9 +37,11 @@ def _readme_tool():
 
 def test_table1_matches_the_reference_and_the_readme():
     """The paper's 20 cells against the reference (0.5 %), and the README's Table I block,
-    eco's rows included, exactly as this code writes it (``tools/readme_table1.py``)."""
+    eco's rows included, exactly as this code writes it (``tools/readme_table1.py``); then
+    eco's targets on the same runs (:func:`_check_eco_targets`)."""
     ref = list(csv.DictReader(REFERENCE.open()))
     run = run_table1(jobs=2, cases=ex.table1_cases(methods=ex.TABLE1_ALL_METHODS))
+    _check_eco_targets(run.rows)
     compared = ex.compare_with_paper(run.cases, run.rows, ex.load_paper_table())
     table = ex.format_comparison_markdown(compared, ex.savings_summary(run.cases, compared))
     tool = _readme_tool()
@@ -55,3 +57,23 @@ def test_table1_matches_the_reference_and_the_readme():
         for key in ("energy_J", "travel_time_s", "cross_track_m"):
             assert got[key] == pytest.approx(float(r[key]), rel=RTOL), \
                 (r["mission"], r["method"], r["current_x_mps"], r["current_y_mps"], key)
+
+
+def _check_eco_targets(rows):
+    """Eco against proposed on the ten cases of Table I: summed energy at most 0.8x; per case
+    less energy, every waypoint, 3D cross-track at most 0.5 m, travel time at most 1.25x
+    (measured: 0.775, 0.404 m, 1.032). (Checked on the Table I run, which flies both methods
+    on these cases; it was a test of its own that flew them again.)"""
+    by_case = {(r["mission"], r["current_x_mps"], r["current_y_mps"], r["method"]): r
+               for r in rows if r["method"] in ("proposed", "eco")}
+    keys = {k[:3] for k in by_case}
+    assert len(keys) == 10 and len(by_case) == 20
+    total = {meth: sum(by_case[(*k, meth)]["energy_J"] for k in keys)
+             for meth in ("proposed", "eco")}
+    assert total["eco"] <= 0.8 * total["proposed"]
+    for k in keys:
+        eco, prop = by_case[(*k, "eco")], by_case[(*k, "proposed")]
+        assert eco["completed"] and eco["missed_waypoints"] == 0, k
+        assert eco["energy_J"] < prop["energy_J"], k
+        assert eco["cross_track_m"] <= 0.5, k
+        assert eco["travel_time_s"] <= 1.25 * prop["travel_time_s"], k
