@@ -6,9 +6,9 @@ reproducible and cannot fail by the luck of a seed. For a fresh random search, r
 
 With pytest-xdist on two or more workers (``make test``), two things keep both cores busy:
 
-* the numba kernels are compiled first, in two processes side by side
-  (``tests/_warm_kernels.py``), so that the workers load them from the on-disk cache instead
-  of each compiling the same kernels at the same time on a fresh clone;
+* the numba kernels are compiled first, in two processes side by side that share the work
+  kernel by kernel (``tests/_warm_kernels.py``), so that the workers load them from the
+  on-disk cache instead of each compiling the same kernels at the same time on a fresh clone;
 * tests marked ``slow`` (whole missions, seconds each) run first, so that the run does not
   end with one worker busy on a long test while the other has nothing left.
 """
@@ -16,6 +16,7 @@ With pytest-xdist on two or more workers (``make test``), two things keep both c
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -42,15 +43,16 @@ def pytest_sessionstart(session):
         return
     start = time.perf_counter()
     env = dict(os.environ, MPLBACKEND="Agg")
-    procs = {group: subprocess.Popen([sys.executable, str(WARM_KERNELS), group], env=env,
-                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                     text=True)
-             for group in ("drop", "layout")}
-    failed = []
-    for group, proc in procs.items():
-        output, _ = proc.communicate()
-        if proc.returncode != 0:
-            failed.append(f"{group} (exit {proc.returncode}):\n{output}")
+    with tempfile.TemporaryDirectory(prefix="auvpf-warm-") as locks:
+        procs = {order: subprocess.Popen([sys.executable, str(WARM_KERNELS), locks, *order],
+                                         env=env, stdout=subprocess.PIPE,
+                                         stderr=subprocess.STDOUT, text=True)
+                 for order in (("drop", "layout"), ("layout", "drop"))}
+        failed = []
+        for order, proc in procs.items():
+            output, _ = proc.communicate()
+            if proc.returncode != 0:
+                failed.append(f"{' then '.join(order)} (exit {proc.returncode}):\n{output}")
     reporter = session.config.pluginmanager.get_plugin("terminalreporter")
     if reporter is not None:
         reporter.write_line(f"numba kernels ready in {time.perf_counter() - start:.0f} s "

@@ -44,7 +44,38 @@ def test_new_form_file_gives_the_old_B_exactly():
     assert np.array_equal(thrust_allocation_matrix(V), old)
     # the general [d; r x d] columns of the file's thrusters are the same numbers, bit for bit
     assert np.array_equal(layout_matrix(V.thrusters), old)
-    assert np.array_equal(V.plant_arrays[0]["alloc"], old)
+    plant = V.plant_arrays[0]
+    assert plant["n_thr"] == 4 and np.array_equal(plant["alloc"][:, :4], old)
+    assert not plant["alloc"][:, 4:].any()  # the padding of the one plant dtype
+
+
+def test_the_plant_compiles_once_for_every_layout():
+    """DROP-Sphere, the Heavy (8 thrusters) and the six-thruster example share one plant
+    record type, so the compiled plant serves them all: no signature is added after the first
+    vehicle's step (a dtype per thruster count compiled the plant again for each)."""
+    from pathlib import Path
+
+    from auvpf.currents import ConstantCurrent
+    from auvpf.simulation import integrate_plant_field, plant_step
+    from auvpf.vehicle import load_vehicle
+
+    six = load_vehicle(Path(__file__).resolve().parents[1] / "examples" /
+                       "bluerov2_standard.yaml")
+    heavy = resolve_vehicle("bluerov2_heavy")
+    assert (six.n_thrusters, heavy.n_thrusters) == (6, 8)
+    assert V.plant_arrays.dtype == heavy.plant_arrays.dtype == six.plant_arrays.dtype
+    current = ConstantCurrent(0.02, -0.01)
+    steps = []
+    for vehicle in (V, heavy, six):
+        x = plant_step(vehicle, np.zeros(12), np.full(vehicle.n_thrusters, 1.0), current, 0.0,
+                       0.1, 4)
+        steps.append(x)
+        if vehicle is V:
+            compiled = len(integrate_plant_field.signatures)
+    assert len(integrate_plant_field.signatures) == compiled
+    # the padding is not thrust: each vehicle's own allocation drives it
+    assert all(np.all(np.isfinite(x)) for x in steps)
+    assert not np.array_equal(steps[1], steps[2])
 
 
 def test_old_keys_still_read_as_before(tmp_path):

@@ -1190,29 +1190,30 @@ def thruster_power(v: Vehicle, thrusts) -> np.ndarray:
 
 #: What the compiled plant kernels take of a :class:`Vehicle` (SI units): a one-element record
 #: (:mod:`auvpf.records`), read as ``p[0].M`` in the kernels.
-def plant_dtype(n_thrusters: int) -> np.dtype:
-    """The plant record's dtype for ``n_thrusters`` (:data:`PLANT_DTYPE` for eq. 2's four)."""
-    return np.dtype([
-        ("M", "f8", (6, 6)),  # total mass matrix M_RB + M_A
-        ("M_inv", "f8", (6, 6)),  # its inverse
-        ("D", "f8", (6, 6)),  # linear damping
-        ("W", "f8"), ("B", "f8"),  # weight and buoyancy (N)
-        ("r_g", "f8", (3,)), ("r_b", "f8", (3,)),  # centres of gravity and buoyancy in {b} (m)
-        ("alloc", "f8", (6, n_thrusters)),  # thruster allocation tau = B T
-        ("T_max", "f8"),  # thrust limit of each thruster (N), eq. 2's layout
-        ("M_RB_lin", "f8", (6, 3)),  # the first three columns of M_RB (kg, kg m)
-        ("m_f", "f8"),  # mass of the displaced water, m B / W (kg)
-    ])
-
-
-PLANT_DTYPE = plant_dtype(4)
+#: One dtype for every layout, the allocation padded to :data:`MAX_THRUSTERS` columns: the plant
+#: kernels compile once for all vehicles (a dtype per thruster count compiled the plant again,
+#: some 25 s, for each vehicle with a new count).
+PLANT_DTYPE = np.dtype([
+    ("M", "f8", (6, 6)),  # total mass matrix M_RB + M_A
+    ("M_inv", "f8", (6, 6)),  # its inverse
+    ("D", "f8", (6, 6)),  # linear damping
+    ("W", "f8"), ("B", "f8"),  # weight and buoyancy (N)
+    ("r_g", "f8", (3,)), ("r_b", "f8", (3,)),  # centres of gravity and buoyancy in {b} (m)
+    ("n_thr", "i8"),  # thrusters n: the allocation's columns in use
+    ("alloc", "f8", (6, MAX_THRUSTERS)),  # thruster allocation tau = B T in columns 0..n-1
+    ("T_max", "f8"),  # thrust limit of each thruster (N), eq. 2's layout
+    ("M_RB_lin", "f8", (6, 3)),  # the first three columns of M_RB (kg, kg m)
+    ("m_f", "f8"),  # mass of the displaced water, m B / W (kg)
+])
 
 
 def plant_arrays(v: Vehicle) -> np.ndarray:
-    """The :func:`plant_dtype` record of ``v`` (also cached as :attr:`Vehicle.plant_arrays`)."""
+    """The :data:`PLANT_DTYPE` record of ``v`` (also cached as :attr:`Vehicle.plant_arrays`)."""
     M = mass_matrix(v)
-    return record(plant_dtype(v.n_thrusters), M=M, M_inv=np.linalg.inv(M), D=damping_matrix(v),
-                  W=v.W, B=v.B, r_g=v.r_g, r_b=v.r_b, alloc=thrust_allocation_matrix(v),
+    alloc = np.zeros((6, MAX_THRUSTERS))
+    alloc[:, :v.n_thrusters] = thrust_allocation_matrix(v)
+    return record(PLANT_DTYPE, M=M, M_inv=np.linalg.inv(M), D=damping_matrix(v),
+                  W=v.W, B=v.B, r_g=v.r_g, r_b=v.r_b, n_thr=v.n_thrusters, alloc=alloc,
                   T_max=v.T_max, M_RB_lin=rigid_body_mass_matrix(v)[:, 0:3], m_f=v.m * v.B / v.W)
 
 
@@ -1272,14 +1273,14 @@ def plant_derivative(t, x, args):
     is not used (the thrusts and the current are held over the step).
     """
     p, thrusts, current_ned = args
-    alloc = p[0].alloc
+    alloc, n = p[0].alloc, p[0].n_thr
     eta = x[0:6]
     nu_r = x[6:12]
     R = Rzyx(eta[3], eta[4], eta[5])
     T = Tzyx(eta[3], eta[4])
     tau = np.zeros(6)
     for i in range(6):
-        for j in range(alloc.shape[1]):
+        for j in range(n):
             tau[i] += alloc[i, j] * thrusts[j]
     out = np.empty(12)
     for i in range(3):
@@ -1340,7 +1341,7 @@ def plant_derivative_varying(t, x, args):
             a_b[j] += R[i, j] * a_i
     tau = np.zeros(6)
     for i in range(6):
-        for j in range(rec.alloc.shape[1]):
+        for j in range(rec.n_thr):
             tau[i] += rec.alloc[i, j] * thrusts[j]
         for j in range(3):
             tau[i] -= rec.M_RB_lin[i, j] * a_b[j]
