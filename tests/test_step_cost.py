@@ -104,6 +104,35 @@ def test_the_one_kernel_record_gives_the_numbers_of_the_five(method):
     np.testing.assert_array_equal(t_again, t_fast)
 
 
+@pytest.mark.parametrize("method", ("proposed", "ilos"))
+def test_stage_one_from_python_uses_the_steps_compiled_kernels(method):
+    """``setpoints`` and ``steady_setpoints`` pass the kernel record as the steady-state and
+    settings records, so stage 1's kernels are called with the argument types the step
+    compiled them for (the records apart compiled the whole of stage 1 again on a first call,
+    some 10 s); and they give the setpoints of the step's own stage 1."""
+    import numba
+
+    from auvpf.controllers import _compensated_stage1, _steady_proposed, _yaw_setpoint
+
+    x = _states(1)[0]
+    ctrl = make_controller(method, V)
+    stepped = ctrl.step(x, CURRENT, SEGMENT).setpoints
+    # (kernel, positions of its steady-state and settings records)
+    kernels = ((_steady_proposed, (0, 1)), (_yaw_setpoint, (0,)),
+               (_compensated_stage1, (1, 2)))
+    before = [set(k.signatures) for k, _ in kernels]
+    ctrl.reset()
+    first = ctrl.setpoints(x, CURRENT, SEGMENT)
+    ctrl.steady_setpoints(x, CURRENT, SEGMENT)
+    kernel_type = numba.typeof(ctrl._kernel)
+    for (kernel, positions), old in zip(kernels, before, strict=True):
+        for sig in set(kernel.signatures) - old:
+            assert all(sig[i] == kernel_type for i in positions), (kernel, sig)
+    assert ctrl._sp is ctrl._kernel and ctrl._cfg is ctrl._kernel
+    assert (first.u_r, first.w_r, first.theta, first.psi) == \
+        (stepped.u_r, stepped.w_r, stepped.theta, stepped.psi)  # the step's own stage 1
+
+
 @pytest.mark.parametrize("method", ("proposed", "los", "eco", "alos"))
 def test_a_layouts_compiled_step_gives_the_numbers_of_its_python_path(method):
     heavy = shipped_vehicle("bluerov2_heavy")

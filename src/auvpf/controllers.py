@@ -828,6 +828,13 @@ class PathFollowingController:
         self._kernel_vp = self.vertical_mpc.params
         self._kernel = _kernel_record(self._steady_params, self._kernel_hp, self._kernel_vp,
                                       self._config, np.zeros(1, dtype=MEMORY_DTYPE))
+        # What the Python-side entry points (setpoints, steady_setpoints, yaw_setpoint, a
+        # replaced MPC's step) pass as the steady-state and settings records: the kernel record
+        # where there is one. It holds the same values, and the compiled stage 1 then has the
+        # argument types the step compiled it for; the records apart compiled all of stage 1
+        # again (some 10 s) on a first call.
+        self._sp = self._steady_params if self._kernel is None else self._kernel
+        self._cfg = self._config if self._kernel is None else self._kernel
         # a layout other than eq. 2's: stage 2 in thruster space (auvpf.mpc.layout_track)
         self._layout = None if vehicle.is_legacy_layout else layout_params(vehicle)
         self.reset()
@@ -865,7 +872,7 @@ class PathFollowingController:
     def yaw_setpoint(self, state: np.ndarray, current_ned: np.ndarray, segment: Segment,
                      relative_speed: float) -> float:
         """Eq. (4) with the configured sideslip term (rad); updates the crab filter."""
-        return _yaw_setpoint(self._config, self._memory, np.asarray(state, dtype=float),
+        return _yaw_setpoint(self._cfg, self._memory, np.asarray(state, dtype=float),
                              np.asarray(current_ned, dtype=float),
                              np.asarray(segment.start, dtype=float),
                              np.asarray(segment.end, dtype=float), float(relative_speed))
@@ -880,7 +887,7 @@ class PathFollowingController:
     def _stage1_setpoints(self, state, current_ned, segment) -> Setpoints:
         """Stage 1 exactly as :meth:`step` runs it (one compiled call, the memory moves): the
         :meth:`setpoints` of the methods whose yaw law keeps state of its own."""
-        s = _stage1(self._method, self._steady_params, self._config, self._memory,
+        s = _stage1(self._method, self._sp, self._cfg, self._memory,
                     np.asarray(state, dtype=float), np.asarray(current_ned, dtype=float),
                     np.asarray(segment.start, dtype=float), np.asarray(segment.end, dtype=float),
                     _next_end(segment))
@@ -935,9 +942,9 @@ class PathFollowingController:
         else:  # no kernel record, or MPC parameters replaced since: the five records apart
             after = _next_end(segment)
             thrusts, s = _control_step(
-                self._method, self._steady_params, hmpc.params, vmpc.params, self._config,
-                self._memory, hmpc.warm_start, vmpc.warm_start, state, current_ned,
-                segment.start, segment.end, after)
+                self._method, self._sp, hmpc.params, vmpc.params, self._cfg, self._memory,
+                hmpc.warm_start, vmpc.warm_start, state, current_ned, segment.start,
+                segment.end, after)
             u_s, w_s, th_s, psi_s, feasible, fallbacks = s
         if fallbacks:
             self.solver_fallbacks += fallbacks
@@ -961,7 +968,7 @@ class PathFollowingController:
         vehicle, the layout's steady state of :mod:`auvpf.setpoints`; stage 2 by
         :func:`auvpf.mpc.layout_track`, one thrust per thruster)."""
         thrusts, s = _layout_step(
-            self._method, self._steady_params, self._config, self._memory, self._layout,
+            self._method, self._sp, self._cfg, self._memory, self._layout,
             self.horizontal_mpc.params, self.vertical_mpc.params, self._layout_warm_h,
             self._layout_warm_v, self._layout_thrusts, state, current_ned, segment.start,
             segment.end, _next_end(segment))
@@ -977,7 +984,7 @@ class PathFollowingController:
     def _step_composed(self, state, current_ned, start, end, after) -> ControlOutput:
         """:meth:`step` with user-supplied stage-2 objects (stage 1 and fallbacks shared;
         eco's stage-2 terms are not added to a user's MPC)."""
-        s = _stage1(self._method, self._steady_params, self._config, self._memory, state,
+        s = _stage1(self._method, self._sp, self._cfg, self._memory, state,
                     current_ned, start, end, after)
         thrusts, failed = self._track(state, s.u_r, s.w_r, s.theta, s.psi)
         return self._output(thrusts, Setpoints(s.u_r, s.w_r, s.theta, s.psi, s.feasible),
@@ -1019,7 +1026,7 @@ class EnergyOptimalController(PathFollowingController):
         the first step of each segment searches the whole domain.
         """
         return _steady_proposed(
-            self._steady_params, self._config, self._memory, np.asarray(state, dtype=float),
+            self._sp, self._cfg, self._memory, np.asarray(state, dtype=float),
             np.asarray(current_ned, dtype=float), np.asarray(segment.end, dtype=float))
 
 
@@ -1033,7 +1040,7 @@ class LOSController(PathFollowingController):
     def steady_setpoints(self, state, current_ned, segment):
         """``w_r,s = 0``, ``theta_s`` by eq. (12), ``u_r,s`` by eq. (13)."""
         return _steady_los(
-            self._steady_params, self._config, np.asarray(state, dtype=float),
+            self._sp, self._cfg, np.asarray(state, dtype=float),
             np.asarray(current_ned, dtype=float), np.asarray(segment.start, dtype=float),
             np.asarray(segment.end, dtype=float))
 
@@ -1076,7 +1083,7 @@ class _CompensatedLOSController(PathFollowingController):
     def _at_present_states(self, state, current_ned, segment):
         """``(steady setpoints, psi_s)`` of the laws at their present states (not advanced)."""
         return _compensated_stage1(
-            self._method, self._steady_params, self._config, self._memory,
+            self._method, self._sp, self._cfg, self._memory,
             np.asarray(state, dtype=float), np.asarray(current_ned, dtype=float),
             np.asarray(segment.start, dtype=float), np.asarray(segment.end, dtype=float),
             False)

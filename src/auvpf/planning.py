@@ -934,14 +934,14 @@ class ScheduledController(EnergyOptimalController):
                 self._theta = math.nan
             d_xy, d_z, current_speed, psi_cd = current_geometry(state, end, current_ned)
             u_s, w_s, th_s, feasible = _scheduled_setpoints(
-                self._steady_params, v_uw, d_xy, d_z, current_speed, psi_cd,
+                self._sp, v_uw, d_xy, d_z, current_speed, psi_cd,
                 self.settings.pitch_limit, self._theta)
             if not feasible:  # this step is eq. 9's own
-                st = _steady_proposed(self._steady_params, self._config, self._memory, state,
+                st = _steady_proposed(self._sp, self._cfg, self._memory, state,
                                       current_ned, end)
                 u_s, w_s, th_s, feasible, v_uw = st.u_r, st.w_r, st.theta, st.feasible, st.v_uw
             self._theta = th_s
-            psi_s = _yaw_setpoint(self._config, self._memory, state, current_ned, start, end,
+            psi_s = _yaw_setpoint(self._cfg, self._memory, state, current_ned, start, end,
                                   v_uw)
         fallbacks = 0
         if not math.isfinite(u_s + w_s + th_s + psi_s):
