@@ -13,7 +13,8 @@ TEST_JOBS ?= 2
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev,cluster,logs]'
+	$(BIN)/python -m pip install --quiet --no-compile -e '.[dev,cluster,logs]'
+	$(BIN)/python -m compileall -q -j 0 $(VENV)/lib  # the bytecode pip writes, on every core
 	touch $(STAMP)
 
 ## The paper's Table I and figures, written to $(OUT)/
