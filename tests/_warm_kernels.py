@@ -1,14 +1,14 @@
 """Compile numba's kernels into the on-disk cache before the test workers start.
 
 ``tests/conftest.py`` runs this file as two processes at once when pytest-xdist runs the suite
-on two or more workers, ``drop layout`` and ``layout drop``: each process warms both groups
-of kernels, in opposite orders. On a fresh clone the cache is empty, and the two vehicles'
-paths share most of their kernels (the QPs, the plant, stage 1), so two processes compiling
-side by side would otherwise compile those twice at the same time. Here a kernel is compiled
-by one process only: each compile takes a file lock named after the function and its argument
-types (:func:`_compile_one_at_a_time`), and the process that waited for the lock then loads
-what the other compiled from the cache. The workers load everything from the cache. On a warm
-cache each process only loads (a few seconds).
+on two or more workers (``conftest.WARM_UP_ORDERS``): ``drop layout`` (DROP-Sphere's
+controller first) and ``plant layout drop`` (the kernels no controller calls first). On a fresh
+clone the cache is empty, and the two vehicles' paths share most of their kernels (the QPs,
+stage 1), so two processes compiling side by side would otherwise compile those twice at the
+same time. Here a kernel is compiled by one process only: each compile takes a file lock named
+after the function and its argument types (:func:`_compile_one_at_a_time`), and the process
+that waited for the lock then loads what the other compiled from the cache. The workers load
+everything from the cache. On a warm cache each process only loads (a few seconds).
 """
 
 import contextlib

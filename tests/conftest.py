@@ -27,6 +27,11 @@ settings.register_profile("explore", derandomize=False, deadline=None, max_examp
 settings.load_profile("default")
 
 WARM_KERNELS = Path(__file__).with_name("_warm_kernels.py")
+#: The groups each warm-up process runs, in order (tests/_warm_kernels.py): DROP-Sphere's
+#: controller in one while the other compiles the plant and the filter, then both the layout
+#: path, one kernel at a time (measured on a cold cache: 75 s; 101 s for drop+layout against
+#: layout+drop, whose shared first kernels made one process wait for the other)
+WARM_UP_ORDERS = (("drop", "layout"), ("plant", "layout", "drop"))
 
 
 def _parallel_workers(config) -> int:
@@ -47,7 +52,7 @@ def pytest_sessionstart(session):
         procs = {order: subprocess.Popen([sys.executable, str(WARM_KERNELS), locks, *order],
                                          env=env, stdout=subprocess.PIPE,
                                          stderr=subprocess.STDOUT, text=True)
-                 for order in (("drop", "layout"), ("layout", "drop"))}
+                 for order in WARM_UP_ORDERS}
         failed = []
         for order, proc in procs.items():
             output, _ = proc.communicate()

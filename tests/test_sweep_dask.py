@@ -181,3 +181,32 @@ def test_local_workers_log_nothing_to_the_terminal(tmp_path):
                           timeout=180, env={**os.environ, "PYTHONPATH": SRC})
     assert proc.returncode == 0 and proc.stdout.strip() == "done", proc.stderr
     assert "w-probe" not in proc.stderr, proc.stderr
+
+
+def test_a_local_cluster_next_to_another_says_nothing(tmp_path):
+    """With port 8787 taken (another Dask cluster, a second sweep at once) the local cluster
+    starts without distributed's "Port 8787 is already in use" warning on stderr (a CI run
+    printed it inside the Ctrl-C test's one error line): its scheduler's HTTP server takes a
+    free port."""
+    import socket
+
+    holder = socket.socket()
+    try:
+        holder.bind(("", 8787))
+        holder.listen()
+    except OSError:
+        pass  # already taken: the condition under test holds anyway
+    script = (
+        "from auvpf.parallel import DaskEngine\n"
+        "engine = DaskEngine(len, None, 'local', 1)\n"
+        "port = engine.cluster.scheduler.http_server.port\n"
+        "engine.close()\n"
+        "print('done', port)\n")
+    try:
+        proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                              timeout=180, env={**os.environ, "PYTHONPATH": SRC})
+    finally:
+        holder.close()
+    assert proc.returncode == 0 and proc.stdout.startswith("done "), proc.stderr
+    assert int(proc.stdout.split()[1]) != 8787
+    assert "already in use" not in proc.stderr and "Warning" not in proc.stderr, proc.stderr

@@ -219,10 +219,14 @@ class DaskEngine:
             if self.local:
                 # the worker processes ignore SIGINT: a Ctrl-C (sent to the whole process
                 # group) is this process's to handle, and it stops them
+                # no dashboard; the scheduler's HTTP server (health, metrics) still starts,
+                # by default on port 8787, and with that port taken (another cluster, a second
+                # sweep) distributed printed a three-line "Port 8787 is already in use"
+                # warning: a free port of the system's choosing instead
                 self.cluster = distributed.LocalCluster(
                     n_workers=int(jobs), threads_per_worker=1, processes=True,
-                    dashboard_address=None, silence_logs=logging.ERROR,
-                    preload=[IGNORE_SIGINT_PRELOAD])
+                    dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"},
+                    silence_logs=logging.ERROR, preload=[IGNORE_SIGINT_PRELOAD])
                 self.client = distributed.Client(self.cluster,
                                                  timeout=DASK_CONNECT_TIMEOUT_S)
             else:

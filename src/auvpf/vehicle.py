@@ -1192,7 +1192,7 @@ def thruster_power(v: Vehicle, thrusts) -> np.ndarray:
 #: (:mod:`auvpf.records`), read as ``p[0].M`` in the kernels.
 #: One dtype for every layout, the allocation padded to :data:`MAX_THRUSTERS` columns: the plant
 #: kernels compile once for all vehicles (a dtype per thruster count compiled the plant again,
-#: some 25 s, for each vehicle with a new count).
+#: some 10 s, for each vehicle with a new count).
 PLANT_DTYPE = np.dtype([
     ("M", "f8", (6, 6)),  # total mass matrix M_RB + M_A
     ("M_inv", "f8", (6, 6)),  # its inverse
