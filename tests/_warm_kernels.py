@@ -11,7 +11,6 @@ that waited for the lock then loads what the other compiled from the cache. The 
 everything from the cache. On a warm cache each process only loads (a few seconds).
 """
 
-import contextlib
 import fcntl
 import hashlib
 import sys
@@ -120,9 +119,8 @@ def _compile_one_at_a_time(lock_dir: Path) -> None:
             return original(self, sig)
         name = f"{self.py_func.__module__}.{self.py_func.__qualname__}{tuple(args)}"
         path = lock_dir / (hashlib.sha256(name.encode()).hexdigest()[:32] + ".lock")
-        with open(path, "a") as handle, contextlib.ExitStack() as held:
+        with open(path, "a") as handle:  # closing the file releases the lock
             fcntl.flock(handle, fcntl.LOCK_EX)
-            held.callback(fcntl.flock, handle, fcntl.LOCK_UN)
             return original(self, sig)
 
     Dispatcher.compile = compile

@@ -330,8 +330,8 @@ def csv_text(data, columns: Sequence[str]) -> str:
 def _numeric_columns(data, columns: Sequence[str]) -> list[list[str]] | None:
     """The cells of a numeric NumPy table, column by column; None for any other ``data``.
 
-    The same cells as :func:`_csv_cell` gives one by one, about 15x faster: a run's log has a
-    quarter of a million of them, and a lawnmower's CSV took seconds to write.
+    The same cells as :func:`_csv_cell` gives one by one, faster: a run's log has a quarter of a
+    million of them (a 9,480-row log: 0.30 s, against 0.89 s cell by cell).
     """
     import numpy as np
 
