@@ -792,6 +792,9 @@ def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_n
                 m.eco_turning = False
         if m.eco_latched:
             guide_start, gamma, beta, v_guided = seg_end, gamma2, beta2, v2
+            if p.n_thr > 0:  # a layout: the crab for the speed flown now (leg 1's, stage 1)
+                v_guided = v
+                beta = crab_angle(current_ned, gamma2, v)
     else:
         m.eco_has_corner = False
         m.eco_latched = False
