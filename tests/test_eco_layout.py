@@ -190,3 +190,41 @@ def test_heavy_still_water_inspection_turn_flies_its_planned_radius():
     window = slice(switch + 50, switch + 250)  # 5 s after the switch, 20 s of the turn
     radius = np.median(u_h[window] / log["r"][window])
     assert radius == pytest.approx(u_plan / r_plan, rel=0.01)
+
+
+# ---------------------------------------------------------------------- the latched turn's crab
+@pytest.mark.parametrize("current", [(0.0417, 0.0963), (0.0841, -0.1718), (-0.0342, -0.0678)])
+def test_heavy_latched_turn_crabs_for_the_speed_flown_before_the_switch(current):
+    """A latched turn guides on the next leg while the target is still the corner, so stage 1
+    still commands leg 1's relative speed ``v_1``. The LOS heading on leg 2 must crab for that
+    speed: ``psi = chi_los - asin(V_perp(chi_los) / v_1)``, ``chi_los = chi_2 - atan(y_e /
+    Delta)`` (sideslip "course", the Heavy's). It had crabbed for eq. 9's speed on leg 2,
+    ``v_2``, which is not flown until the switch: at the inspection's corner at WP3 at
+    [-0.0342, -0.0678] (1 m before it ``v_2`` is 0.054 against ``v_1`` 0.141 m/s) the setpoint
+    had swung 14 deg the wrong way before the corner, and eco lost 4.6 s and 50 J there."""
+    wp2, wp3, wp4 = (np.array([13.06217783, 10.5, 4.0]), np.array([7.0, 14.0, 6.0]),
+                     np.array([0.93782217, 10.5, 8.0]))
+    seg = Segment(wp2, wp3, wp4)
+    cur = np.array([current[0], current[1], 0.0])
+    leg = wp3 - wp2
+    state = np.zeros(12)
+    state[:3] = wp3 - leg / np.hypot(leg[0], leg[1])  # 1 m (horizontally) before the corner
+    first = make_controller("eco", HEAVY)
+    assert first._cfg[0]["course_sideslip"]
+    sp = first.setpoints(state, cur, seg)
+    m = first._memory[0]
+    assert m["eco_latched"]  # within the lead: guided on leg 2, the target still WP3
+    v1 = math.cos(sp.theta) * sp.u_r + math.sin(sp.theta) * sp.w_r
+    chi2 = math.atan2(wp4[1] - wp3[1], wp4[0] - wp3[0])
+    y_e = -math.sin(chi2) * (state[0] - wp3[0]) + math.cos(chi2) * (state[1] - wp3[1])
+    chi_los = chi2 - math.atan(y_e / first._cfg[0]["lookahead"])
+    v_perp = -cur[0] * math.sin(chi_los) + cur[1] * math.cos(chi_los)
+    want = chi_los - math.asin(v_perp / v1)
+    v2 = float(m["eco_next_speed"])
+    before = chi_los - math.asin(max(-1.0, min(1.0, v_perp / v2)))  # crabbed for v_2
+    assert abs(math.remainder(before - want, 2.0 * math.pi)) > math.radians(3.0)
+    # from that heading (no setpoint yet: the previous one is the state's) eco holds it
+    state[5] = want
+    second = make_controller("eco", HEAVY)
+    psi_s = second.setpoints(state, cur, seg).psi
+    assert math.remainder(psi_s - want, 2.0 * math.pi) == pytest.approx(0.0, abs=1e-9)

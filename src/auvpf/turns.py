@@ -57,7 +57,9 @@ the square (the plan's errors grow with its size).
 Flying the plan (closed loop)
 -----------------------------
 * Once the along-track distance to the waypoint is at most ``L`` the guidance switches to
-  leg 2 (eq. 4 on leg 2, latched for this corner) and the yaw setpoint ramps at ``r``.
+  leg 2 (eq. 4 on leg 2, latched for this corner) and the yaw setpoint ramps at ``r``. On a
+  thruster layout eq. 4's crab on leg 2 is, until the target switches, the one for the
+  relative speed stage 1 still commands (leg 1's eq. 9): the speed the vehicle flies then.
 * Any heading change, planned or not, is never slower than :func:`landing_rate`: the rate
   at which the rest of the change, flown over ground in the current, carries the vehicle at
   most ``d_over`` past the guided leg and at most ``d_off`` away from it.
@@ -709,7 +711,14 @@ def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_n
       beta`` (with ``sideslip="course"``, ``beta`` is the crab for the LOS course
       ``chi - atan(y_e / Delta_h)`` at the guided leg's speed; the turn plans keep the legs'
       crabs), then ``psi_s`` moves towards it at most at the rate limit, which is never below
-      :func:`auvpf.turns.landing_rate` for the heading change still to come.
+      :func:`auvpf.turns.landing_rate` for the heading change still to come. On a layout
+      (``sp.n_thr > 0``) a latched turn's crab on leg 2 (both terms) is for ``v``, the speed
+      stage 1 commands until the target switches, not ``v_2``: a crab holds a course at the
+      speed flown (:func:`auvpf.guidance.crab_angle`), and ``V_perp / v`` differs from
+      ``V_perp / v_2`` most where the current is strong against slow legs (the Heavy's
+      inspection at [-0.0342, -0.0678], 1 m before WP3: ``v_2`` 0.054 against ``v``
+      0.141 m/s; there the setpoint had swung 14 deg the wrong way before the corner). Eq. 2's
+      layout keeps ``v_2`` (Table I unchanged).
 
     Updates the eco fields of ``mem[0]`` (``eco_ramp_left``: the heading change from ``psi_s``
     to ``psi_LOS`` the way the turn goes, for :func:`ending_ramp_reference`); the previous
@@ -792,7 +801,7 @@ def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_n
                 m.eco_turning = False
         if m.eco_latched:
             guide_start, gamma, beta, v_guided = seg_end, gamma2, beta2, v2
-            if p.n_thr > 0:  # a layout: the crab for the speed flown now (leg 1's, stage 1)
+            if p.n_thr > 0:  # a layout: the crab for the speed flown until the switch
                 v_guided = v
                 beta = crab_angle(current_ned, gamma2, v)
     else:
