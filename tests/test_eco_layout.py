@@ -1,6 +1,7 @@
 """Eco on a thruster layout other than eq. 2's (the BlueROV2 Heavy): the yaw feedforward of a
-ramp that ends at the LOS heading, the corner plan that flies the cheaper way round, and the
-planned turn's radius held at the speed flown.
+ramp that ends at the LOS heading, the corner plan that flies the cheaper way round, the
+planned turn's radius held at the speed flown, and a latched turn's crab for the speed flown
+before the switch.
 
 Eq. 2's layout (DROP-Sphere) keeps the paper-era behaviour (Table I is bit-identical,
 ``tests/test_table1_regression.py``); the comparisons below pin both.
