@@ -20,8 +20,13 @@ TEST_JOBS ?= 2
 # recipe runs with PYTHONDONTWRITEBYTECODE unset, where an environment sets it.
 unexport PYTHONDONTWRITEBYTECODE
 
+# uv with the machine's pip, or where that is missing or refuses (an externally managed
+# Python), in a small venv of its own
 $(UV):
-	$(PYTHON) -m pip install --quiet --disable-pip-version-check --root-user-action=ignore --upgrade --target $(UV_DIR) 'uv>=0.5'
+	$(PYTHON) -m pip install --quiet --disable-pip-version-check --root-user-action=ignore \
+		--upgrade --target $(UV_DIR) 'uv>=0.5' 2>/dev/null || \
+		{ rm -rf $(UV_DIR) && $(PYTHON) -m venv $(UV_DIR) && \
+		  $(UV_DIR)/bin/python -m pip install --quiet --disable-pip-version-check 'uv>=0.5'; }
 
 $(STAMP): pyproject.toml $(UV)
 	$(UV) venv --quiet --seed --allow-existing --python $(PYTHON) $(VENV)

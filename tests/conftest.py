@@ -9,11 +9,13 @@ With pytest-xdist on two or more workers (``make test``), two things keep both c
 * the numba kernels are compiled first, in two processes side by side that share the work
   kernel by kernel (``tests/_warm_kernels.py``), so that the workers load them from the
   on-disk cache instead of each compiling the same kernels at the same time on a fresh clone;
+  the workers then share what the tests still compile the same way (the same file locks);
 * tests marked ``slow`` (whole missions, seconds each) run first, so that the run does not
   end with one worker busy on a long test while the other has nothing left.
 """
 
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -32,6 +34,8 @@ WARM_KERNELS = Path(__file__).with_name("_warm_kernels.py")
 #: path, one kernel at a time (measured on a cold cache: 75 s; 101 s for drop+layout against
 #: layout+drop, whose shared first kernels made one process wait for the other)
 WARM_UP_ORDERS = (("drop", "layout"), ("plant", "layout", "drop"))
+#: The environment variable naming the session's folder of compile locks (set for the workers)
+COMPILE_LOCKS = "AUVPF_TEST_COMPILE_LOCKS"
 
 
 def _parallel_workers(config) -> int:
@@ -48,22 +52,42 @@ def pytest_sessionstart(session):
         return
     start = time.perf_counter()
     env = dict(os.environ, MPLBACKEND="Agg")
-    with tempfile.TemporaryDirectory(prefix="auvpf-warm-") as locks:
-        procs = {order: subprocess.Popen([sys.executable, str(WARM_KERNELS), locks, *order],
-                                         env=env, stdout=subprocess.PIPE,
-                                         stderr=subprocess.STDOUT, text=True)
-                 for order in WARM_UP_ORDERS}
-        failed = []
-        for order, proc in procs.items():
-            output, _ = proc.communicate()
-            if proc.returncode != 0:
-                failed.append(f"{' then '.join(order)} (exit {proc.returncode}):\n{output}")
+    # the workers start after this hook and inherit the folder (pytest_configure below)
+    locks = os.environ[COMPILE_LOCKS] = tempfile.mkdtemp(prefix="auvpf-warm-")
+    procs = {order: subprocess.Popen([sys.executable, str(WARM_KERNELS), locks, *order],
+                                     env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                     text=True)
+             for order in WARM_UP_ORDERS}
+    failed = []
+    for order, proc in procs.items():
+        output, _ = proc.communicate()
+        if proc.returncode != 0:
+            failed.append(f"{' then '.join(order)} (exit {proc.returncode}):\n{output}")
     reporter = session.config.pluginmanager.get_plugin("terminalreporter")
     if reporter is not None:
         reporter.write_line(f"numba kernels ready in {time.perf_counter() - start:.0f} s "
                             f"(tests/_warm_kernels.py, two processes)")
         for text in failed:  # the tests that need those kernels then fail on their own
             reporter.write_line(f"warning: kernel warm-up failed: {text}")
+
+
+def pytest_configure(config):
+    """In an xdist worker of a session that warmed up: compile one kernel at a time with the
+    other worker (two tests on a kernel the warm-up does not compile, such as the public MPC
+    wrappers, would otherwise compile it twice side by side)."""
+    locks = os.environ.get(COMPILE_LOCKS)
+    if hasattr(config, "workerinput") and locks and Path(locks).is_dir():
+        from _warm_kernels import _compile_one_at_a_time
+
+        _compile_one_at_a_time(Path(locks))
+
+
+def pytest_sessionfinish(session):
+    """The session's lock folder goes with it (the controller's, after the workers ended)."""
+    if not hasattr(session.config, "workerinput"):
+        locks = os.environ.pop(COMPILE_LOCKS, None)
+        if locks:
+            shutil.rmtree(locks, ignore_errors=True)
 
 
 def pytest_collection_modifyitems(config, items):

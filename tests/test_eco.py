@@ -28,7 +28,8 @@ from auvpf.currents import ConstantCurrent
 from auvpf.inputs import InputError
 from auvpf.metrics import summarize
 from auvpf.missions import make_mission
-from auvpf.mpc import PlaneProblem, eco_horizontal_plan, horizontal_params, horizontal_plan
+from auvpf.mpc import PlaneProblem, _horizontal_model, horizontal_params, horizontal_plan
+from auvpf.qp import tracking_qp
 from auvpf.simulation import simulate
 from auvpf.turns import (
     TurnSettings,
@@ -117,18 +118,28 @@ def test_rate_limit_by_hand():
     assert mean_ramp_reference(0.2, 0.05, 10, 0.1) == pytest.approx(0.2275)
 
 
-def test_eco_plan_without_the_yaw_weight_is_eq_10():
+@pytest.mark.parametrize("rho_d", [0.0, 0.05, 2.0])
+def test_eco_plan_is_eq_10_plus_the_yaw_price(rho_d):
+    """Eco's plan is eq. 10's with ``rho_d`` in the problem: the condensed QP of eq. 10 with
+    ``2 rho_d [[1, -1], [-1, 1]]`` added to each input block, here where no bound is active
+    (so its optimum is ``-H^-1 f``); a higher price leaves a smaller differential."""
     hp = horizontal_params(V)
     x0 = np.array([0.12, 0.01, 0.02, 0.3])
-    a = horizontal_plan(hp, x0, 0.05, PlaneProblem(0.15, 0.8, 10, 0.1, 50.0, 1e-4, 0.0,
-                                                   V.T_max), np.zeros(20))
-    b = eco_horizontal_plan(hp, x0, 0.05, PlaneProblem(0.15, 0.8, 10, 0.1, 50.0, 1e-4, 0.0,
-                                                       V.T_max), np.zeros(20))
-    assert np.array_equal(a[0], b[0])
-    # a price on T1 - T2 shrinks the differential of the first move
-    c = eco_horizontal_plan(hp, x0, 0.05, PlaneProblem(0.15, 0.8, 10, 0.1, 50.0, 1e-4, 0.05,
-                                                       V.T_max), np.zeros(20))
-    assert abs(c[0][0] - c[0][1]) < abs(a[0][0] - a[0][1])
+    n, dt, lam, rho = 10, 0.1, 50.0, 1e-4
+    U = horizontal_plan(hp, x0, 0.05, PlaneProblem(0.13, 0.35, n, dt, lam, rho, rho_d, V.T_max),
+                        np.zeros(2 * n))[0]
+    f0, A, B = _horizontal_model(hp, x0, 0.05)
+    H, f = tracking_qp(f0, A, B, x0, np.array([0, 3]), np.array([lam, 1.0]),
+                       np.array([0.13, 0.35]), n, dt, rho)
+    price = 2.0 * rho_d * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    H = H + np.kron(np.eye(n), price)
+    expected = np.linalg.solve(H, -f)
+    assert np.all(np.abs(expected) < V.T_max)
+    np.testing.assert_allclose(U, expected, rtol=1e-7, atol=1e-9)
+    if rho_d > 0.0:
+        plain = horizontal_plan(hp, x0, 0.05, PlaneProblem(0.13, 0.35, n, dt, lam, rho, 0.0,
+                                                           V.T_max), np.zeros(2 * n))[0]
+        assert abs(U[0] - U[1]) < abs(plain[0] - plain[1])
 
 
 # ---------------------------------------------------------------------- registry and interface

@@ -19,7 +19,6 @@ from auvpf.controllers import (
 from auvpf.mpc import (
     MPCSettings,
     PlaneProblem,
-    eco_horizontal_plan,
     horizontal_params,
     horizontal_plan,
     horizontal_plan_into,
@@ -203,11 +202,8 @@ def test_plans_into_a_dirty_scratch_equal_the_fresh_ones(plane):
             args = (horizontal_params(V), x0, 0.03,
                     PlaneProblem(0.5, x0[3] + 0.4, n, m.dt, m.surge_weight, m.input_weight,
                                  2e-3 if eco else 0.0, V.T_max))
-            if eco:
-                U_ref, status_ref, it_ref = eco_horizontal_plan(*args, warm_a)
-            else:
-                U_ref, status_ref, it_ref = horizontal_plan(*args, warm_a)
-            status, it = horizontal_plan_into(*args, eco, warm_b, U, ws, iws)
+            U_ref, status_ref, it_ref = horizontal_plan(*args, warm_a)
+            status, it = horizontal_plan_into(*args, warm_b, U, ws, iws)
         assert (status, it) == (status_ref, it_ref) and status >= 1
         np.testing.assert_array_equal(U, U_ref)
         np.testing.assert_array_equal(warm_b, warm_a)

@@ -568,6 +568,11 @@ def _compensation_segment(mem, seg_start, seg_end):
         m.alos_beta_hat, m.alos_alpha_hat = 0.0, 0.0
 
 
+#: ``advance`` of :func:`_compensated_stage1` in the step: a NumPy bool, as the Python-side
+#: calls pass (a literal ``True`` is another argument type to numba, compiled separately).
+_ADVANCE = np.bool_(True)
+
+
 @njit(cache=True)
 def _compensated_stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg_end,
                         advance):
@@ -641,7 +646,7 @@ def _stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_ne
                                       seg_next, st)
         elif method == METHOD_ILOS or method == METHOD_ALOS:
             st, psi_s = _compensated_stage1(method, sp, cfg, mem, state, current_ned,
-                                            seg_start, seg_end, True)
+                                            seg_start, seg_end, _ADVANCE)
             u_s, w_s, th_s, feasible = st.u_r, st.w_r, st.theta, st.feasible
         else:
             if method == METHOD_PROPOSED:
@@ -674,7 +679,7 @@ def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_n
 
     :func:`_stage1`, then stage 2 (eqs. 10-11); a failed QP keeps that plane's previous
     thrusts. Eco's eq. 10 adds ``rho_d sum (T1 - T2)^2``
-    (:func:`auvpf.mpc.eco_horizontal_plan`) and, with ``turn_feedforward``, tracks the
+    (:func:`auvpf.mpc.horizontal_plan` with ``rho_d``) and, with ``turn_feedforward``, tracks the
     ramp's mean over the horizon (:func:`auvpf.turns.mean_ramp_reference`). Returns
     ``(thrusts, s)``: the four thrusts (N) and the :class:`StageOne` ``s``, its
     ``fallbacks`` including the planes whose QP failed; ``mem``, ``warm_h`` and ``warm_v`` are
@@ -702,8 +707,8 @@ def _control_step(method, sp, hp, vp, cfg, mem, warm_h, warm_v, state, current_n
         psi_ref = mean_ramp_reference(psi_ref, m.eco_yaw_rate, horizon, c.dt)
     horizontal = PlaneProblem(u_s, psi_ref, horizon, c.dt, c.surge_weight, c.input_weight,
                               c.yaw_input_weight if eco else 0.0, c.T_max)
-    status, _it = horizontal_plan_into(hp, xh, state[I_THETA], horizontal, eco, warm_h, U,
-                                       ws_plane, iws)
+    status, _it = horizontal_plan_into(hp, xh, state[I_THETA], horizontal, warm_h, U, ws_plane,
+                                       iws)
     if status >= 1:
         thrusts[0], thrusts[1] = U[0], U[1]
     else:

@@ -248,13 +248,20 @@ def _shift_plan(U, status, warm):
     return status
 
 
+#: A plane's largest state, its inputs and its tracked outputs (as
+#: NumPy integers: numba compiles a kernel again for each Python constant that compiled code
+#: passes it (a literal type); see tests/test_compile_once.py.
+PLANE_STATES, PLANE_INPUTS, PLANE_OUTPUTS = np.int64(4), np.int64(2), np.int64(2)
+
+
 @njit(cache=True)
 def plane_workspace_size(horizon):
     """Floats of scratch of one plane's plan (:func:`horizontal_plan_into`,
     :func:`vertical_plan_into`; 4 states at most, 2 inputs, 2 outputs); they also need
     ``2 + 4 N`` int64."""
     m = 2 * horizon
-    return 28 + m * m + 5 * m + 4 + tracking_qp_size(4, 2, 2, horizon) + box_qp_size(m)
+    return 28 + m * m + 5 * m + 4 + tracking_qp_size(PLANE_STATES, PLANE_INPUTS, PLANE_OUTPUTS,
+                                                     horizon) + box_qp_size(m)
 
 
 class PlaneProblem(NamedTuple):
@@ -274,8 +281,9 @@ class PlaneProblem(NamedTuple):
     input_weight : float
         The weight of the thrusts (1/N^2 in the cost's units).
     yaw_input_weight : float
-        Eco's ``rho_d`` (on ``(T1 - T2)^2``), read only by :func:`eco_horizontal_plan` (and
-        :func:`horizontal_plan_into` with ``yaw``); 0 elsewhere.
+        Eco's ``rho_d`` (on ``(T1 - T2)^2``, 1/N^2): where it is not 0 the horizontal plan adds
+        ``rho_d sum (T1 - T2)^2`` to eq. 10 (:func:`horizontal_plan`); 0 for eq. 10 and 11
+        themselves.
     t_max : float
         The thrust bound ``T_max`` (N), each thrust in ``[-T_max, T_max]``.
     """
@@ -291,13 +299,19 @@ class PlaneProblem(NamedTuple):
 
 
 @njit(cache=True)
-def _plane_solve_into(f0, A, B, x0, angle_index, problem, yaw, warm, U, ws, iws):
-    """The QP of one plane's affine model and ``problem`` (a :class:`PlaneProblem`; ``yaw``:
-    eco's ``rho_d sum (T1 - T2)^2`` added to its Hessian, :func:`eco_horizontal_plan`),
-    solved from ``warm`` into ``U``,
+def _plane_solve_into(f0, A, B, x0, problem, warm, U, ws, iws):
+    """The QP of one plane's affine model and ``problem`` (a :class:`PlaneProblem`; a
+    ``yaw_input_weight`` other than 0 adds eco's ``rho_d sum (T1 - T2)^2`` to its Hessian,
+    :func:`horizontal_plan`), tracking the speed ``x0[0]`` and the angle, the plane
+    state's last element, solved from ``warm`` into ``U``,
     the next warm start written; the scratch ``ws`` and ``iws`` replace the fresh arrays of
     :func:`_plane_qp` and :func:`auvpf.qp.box_qp` (the same operations in the same order).
-    Returns ``(status, iterations)``."""
+    Returns ``(status, iterations)``.
+
+    The plane's kind is read from its data (the state's length, the weight), not passed as
+    constants: numba compiles a function once per literal argument a compiled caller gives it,
+    and this one once is enough for both planes, eco and the public wrappers.
+    """
     horizon = problem.horizon
     m = 2 * horizon
     off = 0
@@ -311,18 +325,18 @@ def _plane_solve_into(f0, A, B, x0, angle_index, problem, yaw, warm, U, ws, iws)
     lower = ws[off:off + m]
     upper = ws[off + m:off + 2 * m]
     off += 2 * m
-    size_tq = tracking_qp_size(4, 2, 2, horizon)
+    size_tq = tracking_qp_size(PLANE_STATES, PLANE_INPUTS, PLANE_OUTPUTS, horizon)
     ws_tq = ws[off:off + size_tq]
     off += size_tq
     ws_box = ws[off:off + box_qp_size(m)]
     outputs = iws[0:2]
     iws_box = iws[2:2 + 2 * m]
-    outputs[0], outputs[1] = 0, angle_index
+    outputs[0], outputs[1] = 0, x0.shape[0] - 1
     weights[0], weights[1] = problem.speed_weight, 1.0
     refs[0], refs[1] = problem.speed_ref, problem.angle_ref
     _tracking_qp_into(f0, A, B, x0, outputs, weights, refs, horizon, problem.dt,
                       problem.input_weight, H, f, ws_tq)
-    if yaw:
+    if problem.yaw_input_weight != 0.0:
         w = 2.0 * problem.yaw_input_weight
         for j in range(horizon):
             a = 2 * j
@@ -340,16 +354,16 @@ def _plane_solve_into(f0, A, B, x0, angle_index, problem, yaw, warm, U, ws, iws)
 
 
 @njit(cache=True)
-def horizontal_plan_into(hp, x0, theta, problem, yaw, warm, U, ws, iws):
-    """:func:`horizontal_plan` (``yaw`` False) or :func:`eco_horizontal_plan`
-    (``yaw`` True) of ``problem`` (a :class:`PlaneProblem`) into ``U`` (2N,), with the
+def horizontal_plan_into(hp, x0, theta, problem, warm, U, ws, iws):
+    """:func:`horizontal_plan` (with eco's term if ``problem.yaw_input_weight`` is not 0,
+    :func:`horizontal_plan`) of ``problem`` (a :class:`PlaneProblem`) into ``U`` (2N,), with the
     scratch ``ws`` (:func:`plane_workspace_size` floats) and ``iws`` (``2 + 4 N`` int64)
     instead of ~50 fresh arrays: the same numbers. Returns ``(status, iterations)``."""
     f0 = ws[0:4]
     A = ws[4:20].reshape((4, 4))
     B = ws[20:28].reshape((4, 2))
     _horizontal_model_into(hp, x0, theta, f0, A, B)
-    return _plane_solve_into(f0, A, B, x0, 3, problem, yaw, warm, U, ws[28:], iws)
+    return _plane_solve_into(f0, A, B, x0, problem, warm, U, ws[28:], iws)
 
 
 @njit(cache=True)
@@ -360,7 +374,7 @@ def vertical_plan_into(vp, x0, u_r, problem, warm, U, ws, iws):
     A = ws[4:13].reshape((3, 3))
     B = ws[20:26].reshape((3, 2))
     _vertical_model_into(vp, x0, u_r, f0, A, B)
-    return _plane_solve_into(f0, A, B, x0, 2, problem, False, warm, U, ws[28:], iws)
+    return _plane_solve_into(f0, A, B, x0, problem, warm, U, ws[28:], iws)
 
 
 @njit(cache=True)
@@ -375,24 +389,14 @@ def horizontal_plan(hp, x0, theta, problem, warm):
     """Eq. 10 at the measured horizontal state ``x0 = [u_r, v_r, r, psi]`` and pitch ``theta``
     (rad) for ``problem`` (a :class:`PlaneProblem`), from the warm start ``warm`` (compiled).
 
+    Eco's plan is this one with ``problem.yaw_input_weight`` set to its ``rho_d``: eq. 10 plus
+    ``rho_d sum_{j=0}^{N-1} (T1(j) - T2(j))^2``, that is ``2 rho_d [[1, -1], [-1, 1]]`` added to
+    each input block of the condensed Hessian, solved and warm-started the same way.
+
     Returns ``(U, status, iterations)``: the plan ``[T1(0), T2(0), ..., T2(N-1)]`` (N).
     """
     U, ws, iws = _scratch(problem.horizon)
-    status, iterations = horizontal_plan_into(hp, x0, theta, problem, False, warm, U, ws, iws)
-    return U, status, iterations
-
-
-@njit(cache=True)
-def eco_horizontal_plan(hp, x0, theta, problem, warm):
-    """Eq. 10 plus ``rho_d sum_{j=0}^{N-1} (T1(j) - T2(j))^2`` (compiled), ``rho_d`` the
-    problem's ``yaw_input_weight``.
-
-    The condensed QP of :func:`horizontal_plan` with ``2 rho_d [[1, -1], [-1, 1]]``
-    added to each input block of the Hessian; solved and warm-started the same way. Returns
-    ``(U, status, iterations)``.
-    """
-    U, ws, iws = _scratch(problem.horizon)
-    status, iterations = horizontal_plan_into(hp, x0, theta, problem, True, warm, U, ws, iws)
+    status, iterations = horizontal_plan_into(hp, x0, theta, problem, warm, U, ws, iws)
     return U, status, iterations
 
 

@@ -95,6 +95,12 @@ from .sensors import (
 N_STATE = 10
 #: Indices of the state's blocks.
 P_SLICE, V_SLICE, C_SLICE, R_SLICE = slice(0, 3), slice(3, 6), slice(6, 8), slice(8, 10)
+#: Indices of single states, and "no second state" for :func:`update` (NumPy integers, not
+#: Python ones: numba compiles a function once for each literal integer a compiled caller
+#: passes it, and :func:`navigation_step` would otherwise compile :func:`update_into` six
+#: times).
+I_PN, I_PE, I_PD, I_VN, I_VD, I_CN = (np.int64(k) for k in (0, 1, 2, 3, 5, 6))
+NO_STATE = np.int64(-1)
 #: Smallest measurement standard deviations the filter assumes (m/s, rad, m): an exact sensor
 #: still leaves the covariance positive definite.
 NOISE_FLOOR = 1e-4
@@ -314,7 +320,7 @@ def navigation_step(cfg_record, state_record, t, x_true, current_ned, forecast_n
         r = max(cfg.bt_noise_mps * cfg.bt_noise_mps, floor2)
         for i in range(3):
             z = R[i, 0] * meas[0] + R[i, 1] * meas[1] + R[i, 2] * meas[2]
-            update_into(x, P, n, 3 + i, 1.0, -1, 0.0, z, r, pht)
+            update_into(x, P, n, I_VN + i, 1.0, NO_STATE, 0.0, z, r, pht)
         st.n_bottom += 1
     if valid[1]:
         r = max(cfg.wt_noise_mps * cfg.wt_noise_mps, floor2)
@@ -322,17 +328,18 @@ def navigation_step(cfg_record, state_record, t, x_true, current_ned, forecast_n
             z = R[i, 0] * meas[3] + R[i, 1] * meas[4] + R[i, 2] * meas[5]
             if i < 2:
                 # R z_wt = v - (c_f + c): z + c_f = v - c
-                update_into(x, P, n, 3 + i, 1.0, 6 + i, -1.0, z + forecast_ned[i], r, pht)
+                update_into(x, P, n, I_VN + i, 1.0, I_CN + i, -1.0, z + forecast_ned[i], r,
+                            pht)
             else:
-                update_into(x, P, n, 5, 1.0, -1, 0.0, z + forecast_ned[2], r, pht)
+                update_into(x, P, n, I_VD, 1.0, NO_STATE, 0.0, z + forecast_ned[2], r, pht)
         st.n_water += 1
     if valid[3]:
-        update_into(x, P, n, 2, 1.0, -1, 0.0, meas[12],
-               max(cfg.depth_noise_m * cfg.depth_noise_m, floor2), pht)
+        update_into(x, P, n, I_PD, 1.0, NO_STATE, 0.0, meas[12],
+                    max(cfg.depth_noise_m * cfg.depth_noise_m, floor2), pht)
     if valid[4]:
         s = max(fix_sigma(cfg, x[0:3]), cfg.floor)
-        update_into(x, P, n, 0, 1.0, -1, 0.0, meas[13], s * s, pht)
-        update_into(x, P, n, 1, 1.0, -1, 0.0, meas[14], s * s, pht)
+        update_into(x, P, n, I_PN, 1.0, NO_STATE, 0.0, meas[13], s * s, pht)
+        update_into(x, P, n, I_PE, 1.0, NO_STATE, 0.0, meas[14], s * s, pht)
         st.n_fix += 1
     current[0] = forecast_ned[0] + x[6]
     current[1] = forecast_ned[1] + x[7]

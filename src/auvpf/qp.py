@@ -26,8 +26,10 @@ from numba import njit
 
 #: QP solvers of :func:`solve_box_qp`.
 QP_SOLVERS = ("native", "daqp")
-#: Iteration limit and gradient tolerance of :func:`box_qp` in the MPCs.
-BOX_QP_MAX_ITER, BOX_QP_TOL = 50, 1e-10
+#: Iteration limit and gradient tolerance of :func:`box_qp` in the MPCs. The limit is a NumPy
+#: integer: a Python one is a literal to numba, which compiled :func:`box_qp` and its callees
+#: again for it beside the ``int64`` a Python caller passes.
+BOX_QP_MAX_ITER, BOX_QP_TOL = np.int64(50), 1e-10
 
 
 @dataclass
@@ -454,7 +456,9 @@ def _box_qp_into(H, f, lower, upper, max_iter, tol, x_init, x, ws, iws):
     L[:, :] = 0.0
     dx[:] = 0.0
     for it in range(max_iter):
-        nfree = 0
+        # an int64 from the start: numba's type inference first resolves a call with a
+        # counter's initial literal type and compiled _cholesky_into for Literal[int](0) too
+        nfree = np.int64(0)
         for i in range(n):
             at_lo = x[i] <= lower[i] and grad[i] > 0.0
             at_hi = x[i] >= upper[i] and grad[i] < 0.0

@@ -47,8 +47,13 @@ MIN_HORIZONTAL_DISTANCE = 0.5
 #: spun on the spot for the rest of the run, both thrusters at T_max). The paper's
 #: setpoints (0.1-0.4 m/s) never come near it.
 STABLE_SPEED_FRACTION = 0.9
-#: Coarse grid of the eq. 9 search: speeds x pitch angles, then local iterations.
-SEARCH_GRID_SPEED, SEARCH_GRID_PITCH, SEARCH_ITERATIONS = 24, 25, 200
+#: Coarse grid of the eq. 9 search: speeds x pitch angles, then local iterations (as
+#: NumPy integers: numba compiles a kernel again for each Python constant that compiled code
+#: passes it (a literal type); see tests/test_compile_once.py.
+SEARCH_GRID_SPEED, SEARCH_GRID_PITCH, SEARCH_ITERATIONS = np.int64(24), np.int64(25), np.int64(200)
+#: The eq. 13 search (:func:`_surge_search`): grid points over the speeds, then golden-section
+#: iterations (NumPy integers, as above).
+SURGE_SEARCH_GRID, SURGE_SEARCH_ITERATIONS = np.int64(48), np.int64(40)
 
 
 # ---------------------------------------------------------------------- eqs. 5-8
@@ -710,7 +715,8 @@ def _optimal_surge_setpoint(params, w_r, theta, d_xy, current_speed, psi_cd):
     """Compiled body of :func:`optimal_surge_setpoint` (``params``: the one-element record)."""
     sp = params[0]
     u_hi = sp.u_max
-    u_best, c_best = _surge_search(sp, w_r, theta, current_speed, psi_cd, u_hi, 48, 40)
+    u_best, c_best = _surge_search(sp, w_r, theta, current_speed, psi_cd, u_hi,
+                                   SURGE_SEARCH_GRID, SURGE_SEARCH_ITERATIONS)
     if not math.isfinite(c_best):
         return _best_effort(sp, current_speed, psi_cd)
     v_uw = math.cos(theta) * u_best + math.sin(theta) * w_r

@@ -104,6 +104,12 @@ def is_uniform(axis: np.ndarray, rtol: float = 1e-3) -> bool:
 
 
 # ---------------------------------------------------------------------- compiled kernel
+#: ``hold_before`` of :func:`_locate`: hold the first value before the axis (depth, above the
+#: shallowest level) or not. NumPy booleans: numba compiles a kernel again for each Python
+#: constant that compiled code passes it (tests/test_compile_once.py).
+HOLD_BEFORE, UNDEFINED_BEFORE = np.bool_(True), np.bool_(False)
+
+
 @njit(cache=True)
 def _locate(axis, uniform, q, hold_before):
     """Cell of ``q`` on ``axis``: ``(i0, i1, w, inv_step, inside)``.
@@ -146,10 +152,10 @@ def grid_current_into(g, position, t, velocity, gradient, time_derivative):
     velocity[:] = np.nan
     gradient[:, :] = np.nan
     time_derivative[:] = np.nan
-    x0, x1, wx, sx, okx = _locate(g.x_m, g.x_uniform, position[0], False)
-    y0, y1, wy, sy, oky = _locate(g.y_m, g.y_uniform, position[1], False)
-    z0, z1, wz, sz, okz = _locate(g.z_m, g.z_uniform, position[2], True)
-    t0, t1, wt, st, okt = _locate(g.t_s, g.t_uniform, t, False)
+    x0, x1, wx, sx, okx = _locate(g.x_m, g.x_uniform, position[0], UNDEFINED_BEFORE)
+    y0, y1, wy, sy, oky = _locate(g.y_m, g.y_uniform, position[1], UNDEFINED_BEFORE)
+    z0, z1, wz, sz, okz = _locate(g.z_m, g.z_uniform, position[2], HOLD_BEFORE)
+    t0, t1, wt, st, okt = _locate(g.t_s, g.t_uniform, t, UNDEFINED_BEFORE)
     if not (okx and oky and okz and okt):
         return False
     V = g.velocity_mps

@@ -42,7 +42,7 @@ from numba import njit
 from ..inputs import InputError
 from .form import mapped_sampler
 from .frame import TangentPlane
-from .grid import _iso, _locate, as_bbox, is_uniform
+from .grid import UNDEFINED_BEFORE, _iso, _locate, as_bbox, is_uniform
 
 #: Finest and coarsest spacing (m) of the lattice of file coordinates, and its largest size.
 LATTICE_MIN_STEP_M, LATTICE_MAX_STEP_M, LATTICE_MAX_NODES = 2.0, 25.0, 1024
@@ -199,9 +199,9 @@ def mapped_current_into(g, position, t, velocity, gradient, time_derivative):
     a, b, da_dx, da_dy, db_dx, db_dy, ok = lattice_coordinates(g, position[0], position[1])
     if not ok:
         return False
-    a0, a1, wa, sa, oka = _locate(g.a_axis, g.a_uniform, a, False)
-    b0, b1, wb, sb, okb = _locate(g.b_axis, g.b_uniform, b, False)
-    t0, t1, wt, st, okt = _locate(g.t_s, g.t_uniform, t, False)
+    a0, a1, wa, sa, oka = _locate(g.a_axis, g.a_uniform, a, UNDEFINED_BEFORE)
+    b0, b1, wb, sb, okb = _locate(g.b_axis, g.b_uniform, b, UNDEFINED_BEFORE)
+    t0, t1, wt, st, okt = _locate(g.t_s, g.t_uniform, t, UNDEFINED_BEFORE)
     if not (oka and okb and okt):
         return False
     z = position[2]

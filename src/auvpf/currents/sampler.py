@@ -76,6 +76,13 @@ def _constant_into(params, o, p, t, v, J, dvdt):
     return True
 
 
+#: Floats per constituent in the packed parameters: a tide's (three amplitudes, omega, phase)
+#: and a channel's (its speed's amplitude, omega, phase). NumPy integers: numba compiles a
+#: kernel again for each Python constant that compiled code passes it
+#: (tests/test_compile_once.py).
+TIDE_STRIDE, CHANNEL_STRIDE = np.int64(5), np.int64(3)
+
+
 @njit(cache=True)
 def _harmonics(params, o, k, stride, t):
     """``(sum_k A_k cos(omega_k t + phi_k), -sum_k A_k omega_k sin(...))`` per component
@@ -97,7 +104,7 @@ def _harmonics(params, o, k, stride, t):
 @njit(cache=True)
 def _tidal_into(params, o, p, t, v, J, dvdt):
     """:class:`~.analytic.TidalCurrent`: ``mean + sum A cos(omega t + phi)``, uniform."""
-    val, rate = _harmonics(params, o + 4, int(params[o + 3]), 5, t)
+    val, rate = _harmonics(params, o + 4, int(params[o + 3]), TIDE_STRIDE, t)
     for i in range(3):
         v[i] = params[o + i] + val[i]
         dvdt[i] = rate[i]
@@ -211,7 +218,7 @@ def _channel_into(params, o, p, t, v, J, dvdt):
         f, df = wref / width, -wref * slope / width ** 2
     else:
         return _nan(v, J, dvdt)
-    val, rate = _harmonics(params, w0 + m, k, 3, t)
+    val, rate = _harmonics(params, w0 + m, k, CHANNEL_STRIDE, t)
     U = params[o + 5] + val[0]
     dU = rate[0]
     direction = (c, sn, 0.0)
