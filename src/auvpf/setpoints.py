@@ -31,7 +31,13 @@ from numba import njit
 
 from .allocation import allocate_into, pseudo_inverse, reduced_allocation
 from .records import record
-from .vehicle import MAX_POWER_POINTS, MAX_THRUSTERS, Vehicle, thrust_power
+from .vehicle import (
+    MAX_POWER_POINTS,
+    MAX_THRUSTERS,
+    Vehicle,
+    quadratic_power,
+    table_power,
+)
 
 #: Default pitch range of the setpoint search (rad), see :func:`optimal_setpoints`.
 PITCH_LIMIT = math.radians(20.0)
@@ -209,12 +215,19 @@ def _layout_thrusts(sp, surge, heave, pitch):
 
 @njit(cache=True)
 def _layout_power(sp):
-    """Eq. 7 for the thrusts in ``sp.alloc_T``: the sum of each thruster's power
-    (:func:`auvpf.vehicle.thrust_power`, W)."""
+    """Eq. 7 for the thrusts in ``sp.alloc_T``: the sum of each thruster's power (W), the two
+    branches of :func:`auvpf.vehicle.thrust_power` written out (the same calls, so the same
+    numbers). Through ``thrust_power`` the table's arrays, views of this record, went through
+    one more call level whose reference counts the compiler did not remove: some 2,500 atomic
+    increments and decrements per BlueROV2 Heavy control step, 11-12 us of its stage 1
+    (``docs/performance.md``)."""
     total = 0.0
     for i in range(sp.n_thr):
-        total += thrust_power(sp.alloc_T[i], sp.thr_alpha[i], sp.thr_npts[i], sp.thr_T[i],
-                              sp.thr_P[i])
+        k = sp.thr_npts[i]
+        if k == 0:
+            total += quadratic_power(sp.thr_alpha[i], sp.alloc_T[i])
+        else:
+            total += table_power(sp.alloc_T[i], k, sp.thr_T[i], sp.thr_P[i])
     return total
 
 

@@ -151,18 +151,39 @@ def table_power(thrust, n_points, table_thrust, table_power_W):
     ``np.interp`` by hand, because the setpoint search calls it for every thruster at every
     point it tries: numba's ``np.interp`` on one thrust took 233 ns in a compiled loop, this
     26 ns (20-point table, 200,000 thrusts). It agrees with ``np.interp`` to rounding
-    (``tests/test_one_home.py``)."""
+    (``tests/test_one_home.py``).
+
+    The segment is the first table point ``j >= 1`` with ``xs[j] >= thrust``, found by a
+    binary search whose steps are selects, not branches (:func:`_table_segment`): the eight
+    BlueROV2 Heavy thrusters' lookups at one point of the setpoint search went from about 320
+    to 100 ns against the scan from ``j = 1`` it replaced, whose exit the processor mispredicts
+    from one thruster to the next. The same segment, so the same number
+    (``tests/test_hstep.py`` holds it to the scan)."""
     xs, ys = table_thrust, table_power_W
     k = n_points
     if thrust <= xs[0]:
         return ys[0]
     if thrust >= xs[k - 1]:
         return ys[k - 1]
-    j = 1
-    while xs[j] < thrust:
-        j += 1
+    j = _table_segment(thrust, k, xs)
     f = (thrust - xs[j - 1]) / (xs[j] - xs[j - 1])
     return ys[j - 1] + f * (ys[j] - ys[j - 1])
+
+
+@njit(cache=True)
+def _table_segment(thrust, n_points, table_thrust):
+    """The first ``j >= 1`` with ``table_thrust[j] >= thrust`` for ``table_thrust[0] < thrust
+    < table_thrust[n_points - 1]`` (thrust increasing), by bisection: ``xs[lo] < thrust`` and
+    the answer in ``(lo, lo + n]`` at every step; 1 for a NaN thrust, as the scan from 1."""
+    xs = table_thrust
+    lo = 0
+    n = n_points - 1
+    while n > 1:
+        half = n >> 1
+        mid = lo + half
+        lo = mid if xs[mid] < thrust else lo
+        n -= half
+    return lo + 1
 
 
 @njit(cache=True)
