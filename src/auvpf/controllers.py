@@ -84,7 +84,8 @@ from .mpc import (
     VerticalMPC,
     horizontal_plan_into,
     layout_params,
-    layout_track,
+    layout_track_into,
+    layout_work_size,
     plane_workspace_size,
     vertical_plan_into,
 )
@@ -738,15 +739,17 @@ def _control_step_kernel(method, k, warm_h, warm_v, state, current_ned, points):
 
 
 @njit(cache=True)
-def _layout_step(method, sp, cfg, mem, lay, hp, vp, warm_h, warm_v, thrusts, state,
-                 current_ned, seg_start, seg_end, seg_next):
+def _layout_step(method, sp, cfg, mem, lay, hp, vp, work, state, current_ned, seg_start,
+                 seg_end, seg_next):
     """One control step of a layout other than eq. 2's, compiled end to end:
-    :func:`_stage1`, then :func:`auvpf.mpc.layout_track` with eco's yaw price and ramp
+    :func:`_stage1`, then :func:`auvpf.mpc.layout_track_into` with eco's yaw price and ramp
     feedforward: the mean over the horizon of the yaw setpoint's ramp that stops at the LOS
     heading (:func:`auvpf.turns.ending_ramp_reference`; eq. 2's layout keeps the unbounded ramp
-    of :func:`auvpf.turns.mean_ramp_reference`, Table I unchanged). ``thrusts`` (n,) holds the
-    previous thrusts on entry and the new ones on exit; returns ``(copy of thrusts, s)``, the
-    :class:`StageOne` ``s`` with a plane whose QP failed counted as a fallback."""
+    of :func:`auvpf.turns.mean_ramp_reference`, Table I unchanged). ``work``
+    (:func:`auvpf.mpc.layout_work_size`) holds the previous thrusts (n,) on entry and the new
+    ones on exit, then both planes' warm starts and the scratch; returns ``(copy of the
+    thrusts, s)``, the :class:`StageOne` ``s`` with a plane whose QP failed counted as a
+    fallback."""
     s1 = _stage1(method, sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_next)
     u_s, w_s, th_s, psi_s = s1.u_r, s1.w_r, s1.theta, s1.psi
     c = cfg[0]
@@ -758,19 +761,19 @@ def _layout_step(method, sp, cfg, mem, lay, hp, vp, warm_h, warm_v, thrusts, sta
         if c.turn_feedforward:
             psi_ref = ending_ramp_reference(psi_ref, mem[0].eco_yaw_rate, mem[0].eco_ramp_left,
                                             c.horizon, c.dt)
-    failed = layout_track(lay, hp, vp, state, u_s, w_s, th_s, psi_ref, c.horizon, c.dt,
-                          c.surge_weight, c.heave_weight, c.input_weight, yaw_weight, warm_h,
-                          warm_v, thrusts)
-    return thrusts.copy(), StageOne(u_s, w_s, th_s, psi_s, s1.feasible, s1.fallbacks + failed)
+    failed = layout_track_into(lay, hp, vp, state, u_s, w_s, th_s, psi_ref, c.horizon, c.dt,
+                               c.surge_weight, c.heave_weight, c.input_weight, yaw_weight, work)
+    return work[0:lay[0].n].copy(), StageOne(u_s, w_s, th_s, psi_s, s1.feasible,
+                                             s1.fallbacks + failed)
 
 
 @njit(cache=True)
-def _layout_step_kernel(method, k, lay, warm_h, warm_v, thrusts, state, current_ned, points):
+def _layout_step_kernel(method, k, lay, work, state, current_ned, points):
     """:func:`_layout_step` with the one :data:`KERNEL_DTYPE` record ``k`` as the steady-state,
     settings, memory and both planes' records (as :func:`_control_step_kernel`; its result
     flat, as there)."""
-    out, s = _layout_step(method, k, k, k, lay, k, k, warm_h, warm_v, thrusts, state,
-                          current_ned, points[0], points[1], points[2])
+    out, s = _layout_step(method, k, k, k, lay, k, k, work, state, current_ned, points[0],
+                          points[1], points[2])
     return out, s.u_r, s.w_r, s.theta, s.psi, s.feasible, s.fallbacks
 
 
@@ -856,10 +859,14 @@ class PathFollowingController:
         self.horizontal_mpc.reset()
         self.vertical_mpc.reset()
         if self._layout is not None:
+            # one work array (auvpf.mpc.layout_track_into): the thrusts, both warm starts, the
+            # scratch of the planes' QPs
             lay, horizon = self._layout[0], self.settings.mpc.horizon
-            self._layout_thrusts = np.zeros(int(lay["n"]))
-            self._layout_warm_h = np.zeros(horizon * int(lay["n_h"]))
-            self._layout_warm_v = np.zeros(horizon * int(lay["n_v"]))
+            n, n_h, n_v = int(lay["n"]), int(lay["n_h"]), int(lay["n_v"])
+            self._layout_work = np.zeros(layout_work_size(n, n_h, n_v, horizon))
+            self._layout_thrusts = self._layout_work[0:n]
+            self._layout_warm_h = self._layout_work[n:n + horizon * n_h]
+            self._layout_warm_v = self._layout_work[n + horizon * n_h:n + horizon * (n_h + n_v)]
         self.solver_fallbacks = 0
         self.infeasible_setpoints = 0
 
@@ -929,8 +936,8 @@ class PathFollowingController:
                     or vmpc.params is not self._kernel_vp:
                 return self._step_layout(state, current_ned, segment)
             thrusts, u_s, w_s, th_s, psi_s, feasible, fallbacks = _layout_step_kernel(
-                self._method, k, self._layout, self._layout_warm_h, self._layout_warm_v,
-                self._layout_thrusts, state, current_ned, segment._points)
+                self._method, k, self._layout, self._layout_work, state, current_ned,
+                segment._points)
         elif type(hmpc) is not HorizontalMPC or type(vmpc) is not VerticalMPC:
             return self._step_composed(state, current_ned, segment.start, segment.end,
                                        _next_end(segment))
@@ -969,9 +976,8 @@ class PathFollowingController:
         :func:`auvpf.mpc.layout_track`, one thrust per thruster)."""
         thrusts, s = _layout_step(
             self._method, self._sp, self._cfg, self._memory, self._layout,
-            self.horizontal_mpc.params, self.vertical_mpc.params, self._layout_warm_h,
-            self._layout_warm_v, self._layout_thrusts, state, current_ned, segment.start,
-            segment.end, _next_end(segment))
+            self.horizontal_mpc.params, self.vertical_mpc.params, self._layout_work, state,
+            current_ned, segment.start, segment.end, _next_end(segment))
         return self._output(thrusts, Setpoints(s.u_r, s.w_r, s.theta, s.psi, s.feasible),
                             s.fallbacks)
 

@@ -589,6 +589,10 @@ LAYOUT_DTYPE = np.dtype([
     ("R_h", "f8", (3, 3)), ("map_h", "f8", (MAX_THRUSTERS, 3)),
     ("reduced_v", "?"), ("nf_v", "i8"), ("rows_v", "i8", (3,)), ("states_v", "i8", (3,)),
     ("R_v", "f8", (3, 3)), ("map_v", "f8", (MAX_THRUSTERS, 3)),
+    # each plane's tracked outputs (states of its model: u_r, psi and, with sway, v_r; w_r and,
+    # with pitch, theta) and the rows of tau of its model's states (the box QP's input matrix)
+    ("n_out_h", "i8"), ("outputs_h", "i8", (3,)), ("n_out_v", "i8"), ("outputs_v", "i8", (3,)),
+    ("fallback_rows_h", "i8", (3,)), ("fallback_rows_v", "i8", (3,)),
 ])
 
 #: Largest condition number of a plane's ``B_r W B_r'`` for its reduced solve
@@ -649,6 +653,9 @@ def layout_params(v: Vehicle) -> np.ndarray:
     # the forces each plane acts in: rows of tau (X, Y, N; Z, M) and its model's states
     rows_h, states_h = ([0, 1, 5], [0, 1, 2]) if sway else ([0, 5], [0, 2])
     rows_v, states_v = ([2, 4], [0, 1]) if pitch else ([2], [0])
+    # the outputs eq. 10 and 11 track, as indices of the plane models' states
+    outputs_h = [0, 3, 1] if sway else [0, 3]
+    outputs_v = [0, 2] if pitch else [0]
     ok_h, R_h, map_h = _minimum_norm_map(B, horizontal, working, rows_h)
     ok_v, R_v, map_v = _minimum_norm_map(B, vertical, working, rows_v)
 
@@ -660,12 +667,22 @@ def layout_params(v: Vehicle) -> np.ndarray:
                   yaw_arm=v.l_2, reduced_h=ok_h, nf_h=len(rows_h), rows_h=padded(rows_h),
                   states_h=padded(states_h), R_h=R_h, map_h=map_h, reduced_v=ok_v,
                   nf_v=len(rows_v), rows_v=padded(rows_v), states_v=padded(states_v),
-                  R_v=R_v, map_v=map_v)
+                  R_v=R_v, map_v=map_v, n_out_h=len(outputs_h), outputs_h=padded(outputs_h),
+                  n_out_v=len(outputs_v), outputs_v=padded(outputs_v),
+                  fallback_rows_h=padded([0, 1, 5]), fallback_rows_v=padded([2, 4]))
 
 
 @njit(cache=True)
-def _reduced_plane(f0, A, x0, lay, idx, count, nf, states, R, fmap, inv_mass, outputs, weights,
-                   refs, horizon, dt, input_weight, yaw_weight, U):
+def reduced_plane_size(nx, nf, ny, horizon):
+    """Floats of scratch of :func:`_reduced_plane_into` (``nx`` states, ``nf`` forces, ``ny``
+    outputs, horizon ``N``)."""
+    m = horizon * nf
+    return nx * nf + m * m + 3 * m + tracking_qp_size(nx, nf, ny, horizon)
+
+
+@njit(cache=True)
+def _reduced_plane_into(f0, A, x0, lay, idx, count, nf, states, R, fmap, inv_mass, outputs,
+                        weights, refs, horizon, dt, input_weight, yaw_weight, U, ws):
     """One plane's QP of :func:`_layout_plane` without its bounds, solved in the space of the
     forces it acts in: True, with the plan in ``U`` (N count,), if that optimum is within the
     thrusters' bounds, and then it is the QP's optimum; False otherwise (``U`` partly written).
@@ -677,13 +694,30 @@ def _reduced_plane(f0, A, x0, lay, idx, count, nf, states, R, fmap, inv_mass, ou
     unknowns (30 or 20 for the BlueROV2 Heavy) instead of ``count N`` (40 and 40), solved by
     one Cholesky factorisation (:func:`auvpf.allocation.solve_spd`). Eco's ``w N^2`` per step
     is ``w ((R v)_N)^2``, ``N`` being the plane's last force.
+
+    ``ws`` is the scratch (:func:`reduced_plane_size` floats) in place of the fresh arrays of
+    :func:`auvpf.qp.tracking_qp` and of the solve: the same operations in the same order.
     """
     nx = f0.shape[0]
-    Bv = np.zeros((nx, nf))
+    m = horizon * nf
+    off = 0
+    Bv = ws[off:off + nx * nf].reshape((nx, nf))
+    off += nx * nf
+    H = ws[off:off + m * m].reshape((m, m))
+    off += m * m
+    f = ws[off:off + m]
+    off += m
+    v = ws[off:off + m]
+    off += m
+    b = ws[off:off + m]
+    off += m
+    ws_tq = ws[off:off + tracking_qp_size(nx, nf, outputs.shape[0], horizon)]
+    Bv[:, :] = 0.0
     for a in range(nf):
         for c in range(nf):
             Bv[states[a], c] = inv_mass[states[a]] * R[a, c]
-    H, f = tracking_qp(f0, A, Bv, x0, outputs, weights, refs, horizon, dt, input_weight)
+    _tracking_qp_into(f0, A, Bv, x0, outputs, weights, refs, horizon, dt, input_weight, H, f,
+                      ws_tq)
     if yaw_weight > 0.0:
         k = nf - 1
         for s in range(horizon):
@@ -691,9 +725,6 @@ def _reduced_plane(f0, A, x0, lay, idx, count, nf, states, R, fmap, inv_mass, ou
             for i in range(nf):
                 for j in range(nf):
                     H[a + i, a + j] += 2.0 * yaw_weight * R[k, i] * R[k, j]
-    m = horizon * nf
-    v = np.empty(m)
-    b = np.empty(m)
     for i in range(m):
         b[i] = -f[i]
     solve_spd(H, b, v)
@@ -709,21 +740,34 @@ def _reduced_plane(f0, A, x0, lay, idx, count, nf, states, R, fmap, inv_mass, ou
 
 
 @njit(cache=True)
-def _layout_plane(f0, A, x0, lay, idx, count, rows, inv_mass, outputs, weights, refs, horizon,
-                  dt, input_weight, yaw_weight, warm, reduced, nf, states, R, fmap):
+def _reduced_plane(f0, A, x0, lay, idx, count, nf, states, R, fmap, inv_mass, outputs, weights,
+                   refs, horizon, dt, input_weight, yaw_weight, U):
+    """:func:`_reduced_plane_into` with fresh scratch."""
+    ws = np.empty(reduced_plane_size(f0.shape[0], nf, outputs.shape[0], horizon))
+    return _reduced_plane_into(f0, A, x0, lay, idx, count, nf, states, R, fmap, inv_mass,
+                               outputs, weights, refs, horizon, dt, input_weight, yaw_weight,
+                               U, ws)
+
+
+@njit(cache=True)
+def _layout_plane_into(f0, A, x0, lay, idx, count, rows, inv_mass, outputs, weights, refs,
+                       horizon, dt, input_weight, yaw_weight, warm, reduced, nf, states, R, fmap,
+                       U, ws):
     """One plane's QP in its thrusters' space: input matrix ``B[rows[k], j] * inv_mass[k]`` for
     its thrusters ``idx[:count]``; ``yaw_weight`` adds ``w (B_N T)^2`` per step (eco).
     With ``reduced`` (the plane's least-norm map, :func:`layout_params`) the bounds-free optimum
-    is tried first (:func:`_reduced_plane`), and the box QP runs only if it leaves the bounds.
-    Returns ``(U, status)``; ``warm`` (N count,) is shifted in place."""
+    is tried first (:func:`_reduced_plane_into`, in the scratch ``ws``), and the box QP runs
+    only if it leaves the bounds (with fresh arrays: rarely, once in some 10,000 steps of the
+    BlueROV2 Heavy's lawnmower). Writes the plan into ``U`` (N count,) and returns its status;
+    ``warm`` (N count,) is shifted in place."""
     nx = f0.shape[0]
     if reduced:
-        U = np.empty(horizon * count)
-        if _reduced_plane(f0, A, x0, lay, idx, count, nf, states, R, fmap, inv_mass, outputs,
-                          weights, refs, horizon, dt, input_weight, yaw_weight, U):
+        if _reduced_plane_into(f0, A, x0, lay, idx, count, nf, states, R, fmap, inv_mass,
+                               outputs, weights, refs, horizon, dt, input_weight, yaw_weight, U,
+                               ws):
             for i in range(horizon * count - count):
                 warm[i] = U[i + count]
-            return U, 1
+            return 1
     Bm = np.zeros((nx, count))
     for k in range(rows.shape[0]):
         for j in range(count):
@@ -743,82 +787,139 @@ def _layout_plane(f0, A, x0, lay, idx, count, rows, inv_mass, outputs, weights, 
             upper[s * count + j] = lay.upper[idx[j]]
     for i in range(m):
         warm[i] = min(max(warm[i], lower[i]), upper[i])
-    U, status, _it = box_qp(H, f, lower, upper, BOX_QP_MAX_ITER, BOX_QP_TOL, warm)
+    Ub, status, _it = box_qp(H, f, lower, upper, BOX_QP_MAX_ITER, BOX_QP_TOL, warm)
+    U[:m] = Ub
     for i in range(m):
         if not math.isfinite(U[i]):
-            return U, -1
+            return -1
     for i in range(m - count):
         warm[i] = U[i + count]
+    return status
+
+
+@njit(cache=True)
+def _layout_plane(f0, A, x0, lay, idx, count, rows, inv_mass, outputs, weights, refs, horizon,
+                  dt, input_weight, yaw_weight, warm, reduced, nf, states, R, fmap):
+    """:func:`_layout_plane_into` with fresh arrays; returns ``(U, status)``."""
+    U = np.empty(horizon * count)
+    ws = np.empty(reduced_plane_size(f0.shape[0], nf, outputs.shape[0], horizon))
+    status = _layout_plane_into(f0, A, x0, lay, idx, count, rows, inv_mass, outputs, weights,
+                                refs, horizon, dt, input_weight, yaw_weight, warm, reduced, nf,
+                                states, R, fmap, U, ws)
     return U, status
+
+
+@njit(cache=True)
+def layout_work_size(n, n_h, n_v, horizon):
+    """Floats of a layout controller's work array (:func:`layout_track_into`): the thrusts
+    (``n``), both planes' warm starts (``N n_h``, ``N n_v``) and the scratch of one plane at a
+    time (at most 4 states, 3 forces and 3 outputs)."""
+    plane = 4 + 4 + 16 + 8 + 3 + 3 + 3 + horizon * max(n_h, n_v) \
+        + reduced_plane_size(4, 3, 3, horizon)
+    return n + horizon * (n_h + n_v) + plane
+
+
+@njit(cache=True)
+def layout_track_into(lay, hp, vp, state, u_s, w_s, th_s, psi_ref, horizon, dt, surge_weight,
+                      heave_weight, input_weight, yaw_input_weight, work):
+    """Stage 2 of a layout: eq. 10 over the horizontal thrusters (tracking ``u_r,s``,
+    ``psi_ref`` and, if they act in sway, ``v_r = 0``), then eq. 11 over the vertical ones
+    (``w_r,s`` and, with pitch authority, ``theta_s``), the horizontal plan's first move acting
+    on the vertical plane as a known force (:func:`layout_params`). ``work``
+    (:func:`layout_work_size` floats) holds the thrusts (n,: the previous ones on entry, the
+    new first moves on exit, a failed plane keeping its previous ones), then the horizontal and
+    the vertical warm starts (shifted in place), then the scratch that replaces the ~30 fresh
+    arrays of a step (the same operations in the same order, so the same numbers). Returns
+    the number of planes whose QP failed. ``psi_ref`` is already unwrapped to within pi of
+    ``psi``."""
+    p = lay[0]
+    failed = 0
+    n, n_h, n_v = p.n, p.n_h, p.n_v
+    thrusts = work[0:n]
+    warm_h = work[n:n + horizon * n_h]
+    warm_v = work[n + horizon * n_h:n + horizon * (n_h + n_v)]
+    s = work[n + horizon * (n_h + n_v):]
+    x0 = s[0:4]
+    f0 = s[4:8]
+    A = s[8:24]
+    Bm = s[24:32]
+    weights = s[32:35]
+    refs = s[35:38]
+    inv = s[38:41]
+    off = 41
+    U = s[off:off + horizon * max(n_h, n_v)]
+    off += horizon * max(n_h, n_v)
+    ws = s[off:]
+    u_r, v_r, w_r, q, r = state[I_U], state[I_V], state[I_W], state[I_Q], state[I_R]
+    theta, psi = state[I_THETA], state[I_PSI]
+    hrec = hp[0]
+    vrec = vp[0]
+    if n_h > 0:
+        xh = x0[0:4]
+        xh[0], xh[1], xh[2], xh[3] = u_r, v_r, r, psi
+        fh, Ah = f0[0:4], A[0:16].reshape((4, 4))
+        _horizontal_model_into(hp, xh, theta, fh, Ah, Bm[0:8].reshape((4, 2)))
+        no = p.n_out_h
+        weights[0], weights[1], weights[2] = surge_weight, 1.0, surge_weight
+        refs[0], refs[1], refs[2] = u_s, psi_ref, 0.0
+        inv[0], inv[1], inv[2] = 1.0 / hrec.m11, 1.0 / hrec.m22, 1.0 / hrec.m66
+        yaw_w = yaw_input_weight / (p.yaw_arm * p.yaw_arm) if yaw_input_weight > 0.0 else 0.0
+        status = _layout_plane_into(fh, Ah, xh, p, p.idx_h, n_h, p.fallback_rows_h, inv,
+                                    p.outputs_h[:no], weights[:no], refs[:no], horizon, dt,
+                                    input_weight, yaw_w, warm_h, p.reduced_h, p.nf_h,
+                                    p.states_h, p.R_h, p.map_h, U, ws)
+        if status >= 1:
+            for j in range(n_h):
+                thrusts[p.idx_h[j]] = U[j]
+        else:
+            failed += 1
+            warm_h[:] = 0.0
+    if n_v > 0:
+        xv = x0[0:3]
+        xv[0], xv[1], xv[2] = w_r, q, theta
+        fv, Av = f0[0:3], A[0:9].reshape((3, 3))
+        _vertical_model_into(vp, xv, u_r, fv, Av, Bm[0:6].reshape((3, 2)))
+        z_h, m_h = 0.0, 0.0  # the horizontal thrusters' heave force and pitch moment
+        for j in range(n_h):
+            i = p.idx_h[j]
+            z_h += p.B[2, i] * thrusts[i]
+            m_h += p.B[4, i] * thrusts[i]
+        fv[0] += z_h / vrec.m33
+        fv[1] += m_h / vrec.m55
+        no = p.n_out_v
+        weights[0], weights[1] = heave_weight, 1.0
+        refs[0], refs[1] = w_s, th_s
+        inv[0], inv[1] = 1.0 / vrec.m33, 1.0 / vrec.m55
+        status = _layout_plane_into(fv, Av, xv, p, p.idx_v, n_v, p.fallback_rows_v[:2], inv[:2],
+                                    p.outputs_v[:no], weights[:no], refs[:no], horizon, dt,
+                                    input_weight, 0.0, warm_v, p.reduced_v, p.nf_v, p.states_v,
+                                    p.R_v, p.map_v, U, ws)
+        if status >= 1:
+            for j in range(n_v):
+                thrusts[p.idx_v[j]] = U[j]
+        else:
+            failed += 1
+            warm_v[:] = 0.0
+    for i in range(n):
+        thrusts[i] = min(max(thrusts[i], p.lower[i]), p.upper[i])
+    return failed
 
 
 @njit(cache=True)
 def layout_track(lay, hp, vp, state, u_s, w_s, th_s, psi_ref, horizon, dt, surge_weight,
                  heave_weight, input_weight, yaw_input_weight, warm_h, warm_v, thrusts):
-    """Stage 2 of a layout: eq. 10 over the horizontal thrusters (tracking ``u_r,s``,
-    ``psi_ref`` and, if they act in sway, ``v_r = 0``), then eq. 11 over the vertical ones
-    (``w_r,s`` and, with pitch authority, ``theta_s``), the horizontal plan's first move acting
-    on the vertical plane as a known force (:func:`layout_params`). Writes the first moves
-    into ``thrusts`` (n,), a failed plane keeping its previous ones; returns the number of
-    planes whose QP failed. ``psi_ref`` is already unwrapped to within pi of ``psi``."""
+    """:func:`layout_track_into` with the thrusts (n,) and warm starts apart, and fresh
+    scratch: the same numbers. Writes the first moves into ``thrusts`` and the shifted warm
+    starts into ``warm_h`` and ``warm_v``; returns the number of planes whose QP failed."""
     p = lay[0]
-    failed = 0
-    u_r, v_r, w_r, q, r = state[I_U], state[I_V], state[I_W], state[I_Q], state[I_R]
-    theta, psi = state[I_THETA], state[I_PSI]
-    hrec = hp[0]
-    vrec = vp[0]
-    if p.n_h > 0:
-        xh = np.array([u_r, v_r, r, psi])
-        f0, A, _B = _horizontal_model(hp, xh, theta)
-        if p.sway:
-            outputs = np.array([0, 3, 1])
-            weights = np.array([surge_weight, 1.0, surge_weight])
-            refs = np.array([u_s, psi_ref, 0.0])
-        else:
-            outputs = np.array([0, 3])
-            weights = np.array([surge_weight, 1.0])
-            refs = np.array([u_s, psi_ref])
-        rows = np.array([0, 1, 5])
-        inv = np.array([1.0 / hrec.m11, 1.0 / hrec.m22, 1.0 / hrec.m66])
-        yaw_w = yaw_input_weight / (p.yaw_arm * p.yaw_arm) if yaw_input_weight > 0.0 else 0.0
-        U, status = _layout_plane(f0, A, xh, p, p.idx_h, p.n_h, rows, inv, outputs, weights,
-                                  refs, horizon, dt, input_weight, yaw_w, warm_h, p.reduced_h,
-                                  p.nf_h, p.states_h, p.R_h, p.map_h)
-        if status >= 1:
-            for j in range(p.n_h):
-                thrusts[p.idx_h[j]] = U[j]
-        else:
-            failed += 1
-            warm_h[:] = 0.0
-    if p.n_v > 0:
-        xv = np.array([w_r, q, theta])
-        f0, A, _B = _vertical_model(vp, xv, u_r)
-        z_h, m_h = 0.0, 0.0  # the horizontal thrusters' heave force and pitch moment
-        for j in range(p.n_h):
-            i = p.idx_h[j]
-            z_h += p.B[2, i] * thrusts[i]
-            m_h += p.B[4, i] * thrusts[i]
-        f0[0] += z_h / vrec.m33
-        f0[1] += m_h / vrec.m55
-        if p.pitch:
-            outputs = np.array([0, 2])
-            weights = np.array([heave_weight, 1.0])
-            refs = np.array([w_s, th_s])
-        else:
-            outputs = np.array([0])
-            weights = np.array([heave_weight])
-            refs = np.array([w_s])
-        rows = np.array([2, 4])
-        inv = np.array([1.0 / vrec.m33, 1.0 / vrec.m55])
-        U, status = _layout_plane(f0, A, xv, p, p.idx_v, p.n_v, rows, inv, outputs, weights,
-                                  refs, horizon, dt, input_weight, 0.0, warm_v, p.reduced_v,
-                                  p.nf_v, p.states_v, p.R_v, p.map_v)
-        if status >= 1:
-            for j in range(p.n_v):
-                thrusts[p.idx_v[j]] = U[j]
-        else:
-            failed += 1
-            warm_v[:] = 0.0
-    for i in range(p.n):
-        thrusts[i] = min(max(thrusts[i], p.lower[i]), p.upper[i])
+    n, n_h, n_v = p.n, p.n_h, p.n_v
+    work = np.empty(layout_work_size(n, n_h, n_v, horizon))
+    work[0:n] = thrusts
+    work[n:n + horizon * n_h] = warm_h
+    work[n + horizon * n_h:n + horizon * (n_h + n_v)] = warm_v
+    failed = layout_track_into(lay, hp, vp, state, u_s, w_s, th_s, psi_ref, horizon, dt,
+                               surge_weight, heave_weight, input_weight, yaw_input_weight, work)
+    thrusts[:] = work[0:n]
+    warm_h[:] = work[n:n + horizon * n_h]
+    warm_v[:] = work[n + horizon * n_h:n + horizon * (n_h + n_v)]
     return failed

@@ -263,6 +263,71 @@ def _tracking_hessian_nu2(P, weights, N, ny, H):
 
 
 @njit(cache=True)
+def _tracking_hessian_nu3(P, weights, N, ny, H):
+    """:func:`_tracking_hessian` for three inputs (the BlueROV2 Heavy's horizontal plane in
+    its forces, :func:`auvpf.mpc._reduced_plane`), as :func:`_tracking_hessian_nu2` is for two:
+    the same products, sums and writes in the same order, the running block in nine scalars
+    (``tests/test_hstep.py`` holds it to the general loop)."""
+    for d in range(N):
+        b00 = b01 = b02 = 0.0
+        b10 = b11 = b12 = 0.0
+        b20 = b21 = b22 = 0.0
+        for j in range(N - 1 - d, -1, -1):
+            i_hi = N - 1 - j
+            i_lo = i_hi - d
+            a00 = a01 = a02 = 0.0
+            a10 = a11 = a12 = 0.0
+            a20 = a21 = a22 = 0.0
+            for o in range(ny):
+                w = weights[o]
+                p0 = P[i_hi, o, 0] * w
+                p1 = P[i_hi, o, 1] * w
+                p2 = P[i_hi, o, 2] * w
+                q0 = P[i_lo, o, 0]
+                q1 = P[i_lo, o, 1]
+                q2 = P[i_lo, o, 2]
+                a00 += p0 * q0
+                a01 += p0 * q1
+                a02 += p0 * q2
+                a10 += p1 * q0
+                a11 += p1 * q1
+                a12 += p1 * q2
+                a20 += p2 * q0
+                a21 += p2 * q1
+                a22 += p2 * q2
+            b00 += a00
+            b01 += a01
+            b02 += a02
+            b10 += a10
+            b11 += a11
+            b12 += a12
+            b20 += a20
+            b21 += a21
+            b22 += a22
+            r = 3 * j
+            c = 3 * (j + d)
+            H[r, c] = 2.0 * b00
+            H[c, r] = 2.0 * b00
+            H[r, c + 1] = 2.0 * b01
+            H[c + 1, r] = 2.0 * b01
+            H[r, c + 2] = 2.0 * b02
+            H[c + 2, r] = 2.0 * b02
+            H[r + 1, c] = 2.0 * b10
+            H[c, r + 1] = 2.0 * b10
+            H[r + 1, c + 1] = 2.0 * b11
+            H[c + 1, r + 1] = 2.0 * b11
+            H[r + 1, c + 2] = 2.0 * b12
+            H[c + 2, r + 1] = 2.0 * b12
+            H[r + 2, c] = 2.0 * b20
+            H[c, r + 2] = 2.0 * b20
+            H[r + 2, c + 1] = 2.0 * b21
+            H[c + 1, r + 2] = 2.0 * b21
+            H[r + 2, c + 2] = 2.0 * b22
+            H[c + 2, r + 2] = 2.0 * b22
+
+
+
+@njit(cache=True)
 def _tracking_qp_into(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight, H, f,
                       ws):
     """:func:`tracking_qp` into ``H`` ``(N nu, N nu)`` and ``f`` ``(N nu,)``, with the
@@ -335,6 +400,8 @@ def _tracking_qp_into(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_w
     H[:, :] = 0.0
     if nu == 2:  # both planes of eq. 2's layout: the loop below with the block in scalars
         _tracking_hessian_nu2(P, weights, N, ny, H)
+    elif nu == 3:  # a layout's horizontal plane in surge, sway and yaw force
+        _tracking_hessian_nu3(P, weights, N, ny, H)
     else:
         _tracking_hessian(P, weights, N, nu, ny, blk, H)
     for a in range(m):
