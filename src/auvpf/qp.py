@@ -408,6 +408,23 @@ def _tracking_qp_into(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_w
         H[a, a] += 2.0 * input_weight
     f[:] = 0.0
     for j in range(N):
+        if nu == 2 or nu == 3:  # the inputs' sums side by side, each in the loop's order below
+            acc0 = 0.0
+            acc1 = 0.0
+            acc2 = 0.0
+            for k in range(j, N):
+                for o in range(ny):
+                    we = e[k, o]
+                    w = weights[o]
+                    acc0 += P[k - j, o, 0] * w * we
+                    acc1 += P[k - j, o, 1] * w * we
+                    if nu == 3:
+                        acc2 += P[k - j, o, 2] * w * we
+            f[j * nu] = 2.0 * acc0
+            f[j * nu + 1] = 2.0 * acc1
+            if nu == 3:
+                f[j * nu + 2] = 2.0 * acc2
+            continue
         for a in range(nu):
             acc = 0.0
             for k in range(j, N):

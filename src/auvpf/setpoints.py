@@ -82,6 +82,7 @@ STEADY_STATE_DTYPE = np.dtype([
     ("pitch_free", "?"),  # no thruster acts in pitch: the pitch is held level (theta_s = 0)
     ("alloc_A", "f8", (MAX_THRUSTERS, 3)),  # closed-form thrusts per surge, heave, pitch force
     ("alloc_resid", "f8", (6, 3)),  # (I - Q Q') on those three: unattainable part of tau
+    ("alloc_spans", "?"),  # every entry of alloc_resid below RESIDUAL_NEGLIGIBLE: not checked
     ("alloc_Qt", "f8", (3, 6)),  # Q' on those three (rows surge, heave, pitch; r columns)
     ("alloc_Br", "f8", (6, MAX_THRUSTERS)),  # B_r = Q' B (r rows)
     ("alloc_r", "i8"),  # rank r of B
@@ -117,7 +118,7 @@ def _layout_fields(v: Vehicle | None) -> dict:
     """The layout fields of :data:`STEADY_STATE_DTYPE` (all zero for eq. 2's layout)."""
     nt, npts = MAX_THRUSTERS, MAX_POWER_POINTS
     out = {"n_thr": 0, "pitch_free": False, "alloc_A": np.zeros((nt, 3)),
-           "alloc_resid": np.zeros((6, 3)), "alloc_Qt": np.zeros((3, 6)),
+           "alloc_resid": np.zeros((6, 3)), "alloc_spans": False, "alloc_Qt": np.zeros((3, 6)),
            "alloc_Br": np.zeros((6, nt)), "alloc_r": 0, "thr_lower": np.zeros(nt),
            "thr_upper": np.zeros(nt), "thr_w": np.zeros(nt), "thr_alpha": np.zeros(nt),
            "thr_npts": np.zeros(nt, dtype=np.int64), "thr_T": np.zeros((nt, npts)),
@@ -134,7 +135,8 @@ def _layout_fields(v: Vehicle | None) -> dict:
     A = pseudo_inverse(B_r, w, lower < upper) @ Q.T
     resid = np.eye(6) - Q @ Q.T
     pitch_free = float(np.linalg.norm(resid[:, 4])) > 0.5
-    out.update(n_thr=n, pitch_free=pitch_free, alloc_r=r)
+    out.update(n_thr=n, pitch_free=pitch_free, alloc_r=r,
+               alloc_spans=bool(np.max(np.abs(resid[:, _STEADY_DOFS])) <= RESIDUAL_NEGLIGIBLE))
     out["alloc_A"][:n] = A[:, _STEADY_DOFS]
     out["alloc_resid"][:] = resid[:, _STEADY_DOFS]
     out["alloc_Qt"][:, :r] = Q[_STEADY_DOFS, :]
@@ -153,6 +155,12 @@ def _layout_fields(v: Vehicle | None) -> dict:
     return out
 
 
+#: Largest entry of ``(I - Q Q')`` on surge, heave and pitch for which the attainability check
+#: of :func:`_layout_thrusts` is skipped: its residual is then at most this times
+#: ``|surge| + |heave| + |pitch|``, below the check's ``1e-9 (1 + |surge| + |heave| + |pitch|)``
+#: for any force, so the check could not refuse one (a layout that spans those three, such as
+#: the BlueROV2 Heavy's, whose entries are rounding, 7e-16).
+RESIDUAL_NEGLIGIBLE = 1e-10
 #: Relative rounding allowance of a closed-form steady thrust at its bound (a thrust beyond
 #: its bound by at most ``BOUND_SLACK (1 + |T_min| + |T_max|)`` is that bound). The top surge
 #: speed puts thrusters exactly at their bound, where rounding (about 1e-10 N) would otherwise
@@ -172,12 +180,13 @@ def _layout_thrusts(sp, surge, heave, pitch):
     n = sp.n_thr
     T = sp.alloc_T
     A = sp.alloc_A
-    scale = 1.0 + abs(surge) + abs(heave) + abs(pitch)
-    for k in range(6):
-        res = sp.alloc_resid[k, 0] * surge + sp.alloc_resid[k, 1] * heave \
-            + sp.alloc_resid[k, 2] * pitch
-        if abs(res) > 1e-9 * scale:
-            return False
+    if not sp.alloc_spans:  # (with alloc_spans no force could fail this: RESIDUAL_NEGLIGIBLE)
+        scale = 1.0 + abs(surge) + abs(heave) + abs(pitch)
+        for k in range(6):
+            res = sp.alloc_resid[k, 0] * surge + sp.alloc_resid[k, 1] * heave \
+                + sp.alloc_resid[k, 2] * pitch
+            if abs(res) > 1e-9 * scale:
+                return False
     inside = True
     for i in range(n):
         t = A[i, 0] * surge + A[i, 1] * heave + A[i, 2] * pitch
