@@ -472,11 +472,18 @@ def _eq9_objective(sp, v_uw, theta, slope, current_speed, psi_cd):
 def _eq9_objective_ap(sp, v_uw, theta, slope, v_a, v_p):
     """:func:`_eq9_objective` from the current's components ``V_c^a, V_c^p`` (m/s), computed
     once per search; ``sin(theta), cos(theta)`` once per point (the same numbers)."""
+    return _eq9_objective_sc(sp, v_uw, math.sin(theta), math.cos(theta), slope, v_a, v_p)
+
+
+@njit(cache=True)
+def _eq9_objective_sc(sp, v_uw, sth, cth, slope, v_a, v_p):
+    """:func:`_eq9_objective_ap` from ``sin(theta), cos(theta)``: the compass search of
+    :func:`_pattern_search` tries eight points on three pitches per iteration, and takes each
+    pitch's sine and cosine once (the same numbers)."""
     u_h = _speed_towards_waypoint_ap(v_uw, v_a, v_p)
     if not (u_h > 1e-6):  # also catches NaN
         return math.inf, 0.0, 0.0, u_h
     z_dot = slope * u_h
-    sth, cth = math.sin(theta), math.cos(theta)
     u_r = cth * v_uw - sth * z_dot
     w_r = sth * v_uw + cth * z_dot
     if sp.n_thr > 0:
@@ -539,13 +546,25 @@ def _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi, theta_limit,
     for _ in range(iterations):
         cv, ct = best_v, best_th
         moved = False
+        # the neighbours' three pitches (as the loop below computes them) and their sines and
+        # cosines, once per iteration
+        th_0 = min(max(ct + -1 * dth, -theta_limit), theta_limit)
+        th_1 = min(max(ct + 0 * dth, -theta_limit), theta_limit)
+        th_2 = min(max(ct + 1 * dth, -theta_limit), theta_limit)
+        s_0, s_1, s_2 = math.sin(th_0), math.sin(th_1), math.sin(th_2)
+        c_0, c_1, c_2 = math.cos(th_0), math.cos(th_1), math.cos(th_2)
         for a in range(-1, 2):
             vv = min(max(cv + a * dv, v_lo + 1e-9), v_hi)
             for b in range(-1, 2):
                 if a == 0 and b == 0:
                     continue
-                th = min(max(ct + b * dth, -theta_limit), theta_limit)
-                c = _eq9_objective_ap(sp, vv, th, slope, v_a, v_p)[0]
+                if b < 0:
+                    th, sth, cth = th_0, s_0, c_0
+                elif b == 0:
+                    th, sth, cth = th_1, s_1, c_1
+                else:
+                    th, sth, cth = th_2, s_2, c_2
+                c = _eq9_objective_sc(sp, vv, sth, cth, slope, v_a, v_p)[0]
                 if c < best_c:
                     best_v, best_th, best_c = vv, th, c
                     moved = True
