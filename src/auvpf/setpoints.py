@@ -36,7 +36,7 @@ from .vehicle import (
     MAX_THRUSTERS,
     Vehicle,
     quadratic_power,
-    table_power,
+    table_power_at,
 )
 
 #: Default pitch range of the setpoint search (rad), see :func:`optimal_setpoints`.
@@ -94,6 +94,7 @@ STEADY_STATE_DTYPE = np.dtype([
     ("thr_P", "f8", (MAX_THRUSTERS, MAX_POWER_POINTS)),  # ... and power (W)
     ("alloc_reach", "f8", (3, 2)),  # least and greatest surge, heave, pitch force in the box
     ("alloc_T", "f8", (MAX_THRUSTERS,)),  # scratch: the last steady thrusts (N)
+    ("thr_seg", "i8", (MAX_THRUSTERS,)),  # scratch: each power table's last segment
     ("alloc_tau", "f8", (6,)), ("alloc_lam", "f8", (6,)),  # scratch of the bounded case
 ])
 
@@ -123,7 +124,8 @@ def _layout_fields(v: Vehicle | None) -> dict:
            "thr_upper": np.zeros(nt), "thr_w": np.zeros(nt), "thr_alpha": np.zeros(nt),
            "thr_npts": np.zeros(nt, dtype=np.int64), "thr_T": np.zeros((nt, npts)),
            "thr_P": np.zeros((nt, npts)), "alloc_reach": np.zeros((3, 2)),
-           "alloc_T": np.zeros(nt), "alloc_tau": np.zeros(6),
+           "alloc_T": np.zeros(nt), "thr_seg": np.zeros(nt, dtype=np.int64),
+           "alloc_tau": np.zeros(6),
            "alloc_lam": np.zeros(6)}
     if v is None:
         return out
@@ -229,14 +231,19 @@ def _layout_power(sp):
     numbers). Through ``thrust_power`` the table's arrays, views of this record, went through
     one more call level whose reference counts the compiler did not remove: some 2,500 atomic
     increments and decrements per BlueROV2 Heavy control step, 11-12 us of its stage 1
-    (``docs/performance.md``)."""
+    (``docs/performance.md``). Each table's lookup starts from the segment of its last one
+    (``sp.thr_seg``, :func:`auvpf.vehicle.table_power_at`), where the next point of a search
+    usually still is."""
     total = 0.0
     for i in range(sp.n_thr):
         k = sp.thr_npts[i]
         if k == 0:
             total += quadratic_power(sp.thr_alpha[i], sp.alloc_T[i])
-        else:
-            total += table_power(sp.alloc_T[i], k, sp.thr_T[i], sp.thr_P[i])
+        else:  # from the segment of the last point priced (the same number, fewer steps)
+            power, j = table_power_at(sp.alloc_T[i], k, sp.thr_T[i], sp.thr_P[i],
+                                      sp.thr_seg[i])
+            sp.thr_seg[i] = j
+            total += power
     return total
 
 

@@ -159,15 +159,29 @@ def table_power(thrust, n_points, table_thrust, table_power_W):
     to 100 ns against the scan from ``j = 1`` it replaced, whose exit the processor mispredicts
     from one thruster to the next. The same segment, so the same number
     (``tests/test_hstep.py`` holds it to the scan)."""
+    return table_power_at(thrust, n_points, table_thrust, table_power_W, 0)[0]
+
+
+@njit(cache=True)
+def table_power_at(thrust, n_points, table_thrust, table_power_W, hint):
+    """:func:`table_power` and the segment it interpolated on (0 beyond the table's ends),
+    trying the segment ``hint`` first: a search that prices one thruster at nearby thrusts
+    (the setpoint search, :func:`auvpf.setpoints._layout_power`) passes the last one, and
+    where the thrust is still on it the bisection is skipped. The segment is the same either
+    way (the first ``j >= 1`` with ``xs[j] >= thrust``; the table's thrusts increase), so the
+    power is too."""
     xs, ys = table_thrust, table_power_W
     k = n_points
     if thrust <= xs[0]:
-        return ys[0]
+        return ys[0], 0
     if thrust >= xs[k - 1]:
-        return ys[k - 1]
-    j = _table_segment(thrust, k, xs)
+        return ys[k - 1], 0
+    if 1 <= hint < k and xs[hint - 1] < thrust <= xs[hint]:
+        j = hint
+    else:
+        j = _table_segment(thrust, k, xs)
     f = (thrust - xs[j - 1]) / (xs[j] - xs[j - 1])
-    return ys[j - 1] + f * (ys[j] - ys[j - 1])
+    return ys[j - 1] + f * (ys[j] - ys[j - 1]), j
 
 
 @njit(cache=True)
