@@ -26,9 +26,9 @@ from auvpf.qp import (
     tracking_qp_size,
 )
 from auvpf.runlog import STATE_COLUMNS
-from auvpf.setpoints import _layout_thrusts, steady_state_params
+from auvpf.setpoints import _layout_power, _layout_thrusts, steady_state_params
 from auvpf.simulation import SimulationSettings, fly
-from auvpf.vehicle import load_vehicle, shipped_vehicle, table_power
+from auvpf.vehicle import load_vehicle, shipped_vehicle, table_power, table_power_at
 
 HEAVY = shipped_vehicle("bluerov2_heavy")
 
@@ -107,6 +107,36 @@ def test_table_power_bisection_is_the_scan_bit_for_bit(points, thrusts, seed):
     for t in probes:
         ours, scan = table_power(float(t), n, xs, ys), _scan_table_power(float(t), n, xs, ys)
         assert ours == scan or (math.isnan(ours) and math.isnan(scan)), (t, ours, scan)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-50.0, 60.0, allow_nan=False), min_size=2, max_size=40, unique=True),
+       st.lists(st.floats(-80.0, 80.0, allow_nan=False), min_size=1, max_size=30),
+       st.integers(-3, 45))
+def test_table_power_from_any_hint_is_the_scan_bit_for_bit(points, thrusts, hint):
+    xs, ys = np.zeros(64), np.zeros(64)
+    n = len(points)
+    xs[:n] = np.sort(points)
+    ys[:n] = np.linspace(0.0, 300.0, n) ** 1.1
+    last = hint
+    for t in list(thrusts) + list(xs[:n]) + [math.nan]:
+        for h in (hint, last):  # a given hint, and the segment of the previous lookup
+            ours, j = table_power_at(float(t), n, xs, ys, h)
+            scan = _scan_table_power(float(t), n, xs, ys)
+            assert ours == scan or (math.isnan(ours) and math.isnan(scan)), (t, h, ours, scan)
+            assert 0 <= j < n
+        last = j
+
+
+def test_the_layouts_power_from_its_last_segments_is_the_scan():
+    sp = steady_state_params(HEAVY)
+    p = sp[0]
+    rng = np.random.default_rng(11)
+    for _ in range(200):  # thrusts near the last ones, and jumps
+        p["alloc_T"][:8] = p["alloc_T"][:8] + rng.normal(scale=rng.choice([0.1, 20.0]), size=8)
+        expected = sum(_scan_table_power(float(p["alloc_T"][i]), int(p["thr_npts"][i]),
+                                         p["thr_T"][i], p["thr_P"][i]) for i in range(8))
+        assert _layout_power(p) == expected
 
 
 # ---------------------------------------------------------------------- stage 2's kernels
