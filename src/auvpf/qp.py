@@ -265,6 +265,71 @@ def _tracking_hessian_nu2(P, weights, N, ny, H):
 
 
 @njit(cache=True)
+def _tracking_hessian_nu3(P, weights, N, ny, H):
+    """:func:`_tracking_hessian` for three inputs (the BlueROV2 Heavy's horizontal plane in
+    its forces, :func:`auvpf.mpc._reduced_plane`), as :func:`_tracking_hessian_nu2` is for two:
+    the same products, sums and writes in the same order, the running block in nine scalars
+    (``tests/test_hstep.py`` holds it to the general loop)."""
+    for d in range(N):
+        b00 = b01 = b02 = 0.0
+        b10 = b11 = b12 = 0.0
+        b20 = b21 = b22 = 0.0
+        for j in range(N - 1 - d, -1, -1):
+            i_hi = N - 1 - j
+            i_lo = i_hi - d
+            a00 = a01 = a02 = 0.0
+            a10 = a11 = a12 = 0.0
+            a20 = a21 = a22 = 0.0
+            for o in range(ny):
+                w = weights[o]
+                p0 = P[i_hi, o, 0] * w
+                p1 = P[i_hi, o, 1] * w
+                p2 = P[i_hi, o, 2] * w
+                q0 = P[i_lo, o, 0]
+                q1 = P[i_lo, o, 1]
+                q2 = P[i_lo, o, 2]
+                a00 += p0 * q0
+                a01 += p0 * q1
+                a02 += p0 * q2
+                a10 += p1 * q0
+                a11 += p1 * q1
+                a12 += p1 * q2
+                a20 += p2 * q0
+                a21 += p2 * q1
+                a22 += p2 * q2
+            b00 += a00
+            b01 += a01
+            b02 += a02
+            b10 += a10
+            b11 += a11
+            b12 += a12
+            b20 += a20
+            b21 += a21
+            b22 += a22
+            r = 3 * j
+            c = 3 * (j + d)
+            H[r, c] = 2.0 * b00
+            H[c, r] = 2.0 * b00
+            H[r, c + 1] = 2.0 * b01
+            H[c + 1, r] = 2.0 * b01
+            H[r, c + 2] = 2.0 * b02
+            H[c + 2, r] = 2.0 * b02
+            H[r + 1, c] = 2.0 * b10
+            H[c, r + 1] = 2.0 * b10
+            H[r + 1, c + 1] = 2.0 * b11
+            H[c + 1, r + 1] = 2.0 * b11
+            H[r + 1, c + 2] = 2.0 * b12
+            H[c + 2, r + 1] = 2.0 * b12
+            H[r + 2, c] = 2.0 * b20
+            H[c, r + 2] = 2.0 * b20
+            H[r + 2, c + 1] = 2.0 * b21
+            H[c + 1, r + 2] = 2.0 * b21
+            H[r + 2, c + 2] = 2.0 * b22
+            H[c + 2, r + 2] = 2.0 * b22
+
+
+
+@njit(cache=True)
 def _tracking_qp_into(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight, H, f,
                       ws):
     """:func:`tracking_qp` into ``H`` ``(N nu, N nu)`` and ``f`` ``(N nu,)``, with the
@@ -337,12 +402,31 @@ def _tracking_qp_into(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_w
     H[:, :] = 0.0
     if nu == 2:  # both planes of eq. 2's layout: the loop below with the block in scalars
         _tracking_hessian_nu2(P, weights, N, ny, H)
+    elif nu == 3:  # a layout's horizontal plane in surge, sway and yaw force
+        _tracking_hessian_nu3(P, weights, N, ny, H)
     else:
         _tracking_hessian(P, weights, N, nu, ny, blk, H)
     for a in range(m):
         H[a, a] += 2.0 * input_weight
     f[:] = 0.0
     for j in range(N):
+        if nu == 2 or nu == 3:  # the inputs' sums side by side, each in the loop's order below
+            acc0 = 0.0
+            acc1 = 0.0
+            acc2 = 0.0
+            for k in range(j, N):
+                for o in range(ny):
+                    we = e[k, o]
+                    w = weights[o]
+                    acc0 += P[k - j, o, 0] * w * we
+                    acc1 += P[k - j, o, 1] * w * we
+                    if nu == 3:
+                        acc2 += P[k - j, o, 2] * w * we
+            f[j * nu] = 2.0 * acc0
+            f[j * nu + 1] = 2.0 * acc1
+            if nu == 3:
+                f[j * nu + 2] = 2.0 * acc2
+            continue
         for a in range(nu):
             acc = 0.0
             for k in range(j, N):

@@ -31,7 +31,13 @@ from numba import njit
 
 from .allocation import allocate_into, pseudo_inverse, reduced_allocation
 from .records import record
-from .vehicle import MAX_POWER_POINTS, MAX_THRUSTERS, Vehicle, thrust_power
+from .vehicle import (
+    MAX_POWER_POINTS,
+    MAX_THRUSTERS,
+    Vehicle,
+    quadratic_power,
+    table_power_at,
+)
 
 #: Default pitch range of the setpoint search (rad), see :func:`optimal_setpoints`.
 PITCH_LIMIT = math.radians(20.0)
@@ -81,6 +87,7 @@ STEADY_STATE_DTYPE = np.dtype([
     ("pitch_free", "?"),  # no thruster acts in pitch: the pitch is held level (theta_s = 0)
     ("alloc_A", "f8", (MAX_THRUSTERS, 3)),  # closed-form thrusts per surge, heave, pitch force
     ("alloc_resid", "f8", (6, 3)),  # (I - Q Q') on those three: unattainable part of tau
+    ("alloc_spans", "?"),  # every entry of alloc_resid below RESIDUAL_NEGLIGIBLE: not checked
     ("alloc_Qt", "f8", (3, 6)),  # Q' on those three (rows surge, heave, pitch; r columns)
     ("alloc_Br", "f8", (6, MAX_THRUSTERS)),  # B_r = Q' B (r rows)
     ("alloc_r", "i8"),  # rank r of B
@@ -92,6 +99,7 @@ STEADY_STATE_DTYPE = np.dtype([
     ("thr_P", "f8", (MAX_THRUSTERS, MAX_POWER_POINTS)),  # ... and power (W)
     ("alloc_reach", "f8", (3, 2)),  # least and greatest surge, heave, pitch force in the box
     ("alloc_T", "f8", (MAX_THRUSTERS,)),  # scratch: the last steady thrusts (N)
+    ("thr_seg", "i8", (MAX_THRUSTERS,)),  # scratch: each power table's last segment
     ("alloc_tau", "f8", (6,)), ("alloc_lam", "f8", (6,)),  # scratch of the bounded case
 ])
 
@@ -116,12 +124,13 @@ def _layout_fields(v: Vehicle | None) -> dict:
     """The layout fields of :data:`STEADY_STATE_DTYPE` (all zero for eq. 2's layout)."""
     nt, npts = MAX_THRUSTERS, MAX_POWER_POINTS
     out = {"n_thr": 0, "pitch_free": False, "alloc_A": np.zeros((nt, 3)),
-           "alloc_resid": np.zeros((6, 3)), "alloc_Qt": np.zeros((3, 6)),
+           "alloc_resid": np.zeros((6, 3)), "alloc_spans": False, "alloc_Qt": np.zeros((3, 6)),
            "alloc_Br": np.zeros((6, nt)), "alloc_r": 0, "thr_lower": np.zeros(nt),
            "thr_upper": np.zeros(nt), "thr_w": np.zeros(nt), "thr_alpha": np.zeros(nt),
            "thr_npts": np.zeros(nt, dtype=np.int64), "thr_T": np.zeros((nt, npts)),
            "thr_P": np.zeros((nt, npts)), "alloc_reach": np.zeros((3, 2)),
-           "alloc_T": np.zeros(nt), "alloc_tau": np.zeros(6),
+           "alloc_T": np.zeros(nt), "thr_seg": np.zeros(nt, dtype=np.int64),
+           "alloc_tau": np.zeros(6),
            "alloc_lam": np.zeros(6)}
     if v is None:
         return out
@@ -133,7 +142,8 @@ def _layout_fields(v: Vehicle | None) -> dict:
     A = pseudo_inverse(B_r, w, lower < upper) @ Q.T
     resid = np.eye(6) - Q @ Q.T
     pitch_free = float(np.linalg.norm(resid[:, 4])) > 0.5
-    out.update(n_thr=n, pitch_free=pitch_free, alloc_r=r)
+    out.update(n_thr=n, pitch_free=pitch_free, alloc_r=r,
+               alloc_spans=bool(np.max(np.abs(resid[:, _STEADY_DOFS])) <= RESIDUAL_NEGLIGIBLE))
     out["alloc_A"][:n] = A[:, _STEADY_DOFS]
     out["alloc_resid"][:] = resid[:, _STEADY_DOFS]
     out["alloc_Qt"][:, :r] = Q[_STEADY_DOFS, :]
@@ -152,6 +162,12 @@ def _layout_fields(v: Vehicle | None) -> dict:
     return out
 
 
+#: Largest entry of ``(I - Q Q')`` on surge, heave and pitch for which the attainability check
+#: of :func:`_layout_thrusts` is skipped: its residual is then at most this times
+#: ``|surge| + |heave| + |pitch|``, below the check's ``1e-9 (1 + |surge| + |heave| + |pitch|)``
+#: for any force, so the check could not refuse one (a layout that spans those three, such as
+#: the BlueROV2 Heavy's, whose entries are rounding, 7e-16).
+RESIDUAL_NEGLIGIBLE = 1e-10
 #: Relative rounding allowance of a closed-form steady thrust at its bound (a thrust beyond
 #: its bound by at most ``BOUND_SLACK (1 + |T_min| + |T_max|)`` is that bound). The top surge
 #: speed puts thrusters exactly at their bound, where rounding (about 1e-10 N) would otherwise
@@ -171,12 +187,13 @@ def _layout_thrusts(sp, surge, heave, pitch):
     n = sp.n_thr
     T = sp.alloc_T
     A = sp.alloc_A
-    scale = 1.0 + abs(surge) + abs(heave) + abs(pitch)
-    for k in range(6):
-        res = sp.alloc_resid[k, 0] * surge + sp.alloc_resid[k, 1] * heave \
-            + sp.alloc_resid[k, 2] * pitch
-        if abs(res) > 1e-9 * scale:
-            return False
+    if not sp.alloc_spans:  # (with alloc_spans no force could fail this: RESIDUAL_NEGLIGIBLE)
+        scale = 1.0 + abs(surge) + abs(heave) + abs(pitch)
+        for k in range(6):
+            res = sp.alloc_resid[k, 0] * surge + sp.alloc_resid[k, 1] * heave \
+                + sp.alloc_resid[k, 2] * pitch
+            if abs(res) > 1e-9 * scale:
+                return False
     inside = True
     for i in range(n):
         t = A[i, 0] * surge + A[i, 1] * heave + A[i, 2] * pitch
@@ -214,12 +231,24 @@ def _layout_thrusts(sp, surge, heave, pitch):
 
 @njit(cache=True)
 def _layout_power(sp):
-    """Eq. 7 for the thrusts in ``sp.alloc_T``: the sum of each thruster's power
-    (:func:`auvpf.vehicle.thrust_power`, W)."""
+    """Eq. 7 for the thrusts in ``sp.alloc_T``: the sum of each thruster's power (W), the two
+    branches of :func:`auvpf.vehicle.thrust_power` written out (the same calls, so the same
+    numbers). Through ``thrust_power`` the table's arrays, views of this record, went through
+    one more call level whose reference counts the compiler did not remove: some 2,500 atomic
+    increments and decrements per BlueROV2 Heavy control step, 11-12 us of its stage 1
+    (``docs/performance.md``). Each table's lookup starts from the segment of its last one
+    (``sp.thr_seg``, :func:`auvpf.vehicle.table_power_at`), where the next point of a search
+    usually still is."""
     total = 0.0
     for i in range(sp.n_thr):
-        total += thrust_power(sp.alloc_T[i], sp.thr_alpha[i], sp.thr_npts[i], sp.thr_T[i],
-                              sp.thr_P[i])
+        k = sp.thr_npts[i]
+        if k == 0:
+            total += quadratic_power(sp.thr_alpha[i], sp.alloc_T[i])
+        else:  # from the segment of the last point priced (the same number, fewer steps)
+            power, j = table_power_at(sp.alloc_T[i], k, sp.thr_T[i], sp.thr_P[i],
+                                      sp.thr_seg[i])
+            sp.thr_seg[i] = j
+            total += power
     return total
 
 
@@ -455,11 +484,18 @@ def _eq9_objective(sp, v_uw, theta, slope, current_speed, psi_cd):
 def _eq9_objective_ap(sp, v_uw, theta, slope, v_a, v_p):
     """:func:`_eq9_objective` from the current's components ``V_c^a, V_c^p`` (m/s), computed
     once per search; ``sin(theta), cos(theta)`` once per point (the same numbers)."""
+    return _eq9_objective_sc(sp, v_uw, math.sin(theta), math.cos(theta), slope, v_a, v_p)
+
+
+@njit(cache=True)
+def _eq9_objective_sc(sp, v_uw, sth, cth, slope, v_a, v_p):
+    """:func:`_eq9_objective_ap` from ``sin(theta), cos(theta)``: the compass search of
+    :func:`_pattern_search` tries eight points on three pitches per iteration, and takes each
+    pitch's sine and cosine once (the same numbers)."""
     u_h = _speed_towards_waypoint_ap(v_uw, v_a, v_p)
     if not (u_h > 1e-6):  # also catches NaN
         return math.inf, 0.0, 0.0, u_h
     z_dot = slope * u_h
-    sth, cth = math.sin(theta), math.cos(theta)
     u_r = cth * v_uw - sth * z_dot
     w_r = sth * v_uw + cth * z_dot
     if sp.n_thr > 0:
@@ -522,13 +558,25 @@ def _pattern_search(sp, slope, current_speed, psi_cd, v_lo, v_hi, theta_limit,
     for _ in range(iterations):
         cv, ct = best_v, best_th
         moved = False
+        # the neighbours' three pitches (as the loop below computes them) and their sines and
+        # cosines, once per iteration
+        th_0 = min(max(ct + -1 * dth, -theta_limit), theta_limit)
+        th_1 = min(max(ct + 0 * dth, -theta_limit), theta_limit)
+        th_2 = min(max(ct + 1 * dth, -theta_limit), theta_limit)
+        s_0, s_1, s_2 = math.sin(th_0), math.sin(th_1), math.sin(th_2)
+        c_0, c_1, c_2 = math.cos(th_0), math.cos(th_1), math.cos(th_2)
         for a in range(-1, 2):
             vv = min(max(cv + a * dv, v_lo + 1e-9), v_hi)
             for b in range(-1, 2):
                 if a == 0 and b == 0:
                     continue
-                th = min(max(ct + b * dth, -theta_limit), theta_limit)
-                c = _eq9_objective_ap(sp, vv, th, slope, v_a, v_p)[0]
+                if b < 0:
+                    th, sth, cth = th_0, s_0, c_0
+                elif b == 0:
+                    th, sth, cth = th_1, s_1, c_1
+                else:
+                    th, sth, cth = th_2, s_2, c_2
+                c = _eq9_objective_sc(sp, vv, sth, cth, slope, v_a, v_p)[0]
                 if c < best_c:
                     best_v, best_th, best_c = vv, th, c
                     moved = True
