@@ -813,13 +813,20 @@ def _layout_plane(f0, A, x0, lay, idx, count, rows, inv_mass, outputs, weights, 
     return U, status
 
 
+#: A layout plane's largest state, forces and tracked outputs (NumPy integers, as
+#: :data:`PLANE_STATES`).
+LAYOUT_PLANE_STATES, LAYOUT_PLANE_FORCES, LAYOUT_PLANE_OUTPUTS = (np.int64(4), np.int64(3),
+                                                                  np.int64(3))
+
+
 @njit(cache=True)
 def layout_work_size(n, n_h, n_v, horizon):
     """Floats of a layout controller's work array (:func:`layout_track_into`): the thrusts
     (``n``), both planes' warm starts (``N n_h``, ``N n_v``) and the scratch of one plane at a
     time (at most 4 states, 3 forces and 3 outputs)."""
     plane = 4 + 4 + 16 + 8 + 3 + 3 + 3 + horizon * max(n_h, n_v) \
-        + reduced_plane_size(4, 3, 3, horizon)
+        + reduced_plane_size(LAYOUT_PLANE_STATES, LAYOUT_PLANE_FORCES, LAYOUT_PLANE_OUTPUTS,
+                             horizon)
     return n + horizon * (n_h + n_v) + plane
 
 

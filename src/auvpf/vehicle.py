@@ -159,7 +159,12 @@ def table_power(thrust, n_points, table_thrust, table_power_W):
     to 100 ns against the scan from ``j = 1`` it replaced, whose exit the processor mispredicts
     from one thruster to the next. The same segment, so the same number
     (``tests/test_hstep.py`` holds it to the scan)."""
-    return table_power_at(thrust, n_points, table_thrust, table_power_W, 0)[0]
+    return table_power_at(thrust, n_points, table_thrust, table_power_W, NO_SEGMENT_HINT)[0]
+
+
+#: ``hint`` of :func:`table_power_at` for no hint: a NumPy integer (numba compiles a kernel again
+#: for each Python constant that compiled code passes it; tests/test_compile_once.py).
+NO_SEGMENT_HINT = np.int64(0)
 
 
 @njit(cache=True)
