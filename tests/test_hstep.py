@@ -26,7 +26,7 @@ from auvpf.qp import (
     tracking_qp_size,
 )
 from auvpf.runlog import STATE_COLUMNS
-from auvpf.setpoints import _layout_power, _layout_thrusts, steady_state_params
+from auvpf.setpoints import _layout_power, _layout_thrusts
 from auvpf.simulation import SimulationSettings, fly
 from auvpf.vehicle import load_vehicle, shipped_vehicle, table_power, table_power_at
 
@@ -129,7 +129,7 @@ def test_table_power_from_any_hint_is_the_scan_bit_for_bit(points, thrusts, hint
 
 
 def test_the_layouts_power_from_its_last_segments_is_the_scan():
-    sp = steady_state_params(HEAVY)
+    sp = make_controller("proposed", HEAVY)._kernel  # the record the step's kernels read
     p = sp[0]
     rng = np.random.default_rng(11)
     for _ in range(200):  # thrusts near the last ones, and jumps
@@ -199,7 +199,9 @@ def test_layout_record_outputs_are_the_ones_the_step_built():
 
 
 def test_the_attainability_check_skipped_could_refuse_no_force():
-    sp = steady_state_params(HEAVY)
+    # the controller's kernel record, whose steady-state fields the step's kernels read (the
+    # kernel compiled for it is loaded, not compiled again for the steady-state record alone)
+    sp = make_controller("proposed", HEAVY)._kernel
     assert sp[0]["alloc_spans"]
     checked = sp.copy()
     checked[0]["alloc_spans"] = False
@@ -269,10 +271,13 @@ def test_layout_track_is_the_step_on_its_work_array():
         u_s, w_s, th_s, psi_ref = 0.4 + 0.1 * rng.random(), 0.01, 0.02, 0.1 * rng.random()
         args = (s, u_s, w_s, th_s, psi_ref, horizon, float(c["dt"]), float(c["surge_weight"]),
                 float(c["heave_weight"]), float(c["input_weight"]), 0.0)
-        failed = layout_track(lay, k, k, *args, warm_h, warm_v, thrusts)
+        # the planes' own records (the same values as the kernel record's plane fields), as
+        # tests/test_layout_reduced.py passes them: one compile of the wrappers for both
+        hp, vp = ctrl.horizontal_mpc.params, ctrl.vertical_mpc.params
+        failed = layout_track(lay, hp, vp, *args, warm_h, warm_v, thrusts)
         assert failed == 0
         work = ctrl._layout_work
-        assert layout_track_into(lay, k, k, *args, work) == 0
+        assert layout_track_into(lay, hp, vp, *args, work) == 0
         np.testing.assert_array_equal(ctrl._layout_thrusts, thrusts)
         np.testing.assert_array_equal(ctrl._layout_warm_h, warm_h)
         np.testing.assert_array_equal(ctrl._layout_warm_v, warm_v)
