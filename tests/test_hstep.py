@@ -13,6 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba.core.runtime import _nrt_python
+from test_step_cost import CURRENT, _states  # the states of test_step_cost's off-path leg
 
 from auvpf.allocation import solve_spd
 from auvpf.controllers import Segment, make_controller
@@ -216,19 +217,6 @@ def test_the_attainability_check_skipped_could_refuse_no_force():
 
 
 # ---------------------------------------------------------------------- the work array
-def _states(n: int = 30) -> list[np.ndarray]:
-    out = []
-    for i in range(n):
-        s = np.zeros(12)
-        s[0:3] = [0.4 * i, 0.3, 2.0 + 0.01 * i]
-        s[4], s[5] = 0.02, 0.05
-        s[6], s[7], s[8], s[11] = 0.45, 0.01, 0.02, 0.003
-        out.append(s)
-    return out
-
-
-SEGMENT = Segment(np.zeros(3), np.array([20.0, 0.0, 3.0]), np.array([20.0, 20.0, 3.0]))
-CURRENT = np.array([0.0417, 0.0963, 0.0])
 
 
 @pytest.mark.parametrize("method", ("proposed", "los", "eco"))
