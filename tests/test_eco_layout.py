@@ -26,7 +26,10 @@ from auvpf.turns import (
     corner_plan,
     course_ground_speed,
     ending_ramp_reference,
+    keep_corner_inputs,
+    lead_bound,
     mean_ramp_reference,
+    planned_corner,
     speed_held_rate,
     trochoid_plan,
     turned_corner,
@@ -174,6 +177,7 @@ def test_heavy_still_water_inspection_turn_flies_its_planned_radius():
 
     def recording(state, current, segment):
         out = step(state, current, segment)
+        planned_corner(ctrl._sp, ctrl._cfg, ctrl._memory)  # this step's plan, if not made
         m = ctrl._memory[0]
         plans.append((float(m["eco_corner_speed"]), float(m["eco_corner_rate"])))
         return out
@@ -229,3 +233,71 @@ def test_heavy_latched_turn_crabs_for_the_speed_flown_before_the_switch(current)
     second = make_controller("eco", HEAVY)
     psi_s = second.setpoints(state, cur, seg).psi
     assert math.remainder(psi_s - want, 2.0 * math.pi) == pytest.approx(0.0, abs=1e-9)
+
+
+# ---------------------------------------------------------------------- the plan where needed
+DROP = shipped_vehicle("drop_sphere")
+
+
+@pytest.mark.parametrize("trochoid", [True, False])
+@pytest.mark.parametrize("vehicle", [HEAVY, DROP], ids=["heavy", "drop_sphere"])
+@settings(max_examples=150, deadline=None)
+@given(course_1=st.floats(-math.pi, math.pi), course_change=st.floats(-3.1, 3.1),
+       speed_1=st.floats(0.02, 0.6), speed_2=st.floats(0.02, 0.6),
+       current=st.tuples(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3)),
+       legs=st.tuples(st.floats(0.05, 80.0), st.floats(0.05, 80.0)),
+       steady_power=st.floats(0.5, 200.0))
+def test_a_corner_plan_leads_by_at_most_its_bound(vehicle, trochoid, course_1, course_change,
+                                                  speed_1, speed_2, current, legs,
+                                                  steady_power):
+    """A corner is planned only where its turn may begin (the along-track distance to it
+    within :func:`lead_bound`): no plan, either way round or by :func:`turn_plan`, leads by
+    more than the bound, so a step that skips the plan latches exactly as one that made it.
+    The controller's own records (compiled for them by the step)."""
+    ctrl = make_controller("eco", vehicle)
+    ctrl._cfg[0]["turn_trochoid"] = trochoid
+    cur = np.array([*current, 0.0])
+    course_2 = course_1 + course_change
+    b1, b2 = crab_angle(cur, course_1, speed_1), crab_angle(cur, course_2, speed_2)
+    dchi = math.remainder(course_2 - course_1, 2.0 * math.pi)
+    dpsi = dchi - math.remainder(b2 - b1, 2.0 * math.pi)
+    keep_corner_inputs(ctrl._memory, course_1, course_2, course_1 - b1, dchi, dpsi, speed_1,
+                       speed_2, cur, course_ground_speed(cur, course_1, speed_1, b1),
+                       course_ground_speed(cur, course_2, speed_2, b2), legs[0], legs[1],
+                       steady_power, 0.3)
+    bound = lead_bound(ctrl._cfg, ctrl._memory)
+    m = ctrl._memory[0]
+    assert m["eco_plan_pending"]
+    planned_corner(ctrl._sp, ctrl._cfg, ctrl._memory)
+    assert not m["eco_plan_pending"]
+    lead = float(m["eco_lead"])
+    assert math.isfinite(lead) and 0.0 <= lead <= bound
+    assert bound <= max(0.5 * legs[0], 0.5 * min(legs)) * (1.0 + 1e-8)  # f_leg 0.5
+
+
+def test_a_corner_is_planned_only_near_it_and_its_plan_is_the_steps():
+    """On the Heavy's lawnmower eco plans a corner at the steps near it only, and the plan
+    made there is the one the step's inputs give (planned again from the kept inputs: the
+    same numbers). Most of each leg makes no plan: that is what the skip saves."""
+    case = table1_cases([(0.0417, 0.0963)], missions=["lawnmower"], methods=["eco"],
+                        figure_current=None)[0]
+    ctrl = make_controller("eco", HEAVY, mission=case.mission)
+    pending, step = [], ctrl.step
+
+    def recording(state, current, segment):
+        out = step(state, current, segment)
+        m = ctrl._memory[0]
+        pending.append(bool(m["eco_plan_pending"]))
+        if not m["eco_plan_pending"] and m["eco_has_corner"] and not m["eco_latched"]:
+            made = (float(m["eco_lead"]), float(m["eco_corner_rate"]))
+            m["eco_plan_pending"] = True  # plan again from the kept inputs
+            planned_corner(ctrl._sp, ctrl._cfg, ctrl._memory)
+            assert (float(m["eco_lead"]), float(m["eco_corner_rate"])) == made
+        return out
+
+    ctrl.step = recording
+    result = simulate(HEAVY, case.mission, ctrl, case.current,
+                      settings=SimulationSettings(max_time_s=300.0))
+    assert len(result.log) > 1000
+    share = np.mean(pending)
+    assert 0.3 < share < 1.0  # skipped on most steps of a leg, made near the corners

@@ -100,6 +100,7 @@ from .setpoints import (
     steady_state_params,
 )
 from .turns import (
+    PLAN_INPUTS,
     TurnSettings,
     all_finite,
     eco_yaw_setpoint,
@@ -436,6 +437,8 @@ MEMORY_DTYPE = np.dtype([
     ("eco_aborted", np.bool_),  # the early turn missed its corner: guide to it on leg 1
     ("eco_corner_speed", np.float64),  # relative speed U_r of the planned turn (m/s) ...
     ("eco_turn_speed", np.float64),  # ... and the one the present rate limit is for (m/s)
+    ("eco_plan_pending", np.bool_),  # the coming corner's plan is to be made from ...
+    ("eco_plan_in", np.float64, (PLAN_INPUTS,)),  # ... these inputs (auvpf.turns)
     # ilos and alos only: the states of the laws, zeroed when the segment changes
     ("comp_has_segment", np.bool_),  # the states belong to this segment:
     ("comp_start", np.float64, (3,)), ("comp_end", np.float64, (3,)),  # (m)

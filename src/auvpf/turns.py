@@ -690,6 +690,116 @@ def speed_held_rate(rate, planned_speed, speed):
     return rate
 
 
+#: Where :func:`keep_corner_inputs` keeps a corner's plan inputs in the memory's
+#: ``eco_plan_in`` (:func:`planned_corner` plans from them).
+(PLAN_COURSE_1, PLAN_COURSE_2, PLAN_HEADING_1, PLAN_COURSE_CHANGE, PLAN_HEADING_CHANGE,
+ PLAN_SPEED_1, PLAN_SPEED_2, PLAN_CURRENT_X, PLAN_CURRENT_Y, PLAN_GROUND_SPEED_1,
+ PLAN_GROUND_SPEED_2, PLAN_LEG_1, PLAN_LEG_2, PLAN_STEADY_POWER, PLAN_RATE) = range(15)
+#: Size of the memory's ``eco_plan_in``.
+PLAN_INPUTS = 15
+#: Relative margin of :func:`lead_bound` over the largest lead a plan can have (rounding).
+LEAD_BOUND_MARGIN = 1e-9
+
+
+@njit(cache=True)
+def keep_corner_inputs(mem, course_1, course_2, heading_1, course_change, heading_change,
+                       speed_1, speed_2, current_ned, ground_speed_1, ground_speed_2, leg_1,
+                       leg_2, steady_power, rate):
+    """Keep this step's inputs of the coming corner's plan in ``mem[0].eco_plan_in``, to be
+    planned by :func:`planned_corner` when the plan is needed (``eco_plan_pending``).
+
+    The plan (:func:`corner_plan`, :func:`turn_plan`) costs about 4 us on a layout (both ways
+    round, 24 samples each), and is needed at a step only where the turn may begin (the
+    along-track distance to the corner within :func:`lead_bound`) or at the step after the
+    target switched past the corner unlatched (the last step's plan); elsewhere it is not
+    computed. A plan computed later from the kept inputs is the one this step would have
+    computed, bit for bit. Angles (rad), speeds (m/s), lengths (m), power (W): the legs'
+    courses ``chi_1, chi_2``, leg 1's steady heading ``chi_1 - beta_1``, ``Delta chi``,
+    ``Delta psi``, the relative speeds ``v_1, v_2``, the horizontal current (NED), the ground
+    speeds along the courses, the legs' horizontal lengths, ``P_0`` and the straight-leg rate
+    limit ``r*`` (:func:`turn_plan`'s ``rate``).
+    """
+    m = mem[0]
+    a = m.eco_plan_in
+    a[PLAN_COURSE_1], a[PLAN_COURSE_2], a[PLAN_HEADING_1] = course_1, course_2, heading_1
+    a[PLAN_COURSE_CHANGE], a[PLAN_HEADING_CHANGE] = course_change, heading_change
+    a[PLAN_SPEED_1], a[PLAN_SPEED_2] = speed_1, speed_2
+    a[PLAN_CURRENT_X], a[PLAN_CURRENT_Y] = current_ned[0], current_ned[1]
+    a[PLAN_GROUND_SPEED_1], a[PLAN_GROUND_SPEED_2] = ground_speed_1, ground_speed_2
+    a[PLAN_LEG_1], a[PLAN_LEG_2] = leg_1, leg_2
+    a[PLAN_STEADY_POWER], a[PLAN_RATE] = steady_power, rate
+    m.eco_plan_pending = True
+
+
+@njit(cache=True)
+def _fallback_plan(cfg, a):
+    """:func:`turn_plan` of the kept inputs ``a`` (``mem[0].eco_plan_in``): ``(L, r_turn)``."""
+    c = cfg[0]
+    return turn_plan(a[PLAN_COURSE_CHANGE], a[PLAN_HEADING_CHANGE],
+                     0.5 * (a[PLAN_GROUND_SPEED_1] + a[PLAN_GROUND_SPEED_2]), a[PLAN_RATE],
+                     c.turn_miss_distance, c.turn_leg_fraction * min(a[PLAN_LEG_1], a[PLAN_LEG_2]),
+                     c.turn_max_rate, math.hypot(a[PLAN_CURRENT_X], a[PLAN_CURRENT_Y]),
+                     c.turn_drift_distance)
+
+
+@njit(cache=True)
+def lead_bound(cfg, mem):
+    """An upper bound (m) on the lead ``L`` of the kept corner's plan, without planning it.
+
+    :func:`trochoid_plan`'s lead is at most its ``max_lead``, ``min(f_leg leg_1, L_cap)``
+    (its rate is at least ``L_1 / max_lead``); where it has no plan the lead is
+    :func:`turn_plan`'s, which is cheap (closed form) and computed here. Widened by
+    :data:`LEAD_BOUND_MARGIN` for rounding. A turn cannot begin where the along-track distance
+    to the corner exceeds it.
+    """
+    c = cfg[0]
+    a = mem[0].eco_plan_in
+    bound = _fallback_plan(cfg, a)[0]
+    if c.turn_trochoid:
+        bound = max(bound, min(c.turn_leg_fraction * a[PLAN_LEG_1], c.turn_max_lead))
+    return bound * (1.0 + LEAD_BOUND_MARGIN)
+
+
+@njit(cache=True)
+def planned_corner(sp, cfg, mem) -> bool:
+    """Plan the corner of the inputs kept by :func:`keep_corner_inputs`, if that is pending:
+    the lead ``L`` (``eco_lead``), the turn's rate (``eco_corner_rate``), its relative speed
+    ``(v_1 + v_2) / 2`` (``eco_corner_speed``) and its way round (``eco_corner_sign``) in
+    ``mem[0]``. :func:`corner_plan` (eq. 2's layout: the shorter way round first; another:
+    the cheaper way) if ``turn_trochoid``, else or where it has no plan :func:`turn_plan`.
+    Returns True (for use in a condition)."""
+    m = mem[0]
+    if not m.eco_plan_pending:
+        return True
+    c = cfg[0]
+    p = sp[0]
+    a = m.eco_plan_in
+    speed = 0.5 * (a[PLAN_SPEED_1] + a[PLAN_SPEED_2])
+    dpsi = a[PLAN_HEADING_CHANGE]
+    planned = False
+    lead, r_turn = math.nan, math.nan
+    if c.turn_trochoid:
+        plan = corner_plan(
+            TurnCorner(a[PLAN_COURSE_1], a[PLAN_COURSE_2], a[PLAN_HEADING_1], dpsi, speed,
+                       a[PLAN_CURRENT_X], a[PLAN_CURRENT_Y], a[PLAN_GROUND_SPEED_1],
+                       a[PLAN_GROUND_SPEED_2],
+                       min(c.turn_leg_fraction * a[PLAN_LEG_1], c.turn_max_lead),
+                       min(c.turn_leg_fraction * a[PLAN_LEG_2], c.turn_max_lead)),
+            TurnCost(a[PLAN_STEADY_POWER], c.turn_thrust_per_rate, p.alpha,
+                     c.turn_miss_distance, c.turn_deviation_distance, c.turn_max_rate),
+            p.n_thr > 0)
+        planned, lead, r_turn, dpsi = plan.feasible, plan.lead, plan.turn_rate, \
+            plan.heading_change
+    if not planned:
+        lead, r_turn = _fallback_plan(cfg, a)
+    m.eco_lead = lead
+    m.eco_corner_rate = r_turn
+    m.eco_corner_speed = speed  # the turn's relative speed in the plan
+    m.eco_corner_sign = 1.0 if dpsi >= 0.0 else -1.0
+    m.eco_plan_pending = False
+    return True
+
+
 @njit(cache=True)
 def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_next, st):
     """The eco yaw setpoint (rad): eq. 4 on the guided leg, rate-limited (:mod:`auvpf.turns`).
@@ -702,7 +812,8 @@ def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_n
       ``beta_2`` (at ``v_2``), ``Delta chi``, ``Delta psi`` and the ground speeds along the
       two courses; :func:`auvpf.turns.trochoid_plan` (at ``(v_1 + v_2) / 2``; which way
       round: :func:`corner_plan`) gives the lead ``L`` and the turn's rate ``r_turn``, or
-      :func:`auvpf.turns.turn_plan` if it has none. Once the along-track distance to the
+      :func:`auvpf.turns.turn_plan` if it has none (made only where it is needed, from the
+      step's inputs: :func:`keep_corner_inputs`). Once the along-track distance to the
       target is at most ``L`` the guidance switches to the next leg (latched for this corner)
       and the rate limit is ``r_turn`` until the setpoint has caught up with the LOS heading;
       a latched turn that gets :data:`TURN_ABORT_DISTANCE` farther from the corner than its
@@ -736,6 +847,7 @@ def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_n
     if m.eco_has_corner and same_point(m.eco_corner, seg_start):
         # the target has switched past the planned corner
         if not m.eco_latched:  # the turn had not begun (lead within the acceptance radius)
+            planned_corner(sp, cfg, mem)  # the plan of the last step before the switch
             begin_turn(mem, m.eco_corner_rate, m.eco_corner_sign)
         m.eco_has_corner = False
         m.eco_latched = False
@@ -761,34 +873,15 @@ def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_n
             dpsi = dchi - ssa(beta2 - beta)
             u_g1 = course_ground_speed(current_ned, gamma, v, beta)
             u_g2 = course_ground_speed(current_ned, gamma2, v2, beta2)
-            planned = False
-            lead, r_turn = math.nan, math.nan
-            if c.turn_trochoid:
-                # eq. 2's layout: the shorter way round first; another: the cheaper way
-                plan = corner_plan(
-                    TurnCorner(gamma, gamma2, gamma - beta, dpsi, 0.5 * (v + v2),
-                               current_ned[0], current_ned[1], u_g1, u_g2,
-                               min(c.turn_leg_fraction * len1, c.turn_max_lead),
-                               min(c.turn_leg_fraction * len2, c.turn_max_lead)),
-                    TurnCost(p0, c.turn_thrust_per_rate, p.alpha, c.turn_miss_distance,
-                             c.turn_deviation_distance, c.turn_max_rate), p.n_thr > 0)
-                planned, lead, r_turn, dpsi = plan.feasible, plan.lead, plan.turn_rate, \
-                    plan.heading_change
-            if not planned:
-                lead, r_turn = turn_plan(dchi, dpsi, 0.5 * (u_g1 + u_g2), rate,
-                                         c.turn_miss_distance,
-                                         c.turn_leg_fraction * min(len1, len2), c.turn_max_rate,
-                                         math.hypot(current_ned[0], current_ned[1]),
-                                         c.turn_drift_distance)
-            m.eco_lead = lead
-            m.eco_corner_rate = r_turn
-            m.eco_corner_speed = 0.5 * (v + v2)  # the turn's relative speed in the plan
-            m.eco_corner_sign = 1.0 if dpsi >= 0.0 else -1.0
+            keep_corner_inputs(mem, gamma, gamma2, gamma - beta, dchi, dpsi, v, v2,
+                               current_ned, u_g1, u_g2, len1, len2, p0, rate)
         remaining = (seg_end[0] - state[I_X]) * math.cos(gamma) \
             + (seg_end[1] - state[I_Y]) * math.sin(gamma)
         distance = math.sqrt((seg_end[0] - state[I_X]) ** 2 + (seg_end[1] - state[I_Y]) ** 2
                              + (seg_end[2] - state[I_Z]) ** 2)
-        if not m.eco_latched and not m.eco_aborted and remaining <= m.eco_lead:
+        if not m.eco_latched and not m.eco_aborted \
+                and remaining <= lead_bound(cfg, mem) and planned_corner(sp, cfg, mem) \
+                and remaining <= m.eco_lead:
             m.eco_latched = True
             m.eco_closest = distance
             begin_turn(mem, m.eco_corner_rate, m.eco_corner_sign)
@@ -807,6 +900,7 @@ def eco_yaw_setpoint(sp, cfg, mem, state, current_ned, seg_start, seg_end, seg_n
     else:
         m.eco_has_corner = False
         m.eco_latched = False
+        m.eco_plan_pending = False
         m.eco_lead = 0.0
     if not m.eco_turning:
         m.eco_rate_limit = rate
