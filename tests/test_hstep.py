@@ -15,9 +15,9 @@ from hypothesis import strategies as st
 from numba.core.runtime import _nrt_python
 from test_step_cost import CURRENT, _states  # the states of test_step_cost's off-path leg
 
-from auvpf.allocation import solve_spd
 from auvpf.controllers import Segment, make_controller
 from auvpf.currents import ConstantCurrent
+from auvpf.linalg import solve_spd
 from auvpf.missions import make_mission
 from auvpf.mpc import layout_params, layout_track, layout_track_into, layout_work_size
 from auvpf.qp import (

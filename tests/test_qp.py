@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 from numba import njit
 from scipy.optimize import lsq_linear, minimize
 
+from auvpf.linalg import cholesky_into
 from auvpf.qp import (
-    _cholesky_into,
     _mv,
     _mv_into,
     _tracking_hessian,
@@ -112,7 +112,7 @@ def test_unknown_solver_is_refused():
 
 @njit(cache=False)
 def _cholesky_rowwise(Hf, L, n):
-    """The textbook loop, one entry at a time (the order of :func:`_cholesky_into`'s sums)."""
+    """The textbook loop, one entry at a time (the order of :func:`cholesky_into`'s sums)."""
     for a in range(n):
         acc = Hf[a, a]
         for c in range(a):
@@ -146,7 +146,7 @@ def test_interleaved_cholesky_is_the_textbook_loop(n, seed, spd):
     G = rng.normal(size=(n, n))
     Hf = G @ G.T + (n * np.eye(n) if spd else -2.0 * n * np.eye(n))
     L1, L2 = np.zeros((n, n)), np.zeros((n, n))
-    ok1, ok2 = _cholesky_into(Hf, L1, n), _cholesky_rowwise(Hf, L2, n)
+    ok1, ok2 = cholesky_into(Hf, L1, n, 0.0), _cholesky_rowwise(Hf, L2, n)
     assert ok1 == ok2 == spd
     if spd:
         assert np.array_equal(L1, L2)

@@ -22,10 +22,10 @@ the closed form after one step. ``tests/test_allocation.py`` checks it against D
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
+
+from .linalg import solve_spd
 
 #: Iteration limit of :func:`allocate_into`.
 ALLOCATION_MAX_ITER = 60
@@ -76,81 +76,6 @@ def _dual_value(B_r, tau_r, w, lower, upper, lam, T):
         T[i] = t
         g += 0.5 * w[i] * t * t - s * t
     return g
-
-
-@njit(cache=True)
-def solve_spd(H, b, x):
-    """Solve ``H x = b`` for a small symmetric positive (semi-)definite ``H`` (Cholesky, with
-    a tiny diagonal shift when a pivot vanishes). ``H`` is overwritten.
-
-    The factor column by column, each entry's sum over ``k`` in increasing order; the entries
-    below the diagonal four rows at a time and the forward substitution's sums over the solved
-    unknowns four rows at a time: independent sums interleaved (as
-    :func:`auvpf.qp._cholesky_into`), each in its own order, so the same numbers as one row at
-    a time (``tests/test_hstep.py``). On the BlueROV2 Heavy's 30 x 30 horizontal plane it
-    took the plane's solve from about 6 to 2 us."""
-    r = H.shape[0]
-    scale = 0.0
-    for k in range(r):
-        scale = max(scale, abs(H[k, k]))
-    shift = 1e-13 * (scale + 1e-300)
-    for j in range(r):
-        acc = H[j, j]
-        for k in range(j):
-            acc -= H[j, k] * H[j, k]
-        if acc <= shift:
-            acc += shift * 1e3
-        ljj = math.sqrt(acc)
-        H[j, j] = ljj
-        i = j + 1
-        while i + 3 < r:
-            s0, s1, s2, s3 = H[i, j], H[i + 1, j], H[i + 2, j], H[i + 3, j]
-            for k in range(j):
-                ljk = H[j, k]
-                s0 -= H[i, k] * ljk
-                s1 -= H[i + 1, k] * ljk
-                s2 -= H[i + 2, k] * ljk
-                s3 -= H[i + 3, k] * ljk
-            H[i, j], H[i + 1, j] = s0 / ljj, s1 / ljj
-            H[i + 2, j], H[i + 3, j] = s2 / ljj, s3 / ljj
-            i += 4
-        while i < r:
-            acc2 = H[i, j]
-            for k in range(j):
-                acc2 -= H[i, k] * H[j, k]
-            H[i, j] = acc2 / ljj
-            i += 1
-    i = 0
-    while i + 3 < r:  # rows i..i+3: their sums over the unknowns solved before row i, then on
-        s0, s1, s2, s3 = b[i], b[i + 1], b[i + 2], b[i + 3]
-        for k in range(i):
-            xk = x[k]
-            s0 -= H[i, k] * xk
-            s1 -= H[i + 1, k] * xk
-            s2 -= H[i + 2, k] * xk
-            s3 -= H[i + 3, k] * xk
-        x[i] = s0 / H[i, i]
-        s1 -= H[i + 1, i] * x[i]
-        x[i + 1] = s1 / H[i + 1, i + 1]
-        s2 -= H[i + 2, i] * x[i]
-        s2 -= H[i + 2, i + 1] * x[i + 1]
-        x[i + 2] = s2 / H[i + 2, i + 2]
-        s3 -= H[i + 3, i] * x[i]
-        s3 -= H[i + 3, i + 1] * x[i + 1]
-        s3 -= H[i + 3, i + 2] * x[i + 2]
-        x[i + 3] = s3 / H[i + 3, i + 3]
-        i += 4
-    while i < r:
-        acc = b[i]
-        for k in range(i):
-            acc -= H[i, k] * x[k]
-        x[i] = acc / H[i, i]
-        i += 1
-    for i in range(r - 1, -1, -1):
-        acc = x[i]
-        for k in range(i + 1, r):
-            acc -= H[k, i] * x[k]
-        x[i] = acc / H[i, i]
 
 
 @njit(cache=True)

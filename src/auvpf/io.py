@@ -662,7 +662,8 @@ class OutputSet:
 
     def _move_all(self, staging: Path) -> list[Path]:
         """Rename each staged file into place and the removed files out (into the staging
-        folder, deleted with it), rolling back all of them if one fails."""
+        folder, deleted with it), rolling back all of them if one fails (and re-raising:
+        :meth:`commit` words the error)."""
         backups = staging / ".previous"
         backups.mkdir()
         done: list[tuple[Path, Path | None]] = []
@@ -683,7 +684,7 @@ class OutputSet:
                 if final.is_file():
                     os.replace(final, backups / name)
                     removed.append((final, backups / name))
-        except BaseException as exc:
+        except BaseException:
             for final, backup in reversed(removed):
                 try:
                     os.replace(backup, final)
@@ -697,10 +698,7 @@ class OutputSet:
                         os.replace(backup, final)
                 except OSError:
                     pass
-            if isinstance(exc, OSError) and not isinstance(exc, OutputError):
-                raise OutputError(f"{self.directory}: cannot write outputs "
-                                  f"({exc.strerror or exc}); nothing written") from None
-            raise
+            raise  # an OSError becomes commit's one OutputError line
         return [final for final, _ in done]
 
 

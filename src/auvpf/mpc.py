@@ -39,8 +39,8 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 from numba import njit
 
-from .allocation import solve_spd
 from .fossen import I_PSI, I_Q, I_R, I_THETA, I_U, I_V, I_W, ssa
+from .linalg import solve_spd
 from .qp import (
     BOX_QP_MAX_ITER,
     BOX_QP_TOL,
@@ -696,7 +696,7 @@ def _reduced_plane_into(f0, A, x0, lay, idx, count, nf, states, R, fmap, inv_mas
     ``T = map v`` with ``B_r T = R v`` and ``|T| = |v|`` (:func:`layout_params`). In ``v`` the
     problem is eq. 10 or 11 with the input matrix ``R`` scaled by the inverse masses: ``nf N``
     unknowns (30 or 20 for the BlueROV2 Heavy) instead of ``count N`` (40 and 40), solved by
-    one Cholesky factorisation (:func:`auvpf.allocation.solve_spd`). Eco's ``w N^2`` per step
+    one Cholesky factorisation (:func:`auvpf.linalg.solve_spd`). Eco's ``w N^2`` per step
     is ``w ((R v)_N)^2``, ``N`` being the plane's last force.
 
     ``ws`` is the scratch (:func:`reduced_plane_size` floats) in place of the fresh arrays of

@@ -24,6 +24,8 @@ import daqp
 import numpy as np
 from numba import njit
 
+from .linalg import cholesky_into
+
 #: QP solvers of :func:`solve_box_qp`.
 QP_SOLVERS = ("native", "daqp")
 #: Iteration limit and gradient tolerance of :func:`box_qp` in the MPCs. The limit is a NumPy
@@ -464,45 +466,6 @@ def box_qp_size(n):
 
 
 @njit(cache=True)
-def _cholesky_into(Hf, L, n):
-    """Cholesky factor ``Hf = L L'`` of the leading ``n x n`` block (of which it reads the lower
-    triangle only) into the lower triangle of ``L``; False if that block is not positive
-    definite (or not finite).
-
-    The textbook column order (each entry's sum over ``c`` in increasing order), with the
-    entries below the diagonal four rows at a time: four independent sums interleaved, as in
-    :func:`_mv_into`, the same numbers (``tests/test_qp.py`` holds it to the one-row-at-a-time
-    loop)."""
-    for a in range(n):
-        acc = Hf[a, a]
-        for c in range(a):
-            acc -= L[a, c] * L[a, c]
-        if not acc > 0.0:
-            return False
-        laa = math.sqrt(acc)
-        L[a, a] = laa
-        b = a + 1
-        while b + 3 < n:
-            s0, s1, s2, s3 = Hf[b, a], Hf[b + 1, a], Hf[b + 2, a], Hf[b + 3, a]
-            for c in range(a):
-                lac = L[a, c]
-                s0 -= L[b, c] * lac
-                s1 -= L[b + 1, c] * lac
-                s2 -= L[b + 2, c] * lac
-                s3 -= L[b + 3, c] * lac
-            L[b, a], L[b + 1, a] = s0 / laa, s1 / laa
-            L[b + 2, a], L[b + 3, a] = s2 / laa, s3 / laa
-            b += 4
-        while b < n:
-            acc2 = Hf[b, a]
-            for c in range(a):
-                acc2 -= L[b, c] * L[a, c]
-            L[b, a] = acc2 / laa
-            b += 1
-    return True
-
-
-@njit(cache=True)
 def _box_qp_into(H, f, lower, upper, max_iter, tol, x_init, x, ws, iws):
     """:func:`box_qp` with the solution written into ``x`` ``(n,)`` and the scratch ``ws``
     (:func:`box_qp_size` floats) and ``iws`` (``2 n`` int64) instead of fresh arrays: the
@@ -541,7 +504,7 @@ def _box_qp_into(H, f, lower, upper, max_iter, tol, x_init, x, ws, iws):
     dx[:] = 0.0
     for it in range(max_iter):
         # an int64 from the start: numba's type inference first resolves a call with a
-        # counter's initial literal type and compiled _cholesky_into for Literal[int](0) too
+        # counter's initial literal type and compiled cholesky_into for Literal[int](0) too
         nfree = np.int64(0)
         for i in range(n):
             at_lo = x[i] <= lower[i] and grad[i] > 0.0
@@ -563,12 +526,12 @@ def _box_qp_into(H, f, lower, upper, max_iter, tol, x_init, x, ws, iws):
         for a in range(nfree):
             gf[a] = grad[idx[a]]
         if nfree == n:  # no bound active: the factor of H itself
-            factored = _cholesky_into(H, L, n)
+            factored = cholesky_into(H, L, n, 0.0)
         else:  # the free block's lower triangle, which is all the factorisation reads
             for a in range(nfree):
                 for b in range(a, nfree):
                     Hf[b, a] = H[idx[b], idx[a]]
-            factored = _cholesky_into(Hf, L, nfree)
+            factored = cholesky_into(Hf, L, nfree, 0.0)
         if not factored:
             return -1, it
         for a in range(nfree):
