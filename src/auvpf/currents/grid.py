@@ -326,8 +326,48 @@ def _spans(mission, grid, unit: str, mission_m=None, grid_m=None, direction: str
 
 
 # ---------------------------------------------------------------------- the field
+class NodeField:
+    """The field protocol of a current held on nodes and evaluated by a compiled kernel
+    (:class:`GriddedCurrent`, :class:`auvpf.currents.mapped.MappedGridCurrent`).
+
+    A subclass gives ``_evaluate(position, t) -> (velocity, gradient, time_derivative)`` (the
+    kernel on its arrays) and ``_make_sampler()`` (its compiled form, made once into the
+    dataclass field ``_compiled``); ``velocity``, ``gradient`` and ``time_derivative`` are the
+    three parts of one evaluation.
+    """
+
+    def velocity(self, position: np.ndarray, t: float) -> np.ndarray:
+        return self._evaluate(np.asarray(position, dtype=float), float(t))[0]
+
+    def gradient(self, position: np.ndarray, t: float) -> np.ndarray:
+        return self._evaluate(np.asarray(position, dtype=float), float(t))[1]
+
+    def time_derivative(self, position: np.ndarray, t: float) -> np.ndarray:
+        return self._evaluate(np.asarray(position, dtype=float), float(t))[2]
+
+    def sampler(self, until_s: float = 0.0):
+        """The compiled form (:mod:`auvpf.currents.sampler`), made at the first call."""
+        if not self._compiled:  # a memo (the plant asks at every step); valid at any time
+            self._compiled.append(self._make_sampler())
+        return self._compiled[0]
+
+
+def fastest_node(velocity_mps: np.ndarray, info) -> tuple[tuple, float, str] | None:
+    """The node of the largest speed ``|V|`` (m/s, 3D) of ``velocity_mps`` (``(..., 3)``):
+    ``(index, speed, variable)``, ``variable`` being the file's name (from ``info``'s
+    ``variables``) of the largest component there; None if every node is NaN."""
+    speed = np.sqrt(np.sum(velocity_mps * velocity_mps, axis=-1))
+    if velocity_mps.size == 0 or np.all(np.isnan(speed)):
+        return None
+    index = np.unravel_index(int(np.nanargmax(speed)), speed.shape)
+    k = int(np.argmax(np.abs(velocity_mps[index])))
+    role = ("north", "east", "up")[k]
+    variable = ((info or {}).get("variables") or {}).get(role, f"{role}ward velocity")
+    return index, float(speed[index]), str(variable)
+
+
 @dataclass(frozen=True, eq=False)
-class GriddedCurrent:
+class GriddedCurrent(NodeField):
     """A current field interpolated from a grid (a NetCDF forecast, a model run, a sample).
 
     None of the paper's assumptions holds in general: it varies in space and time, has
@@ -367,21 +407,12 @@ class GriddedCurrent:
         if not isinstance(self.frame, TangentPlane):
             raise InputError(self.source, "frame", "expected a TangentPlane")
 
-    def velocity(self, position: np.ndarray, t: float) -> np.ndarray:
-        return grid_current(self.arrays, np.asarray(position, dtype=float), float(t))[0]
+    def _evaluate(self, position, t):
+        return grid_current(self.arrays, position, t)
 
-    def gradient(self, position: np.ndarray, t: float) -> np.ndarray:
-        return grid_current(self.arrays, np.asarray(position, dtype=float), float(t))[1]
-
-    def time_derivative(self, position: np.ndarray, t: float) -> np.ndarray:
-        return grid_current(self.arrays, np.asarray(position, dtype=float), float(t))[2]
-
-    def sampler(self, until_s: float = 0.0):
-        """The compiled form (:mod:`auvpf.currents.sampler`): :func:`grid_current_into` on
-        :attr:`arrays`."""
-        if not self._compiled:  # a memo (the plant asks at every step); valid at any time
-            self._compiled.append(grid_sampler(self.arrays))
-        return self._compiled[0]
+    def _make_sampler(self):
+        """:func:`grid_current_into` on :attr:`arrays`."""
+        return grid_sampler(self.arrays)
 
     def check_covers(self, bbox_ned_m, duration_s: float | None, margin_m: float = 0.0,
                      source: str | None = None) -> None:
@@ -407,15 +438,10 @@ class GriddedCurrent:
         """The largest speed ``|V|`` (m/s, 3D) among the loaded nodes: ``(speed, variable,
         where)``, the variable being the file's name of the largest component there
         (``uo``) and ``where`` the node in degrees, m and UTC; None if every node is NaN."""
-        vel = self.arrays.velocity_mps
-        speed = np.sqrt(np.sum(vel * vel, axis=-1))
-        if vel.size == 0 or np.all(np.isnan(speed)):
+        found = fastest_node(self.arrays.velocity_mps, self.info)
+        if found is None:
             return None
-        flat = int(np.nanargmax(speed))
-        it, iz, ix, iy = np.unravel_index(flat, speed.shape)
-        k = int(np.argmax(np.abs(vel[it, iz, ix, iy])))
-        role = ("north", "east", "up")[k]
-        variable = ((self.info or {}).get("variables") or {}).get(role, f"{role}ward velocity")
+        (it, iz, ix, iy), speed, variable = found
         g = self.arrays
         lat, lon = (float(c) for c in self.frame.geodetic(g.x_m[ix], g.y_m[iy],
                                                            self.convention_360))
@@ -424,7 +450,7 @@ class GriddedCurrent:
         if self.start_time is not None:
             when = self.start_time + np.timedelta64(int(round(g.t_s[it] * 1e9)), "ns")
             where += f", {_iso(when)}"
-        return float(speed[it, iz, ix, iy]), str(variable), where
+        return speed, variable, where
 
     def describe(self) -> dict:
         """Provenance (``summary.json``): the file, origin, start time, the loaded grid and

@@ -42,7 +42,7 @@ from numba import njit
 from ..inputs import InputError
 from .form import mapped_sampler
 from .frame import TangentPlane
-from .grid import UNDEFINED_BEFORE, _iso, _locate, as_bbox, is_uniform
+from .grid import UNDEFINED_BEFORE, NodeField, _iso, _locate, as_bbox, fastest_node, is_uniform
 
 #: Finest and coarsest spacing (m) of the lattice of file coordinates, and its largest size.
 LATTICE_MIN_STEP_M, LATTICE_MAX_STEP_M, LATTICE_MAX_NODES = 2.0, 25.0, 1024
@@ -286,7 +286,7 @@ def mapped_current_many(g, positions, times, out):
 
 # ---------------------------------------------------------------------- the field
 @dataclass(frozen=True, eq=False)
-class MappedGridCurrent:
+class MappedGridCurrent(NodeField):
     """A current field read from a file and interpolated in the file's own coordinates.
 
     Varies in space and time, may have vorticity and a vertical component (none of the
@@ -334,21 +334,12 @@ class MappedGridCurrent:
     kind: ClassVar[str] = "netcdf"
     is_constant: ClassVar[bool] = False
 
-    def velocity(self, position: np.ndarray, t: float) -> np.ndarray:
-        return mapped_current(self.arrays, np.asarray(position, dtype=float), float(t))[0]
+    def _evaluate(self, position, t):
+        return mapped_current(self.arrays, position, t)
 
-    def gradient(self, position: np.ndarray, t: float) -> np.ndarray:
-        return mapped_current(self.arrays, np.asarray(position, dtype=float), float(t))[1]
-
-    def time_derivative(self, position: np.ndarray, t: float) -> np.ndarray:
-        return mapped_current(self.arrays, np.asarray(position, dtype=float), float(t))[2]
-
-    def sampler(self, until_s: float = 0.0):
-        """The compiled form (:mod:`auvpf.currents.sampler`): :func:`mapped_current_into` on
-        :attr:`arrays`."""
-        if not self._compiled:  # a memo (the plant asks at every step); valid at any time
-            self._compiled.append(mapped_sampler(self.arrays))
-        return self._compiled[0]
+    def _make_sampler(self):
+        """:func:`mapped_current_into` on :attr:`arrays`."""
+        return mapped_sampler(self.arrays)
 
     def sample(self, positions, times) -> np.ndarray:
         """Velocities ``(P, T, 3)`` (m/s) at every position ``(P, 3)`` and time ``(T,)``."""
@@ -370,14 +361,10 @@ class MappedGridCurrent:
         """The largest speed ``|V|`` (m/s) among the loaded nodes: ``(speed, variable,
         where)`` (see :meth:`auvpf.currents.GriddedCurrent.fastest`); None if all NaN."""
         g = self.arrays
-        vel = g.velocity_mps
-        speed = np.sqrt(np.sum(vel * vel, axis=-1))
-        if vel.size == 0 or np.all(np.isnan(speed)):
+        found = fastest_node(g.velocity_mps, self.info)
+        if found is None:
             return None
-        it, ik, ia, ib = np.unravel_index(int(np.nanargmax(speed)), speed.shape)
-        k = int(np.argmax(np.abs(vel[it, ik, ia, ib])))
-        role = ("north", "east", "up")[k]
-        variable = ((self.info or {}).get("variables") or {}).get(role, f"{role}ward velocity")
+        (it, ik, ia, ib), speed, variable = found
         a, b = g.a_axis[ia] + self.axis_offsets[0], g.b_axis[ib] + self.axis_offsets[1]
         if self.label is not None:
             a, b = self.label(0, a)[0], self.label(1, b)[0]
@@ -387,7 +374,7 @@ class MappedGridCurrent:
         if self.start_time is not None:
             when = self.start_time + np.timedelta64(int(round(g.t_s[it] * 1e9)), "ns")
             where += f", {_iso(when)}"
-        return float(speed[it, ik, ia, ib]), str(variable), where
+        return speed, variable, where
 
     def describe(self) -> dict:
         """Provenance (``summary.json``): the file, origin, start time, the loaded grid and
