@@ -61,48 +61,57 @@ def cholesky_into(Hf, L, n, shift):
 
 
 @njit(cache=True)
+def cholesky_solve_into(L, b, x, n):
+    """Solve ``L L' x = b`` for the leading ``n`` unknowns, ``L`` the lower triangle of
+    :func:`cholesky_into`'s factor: forward, then back substitution into ``x`` (``b`` is read
+    only). The forward sums over the solved unknowns run four rows at a time (independent sums
+    interleaved, each in its own order), so the same numbers as one row at a time
+    (``tests/test_hstep.py``)."""
+    i = 0
+    while i + 3 < n:  # rows i..i+3: their sums over the unknowns solved before row i, then on
+        s0, s1, s2, s3 = b[i], b[i + 1], b[i + 2], b[i + 3]
+        for k in range(i):
+            xk = x[k]
+            s0 -= L[i, k] * xk
+            s1 -= L[i + 1, k] * xk
+            s2 -= L[i + 2, k] * xk
+            s3 -= L[i + 3, k] * xk
+        x[i] = s0 / L[i, i]
+        s1 -= L[i + 1, i] * x[i]
+        x[i + 1] = s1 / L[i + 1, i + 1]
+        s2 -= L[i + 2, i] * x[i]
+        s2 -= L[i + 2, i + 1] * x[i + 1]
+        x[i + 2] = s2 / L[i + 2, i + 2]
+        s3 -= L[i + 3, i] * x[i]
+        s3 -= L[i + 3, i + 1] * x[i + 1]
+        s3 -= L[i + 3, i + 2] * x[i + 2]
+        x[i + 3] = s3 / L[i + 3, i + 3]
+        i += 4
+    while i < n:
+        acc = b[i]
+        for k in range(i):
+            acc -= L[i, k] * x[k]
+        x[i] = acc / L[i, i]
+        i += 1
+    for i in range(n - 1, -1, -1):
+        acc = x[i]
+        for k in range(i + 1, n):
+            acc -= L[k, i] * x[k]
+        x[i] = acc / L[i, i]
+
+
+@njit(cache=True)
 def solve_spd(H, b, x):
     """Solve ``H x = b`` for a small symmetric positive (semi-)definite ``H``: its
     :func:`cholesky_into` in place, a pivot that vanishes (at most ``1e-13`` of the largest
     diagonal entry) shifted, then the two triangular solves. ``H`` is overwritten.
 
-    The forward substitution's sums over the solved unknowns four rows at a time (independent
-    sums interleaved, each in its own order), so the same numbers as one row at a time
-    (``tests/test_hstep.py``). On the BlueROV2 Heavy's 30 x 30 horizontal plane it took the
-    plane's solve from about 6 to 2 us."""
+    The substitutions are :func:`cholesky_solve_into`'s. On the BlueROV2 Heavy's 30 x 30
+    horizontal plane the interleaved factor and forward sums took the plane's solve from about
+    6 to 2 us."""
     r = H.shape[0]
     scale = 0.0
     for k in range(r):
         scale = max(scale, abs(H[k, k]))
     cholesky_into(H, H, r, 1e-13 * (scale + 1e-300))
-    i = 0
-    while i + 3 < r:  # rows i..i+3: their sums over the unknowns solved before row i, then on
-        s0, s1, s2, s3 = b[i], b[i + 1], b[i + 2], b[i + 3]
-        for k in range(i):
-            xk = x[k]
-            s0 -= H[i, k] * xk
-            s1 -= H[i + 1, k] * xk
-            s2 -= H[i + 2, k] * xk
-            s3 -= H[i + 3, k] * xk
-        x[i] = s0 / H[i, i]
-        s1 -= H[i + 1, i] * x[i]
-        x[i + 1] = s1 / H[i + 1, i + 1]
-        s2 -= H[i + 2, i] * x[i]
-        s2 -= H[i + 2, i + 1] * x[i + 1]
-        x[i + 2] = s2 / H[i + 2, i + 2]
-        s3 -= H[i + 3, i] * x[i]
-        s3 -= H[i + 3, i + 1] * x[i + 1]
-        s3 -= H[i + 3, i + 2] * x[i + 2]
-        x[i + 3] = s3 / H[i + 3, i + 3]
-        i += 4
-    while i < r:
-        acc = b[i]
-        for k in range(i):
-            acc -= H[i, k] * x[k]
-        x[i] = acc / H[i, i]
-        i += 1
-    for i in range(r - 1, -1, -1):
-        acc = x[i]
-        for k in range(i + 1, r):
-            acc -= H[k, i] * x[k]
-        x[i] = acc / H[i, i]
+    cholesky_solve_into(H, b, x, r)

@@ -24,7 +24,7 @@ import daqp
 import numpy as np
 from numba import njit
 
-from .linalg import cholesky_into
+from .linalg import cholesky_into, cholesky_solve_into
 
 #: QP solvers of :func:`solve_box_qp`.
 QP_SOLVERS = ("native", "daqp")
@@ -462,7 +462,7 @@ def tracking_qp(f0, A, B, x0, outputs, weights, refs, horizon, dt, input_weight)
 def box_qp_size(n):
     """Floats of scratch that :func:`_box_qp_into` needs for ``n`` variables (and ``2 n``
     integers)."""
-    return 2 * n * n + 8 * n
+    return 2 * n * n + 7 * n
 
 
 @njit(cache=True)
@@ -484,8 +484,6 @@ def _box_qp_into(H, f, lower, upper, max_iter, tol, x_init, x, ws, iws):
     L = ws[off:off + n * n].reshape((n, n))
     off += n * n
     gf = ws[off:off + n]
-    off += n
-    y = ws[off:off + n]
     off += n
     d = ws[off:off + n]
     off += n
@@ -524,7 +522,7 @@ def _box_qp_into(H, f, lower, upper, max_iter, tol, x_init, x, ws, iws):
         if gnorm < tol * tol:
             return 1, it
         for a in range(nfree):
-            gf[a] = grad[idx[a]]
+            gf[a] = -grad[idx[a]]  # the Newton step solves H_ff d = -g_f
         if nfree == n:  # no bound active: the factor of H itself
             factored = cholesky_into(H, L, n, 0.0)
         else:  # the free block's lower triangle, which is all the factorisation reads
@@ -534,16 +532,7 @@ def _box_qp_into(H, f, lower, upper, max_iter, tol, x_init, x, ws, iws):
             factored = cholesky_into(Hf, L, nfree, 0.0)
         if not factored:
             return -1, it
-        for a in range(nfree):
-            acc = -gf[a]
-            for c in range(a):
-                acc -= L[a, c] * y[c]
-            y[a] = acc / L[a, a]
-        for a in range(nfree - 1, -1, -1):
-            acc = y[a]
-            for c in range(a + 1, nfree):
-                acc -= L[c, a] * d[c]
-            d[a] = acc / L[a, a]
+        cholesky_solve_into(L, gf, d, nfree)
         dx[:] = 0.0
         for a in range(nfree):
             dx[idx[a]] = d[a]
